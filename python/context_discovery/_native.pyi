@@ -1,0 +1,59 @@
+"""Type stubs of the Rust core (``rust/bindings.rs``). Use the Python API in
+``context_discovery.simulation`` and ``context_discovery.counting``; these are
+its building blocks."""
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+class Walker:
+    """A random walk in a world; ``fill`` writes the next steps into arrays."""
+
+    @staticmethod
+    def grid(
+        layout: npt.NDArray[np.bool_],
+        contexts: npt.NDArray[np.int8],
+        observation: str,
+        start: tuple[int, int] | None,
+        seed: int,
+    ) -> Walker: ...
+    @staticmethod
+    def rooms(
+        size: int,
+        corridor_length: int,
+        object_sets: list[list[npt.NDArray[np.bool_]]],
+        n_objects: int,
+        max_attempts: int,
+        observation: str,
+        start: tuple[int, int] | None,
+        seed: int,
+    ) -> Walker: ...
+    def fill(
+        self,
+        observations: npt.NDArray[np.uint16],
+        positions: npt.NDArray[np.int16],
+        context: npt.NDArray[np.int8],
+        room_ids: npt.NDArray[np.int32],
+    ) -> None: ...
+    def position(self) -> tuple[int, int]: ...
+
+def generate_room(
+    size: int,
+    corridor_length: int,
+    object_sets: list[list[npt.NDArray[np.bool_]]],
+    n_objects: int,
+    max_attempts: int,
+    room_type: int,
+    seed: int,
+) -> npt.NDArray[np.bool_]: ...
+def rng_first_values(seed: int, n: int) -> npt.NDArray[np.uint64]: ...
+def transitions(
+    seq: npt.NDArray[np.integer], starts: npt.NDArray[np.bool_] | None = None
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]: ...
+def transition_counts(
+    nodes: npt.NDArray[np.int64], n_nodes: int
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], npt.NDArray[np.int64]]: ...
+def run_length(
+    seq: npt.NDArray[np.integer], starts: npt.NDArray[np.bool_] | None = None
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]: ...

@@ -1,0 +1,134 @@
+"""Sparse transition counting, in the Rust core, in O(n).
+
+A sequence is a 1-D array of non-negative integer symbols (any integer dtype,
+values below ``2**32``), or a list of such arrays: episodes, between which no
+transition is counted. Instead of a list, a boolean ``starts`` mask of the
+sequence's length may mark the first element of each episode.
+
+Transition ids are the row indices of the unique pairs ``(a, b)`` sorted
+lexicographically; steps with no transition carry -1.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from scipy import sparse
+
+from . import _native
+
+__all__ = ["transitions", "transition_counts", "run_length", "as_sequence"]
+
+SequenceLike = np.ndarray | Sequence[np.ndarray] | Sequence[int]
+
+
+def as_sequence(
+    seq: SequenceLike, starts: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """Validate a sequence (or a list of episodes) and return it as one
+    C-contiguous 1-D integer array plus an episode-start mask (or None).
+
+    A 1-D integer numpy array is passed through without a copy; a list of
+    episodes is concatenated (one copy).
+    """
+    if isinstance(seq, list | tuple) and seq and all(np.ndim(e) == 1 for e in seq):
+        episodes = [_integer_array(e, f"episode {i}") for i, e in enumerate(seq)]
+        if starts is not None:
+            raise ValueError("give either a list of episodes or a starts mask, not both")
+        lengths = np.array([len(e) for e in episodes])
+        flat = np.concatenate(episodes) if episodes else np.empty(0, np.int64)
+        mask = np.zeros(flat.shape[0], dtype=bool)
+        mask[np.cumsum(lengths)[:-1][lengths[1:] > 0]] = True
+        return np.ascontiguousarray(flat), mask
+    flat = _integer_array(seq, "seq")
+    if starts is not None:
+        starts = np.asarray(starts)
+        if starts.dtype != bool or starts.shape != flat.shape:
+            raise ValueError(
+                f"starts must be a bool array of the sequence's shape {flat.shape}, got "
+                f"{starts.dtype} {starts.shape}"
+            )
+        starts = np.ascontiguousarray(starts)
+    return np.ascontiguousarray(flat), starts
+
+
+def _integer_array(values: object, name: str) -> np.ndarray:
+    arr = np.asarray(values)
+    if arr.ndim != 1:
+        raise ValueError(f"{name} must be 1-D, got shape {arr.shape}")
+    if arr.size == 0:
+        return arr.astype(np.int64)
+    if not np.issubdtype(arr.dtype, np.integer):
+        raise TypeError(f"{name} must hold integers, got dtype {arr.dtype}")
+    if arr.dtype.byteorder == ">":
+        arr = arr.astype(arr.dtype.newbyteorder("="))
+    return arr
+
+
+def transitions(
+    seq: SequenceLike, starts: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """The transition ``seq[t] -> seq[t+1]`` at every step.
+
+    Parameters
+    ----------
+    seq : array_like of int, shape (n,), or list of such arrays
+        The symbols (non-negative, below ``2**32``), or episodes.
+    starts : ndarray of bool, shape (n,), optional
+        True at the first element of each episode.
+
+    Returns
+    -------
+    nodes : ndarray of int64, shape (n - 1,)
+        ``nodes[t]`` is the id of the transition ``seq[t] -> seq[t+1]``, or -1
+        where ``seq[t+1]`` starts a new episode.
+    pairs : ndarray of int64, shape (m, 2)
+        The unique transitions ``(a, b)``, sorted lexicographically; a node
+        id is a row index.
+    """
+    flat, mask = as_sequence(seq, starts)
+    return _native.transitions(flat, mask)
+
+
+def transition_counts(nodes: np.ndarray, n_nodes: int) -> sparse.csr_array:
+    """Counts of ``nodes[t] -> nodes[t+1]`` as a sparse matrix.
+
+    Parameters
+    ----------
+    nodes : array_like of int, shape (n,)
+        Node ids in ``[0, n_nodes)``; -1 marks a gap (no transition is
+        counted into or out of it).
+    n_nodes : int
+        Number of nodes.
+
+    Returns
+    -------
+    scipy.sparse.csr_array of int64, shape (n_nodes, n_nodes)
+        Canonical: sorted indices, no explicit zeros.
+    """
+    if isinstance(n_nodes, bool) or not isinstance(n_nodes, int | np.integer) or n_nodes < 0:
+        raise ValueError(f"n_nodes must be a non-negative integer, got {n_nodes!r}")
+    arr = _integer_array(nodes, "nodes")
+    arr = np.ascontiguousarray(arr, dtype=np.int64)
+    indptr, indices, data = _native.transition_counts(arr, int(n_nodes))
+    counts = sparse.csr_array((data, indices, indptr), shape=(int(n_nodes), int(n_nodes)))
+    counts.has_sorted_indices = True
+    return counts
+
+
+def run_length(
+    seq: SequenceLike, starts: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Collapse repeats: the maximal runs of equal symbols.
+
+    Returns
+    -------
+    values : ndarray of int64, shape (r,)
+        The symbol of each run.
+    starts : ndarray of int64, shape (r,)
+        The index of each run's first element. A run also ends where an
+        episode starts.
+    """
+    flat, mask = as_sequence(seq, starts)
+    return _native.run_length(flat, mask)

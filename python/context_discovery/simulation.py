@@ -1,0 +1,255 @@
+"""The random walk, run in the Rust core, and the trajectories it produces.
+
+Each step the robot records its observation and picks one of its valid moves
+(up, down, left, right into a free cell) uniformly. ``docs/simulation.md``
+states every draw; :mod:`context_discovery.reference` implements the same in
+plain Python and the tests check that both agree exactly.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import _native
+from .worlds import OBSERVATION_MODELS, GridWorld, RoomsWorld, World
+
+__all__ = ["Trajectory", "simulate", "check_seed", "check_n_steps"]
+
+#: Steps per native call: long enough to amortise the call, short enough that
+#: progress updates and Ctrl-C answer within a few milliseconds.
+CHUNK_STEPS = 1 << 20
+
+_TRAJECTORY_FORMAT = 1
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectory:
+    """One walk: what the robot observed and, as ground truth, where it was.
+
+    Attributes
+    ----------
+    observations : ndarray of uint16, shape (n,)
+        The observation at each step (see ``docs/simulation.md``).
+    positions : ndarray of int16, shape (n, 2)
+        ``(row, column)`` of the robot at each step.
+    context : ndarray of int8, shape (n,)
+        The true context at each step: the room type in the rooms world, the
+        room index in the four-room world, -1 in corridors, doors, hallways.
+    room_ids : ndarray of int32, shape (n,)
+        The room instance: a new id each time the rooms world generates a
+        room (in the corridor, the room the door leads into); 0 in static maps.
+    observation : str
+        The observation model, ``"neighborhood"`` or ``"position"``.
+    seed : int
+        The seed that produced the walk.
+    """
+
+    observations: np.ndarray
+    positions: np.ndarray
+    context: np.ndarray
+    room_ids: np.ndarray
+    observation: str = "neighborhood"
+    seed: int = 0
+    world: str = field(default="", compare=False)
+
+    def __len__(self) -> int:
+        return int(self.observations.shape[0])
+
+    def __repr__(self) -> str:
+        return (
+            f"Trajectory(n_steps={len(self)}, observation={self.observation!r}, "
+            f"seed={self.seed}, world={self.world!r})"
+        )
+
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Write the trajectory to an ``.npz`` file, atomically (a temporary
+        file renamed into place, so an interrupted save leaves nothing half
+        written). Returns the path written."""
+        path = Path(path)
+        if path.suffix != ".npz":
+            path = path.with_suffix(path.suffix + ".npz")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                np.savez(
+                    fh,
+                    format_version=np.int64(_TRAJECTORY_FORMAT),
+                    observations=self.observations,
+                    positions=self.positions,
+                    context=self.context,
+                    room_ids=self.room_ids,
+                    observation=np.str_(self.observation),
+                    seed=np.uint64(self.seed),
+                    world=np.str_(self.world),
+                )
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        return path
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> Trajectory:
+        """Read a trajectory written by :meth:`save`."""
+        path = Path(path)
+        if not path.is_file():
+            raise FileNotFoundError(f"no trajectory file at {path}")
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                version = int(data["format_version"])
+                if version != _TRAJECTORY_FORMAT:
+                    raise ValueError(
+                        f"{path} is a trajectory of format version {version}; this version of "
+                        f"context-discovery reads version {_TRAJECTORY_FORMAT}"
+                    )
+                return cls(
+                    observations=data["observations"],
+                    positions=data["positions"],
+                    context=data["context"],
+                    room_ids=data["room_ids"],
+                    observation=str(data["observation"]),
+                    seed=int(data["seed"]),
+                    world=str(data["world"]),
+                )
+        except (KeyError, OSError, EOFError) as err:
+            raise ValueError(f"{path} is not a trajectory file written by context-discovery "
+                             f"({err})") from None
+        except ValueError as err:
+            if "format version" in str(err):
+                raise
+            raise ValueError(f"{path} is not a readable trajectory file ({err})") from None
+
+
+def check_seed(seed: object) -> int:
+    """Return ``seed`` as an int in ``[0, 2**64 - 1]``, or raise TypeError /
+    ValueError naming the problem."""
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer):
+        raise TypeError(f"seed must be an integer in [0, 2**64 - 1], got {type(seed).__name__}")
+    seed = int(seed)
+    if not 0 <= seed < 2**64:
+        raise ValueError(f"seed must be in [0, 2**64 - 1], got {seed}")
+    return seed
+
+
+def check_n_steps(n_steps: object) -> int:
+    """Return ``n_steps`` as a positive int, or raise TypeError / ValueError."""
+    if isinstance(n_steps, bool) or not isinstance(n_steps, int | np.integer):
+        raise TypeError(f"n_steps must be a positive integer, got {type(n_steps).__name__}")
+    if n_steps <= 0:
+        raise ValueError(f"n_steps must be positive, got {n_steps}")
+    return int(n_steps)
+
+
+def check_observation(observation: object) -> str:
+    """Return a valid observation model name, or raise ValueError."""
+    if observation not in OBSERVATION_MODELS:
+        raise ValueError(
+            f"unknown observation model {observation!r}; use one of {list(OBSERVATION_MODELS)}"
+        )
+    return str(observation)
+
+
+def _check_start(start: object) -> tuple[int, int] | None:
+    if start is None:
+        return None
+    try:
+        row, col = start  # type: ignore[misc]
+    except (TypeError, ValueError):
+        raise TypeError(f"start must be a (row, column) pair or None, got {start!r}") from None
+    for v in (row, col):
+        if isinstance(v, bool) or not isinstance(v, int | np.integer):
+            raise TypeError(f"start must be a pair of integers, got {start!r}")
+    if row < 0 or col < 0:
+        raise ValueError(f"start (row {row}, column {col}) is outside the map")
+    return (int(row), int(col))
+
+
+def _walker(world: World, observation: str, start: tuple[int, int] | None, seed: int):
+    if isinstance(world, RoomsWorld):
+        return _native.Walker.rooms(
+            world.size,
+            world.corridor_length,
+            world.shapes,
+            world.n_objects,
+            world.max_attempts,
+            observation,
+            start,
+            seed,
+        )
+    if isinstance(world, GridWorld):
+        return _native.Walker.grid(world.layout, world.contexts, observation, start, seed)
+    raise TypeError(
+        f"world must be a GridWorld, FourRooms or RoomsWorld, got {type(world).__name__}"
+    )
+
+
+def simulate(
+    world: World,
+    n_steps: int,
+    seed: int = 0,
+    observation: str = "neighborhood",
+    start: tuple[int, int] | None = None,
+    progress: bool = False,
+) -> Trajectory:
+    """Walk ``n_steps`` steps in ``world`` with a uniformly random policy.
+
+    Parameters
+    ----------
+    world : GridWorld, FourRooms or RoomsWorld
+    n_steps : int
+        Number of steps (observations) to record, at least 1.
+    seed : int, default 0
+        Seed of the generator, in ``[0, 2**64 - 1]``.
+    observation : {"neighborhood", "position"}
+        The 3x3 occupancy code, or one id per free cell.
+    start : (row, column), optional
+        The start cell; it must be free. By default a uniformly drawn free
+        cell in a static map, the first corridor cell in the rooms world.
+    progress : bool, default False
+        Show a progress bar (tqdm) while simulating.
+
+    Returns
+    -------
+    Trajectory
+        Arrays of length ``n_steps``. Memory: 11 bytes per step.
+
+    The walk runs in the Rust core in chunks of about a million steps with
+    the interpreter released; Ctrl-C stops it between chunks.
+    """
+    n_steps = check_n_steps(n_steps)
+    seed = check_seed(seed)
+    observation = check_observation(observation)
+    walker = _walker(world, observation, _check_start(start), seed)
+    observations = np.empty(n_steps, dtype=np.uint16)
+    positions = np.empty((n_steps, 2), dtype=np.int16)
+    context = np.empty(n_steps, dtype=np.int8)
+    room_ids = np.empty(n_steps, dtype=np.int32)
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=n_steps, unit="step", unit_scale=True, desc="simulate", leave=False)
+    try:
+        for a in range(0, n_steps, CHUNK_STEPS):
+            b = min(a + CHUNK_STEPS, n_steps)
+            walker.fill(observations[a:b], positions[a:b], context[a:b], room_ids[a:b])
+            if bar is not None:
+                bar.update(b - a)
+    finally:
+        if bar is not None:
+            bar.close()
+    return Trajectory(
+        observations=observations,
+        positions=positions,
+        context=context,
+        room_ids=room_ids,
+        observation=observation,
+        seed=seed,
+        world=getattr(world, "name", type(world).__name__),
+    )

@@ -1,0 +1,235 @@
+//! Sparse transition counting in O(n): the id of each transition between
+//! consecutive symbols, the unique transitions, counts of node -> next node
+//! as CSR, and run-length encoding. Symbols are non-negative integers below
+//! 2^32 of any integer type.
+
+use crate::{core_err, Result};
+
+/// Alphabets whose pair table has at most this many entries use a dense
+/// table (O(n)); larger ones sort the pair codes (O(n log n)).
+const DENSE_PAIRS: u64 = 1 << 22;
+
+/// A symbol type: any integer, checked to be in `0..2^32`.
+pub trait Symbol: Copy {
+    fn index(self) -> Option<u64>;
+}
+
+macro_rules! symbol_impl {
+    ($($t:ty),*) => {$(
+        impl Symbol for $t {
+            #[inline(always)]
+            fn index(self) -> Option<u64> {
+                u32::try_from(self).ok().map(u64::from)
+            }
+        }
+    )*};
+}
+symbol_impl!(u8, u16, u32, u64, i8, i16, i32, i64);
+
+/// The transitions of a sequence.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Transitions {
+    /// `nodes[t]` is the id of `seq[t] -> seq[t+1]`, or -1 across a boundary.
+    pub nodes: Vec<i64>,
+    /// The unique pairs `(a, b)`, sorted lexicographically, flattened.
+    pub pairs: Vec<i64>,
+}
+
+/// A CSR matrix of counts.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Csr {
+    pub indptr: Vec<i64>,
+    pub indices: Vec<i64>,
+    pub data: Vec<i64>,
+}
+
+/// Check every symbol and return the alphabet size `max + 1` (0 if empty).
+fn alphabet<T: Symbol>(seq: &[T]) -> Result<u64> {
+    let mut max = 0u64;
+    for (t, &x) in seq.iter().enumerate() {
+        match x.index() {
+            Some(v) => max = max.max(v + 1),
+            None => {
+                return Err(core_err!(
+                    "symbols must be integers in [0, 2**32 - 1]; element {t} is out of range"
+                ))
+            }
+        }
+    }
+    Ok(max)
+}
+
+fn check_starts(starts: Option<&[bool]>, n: usize) -> Result<()> {
+    match starts {
+        Some(s) if s.len() != n => Err(core_err!(
+            "starts has {} elements, the sequence has {n}",
+            s.len()
+        )),
+        _ => Ok(()),
+    }
+}
+
+/// Unique codes in increasing order and, for each input code, its rank.
+/// `None` inputs stay -1.
+fn rank_codes(codes: impl Iterator<Item = Option<u64>> + Clone, n_codes: u64) -> (Vec<u64>, Vec<i64>) {
+    if n_codes <= DENSE_PAIRS {
+        let mut table = vec![u32::MAX; n_codes as usize];
+        for c in codes.clone().flatten() {
+            table[c as usize] = 0;
+        }
+        let mut unique = Vec::new();
+        for (c, slot) in table.iter_mut().enumerate() {
+            if *slot == 0 {
+                *slot = unique.len() as u32;
+                unique.push(c as u64);
+            }
+        }
+        let ranks = codes.map(|c| c.map_or(-1, |c| i64::from(table[c as usize]))).collect();
+        (unique, ranks)
+    } else {
+        let mut unique: Vec<u64> = codes.clone().flatten().collect();
+        unique.sort_unstable();
+        unique.dedup();
+        let ranks = codes
+            .map(|c| c.map_or(-1, |c| unique.binary_search(&c).expect("code is present") as i64))
+            .collect();
+        (unique, ranks)
+    }
+}
+
+/// The transition `seq[t] -> seq[t+1]` for each `t`; `starts[t+1]` (an
+/// episode starting there) breaks the pair.
+pub fn transitions<T: Symbol>(seq: &[T], starts: Option<&[bool]>) -> Result<Transitions> {
+    check_starts(starts, seq.len())?;
+    let k = alphabet(seq)?;
+    let n_pairs = seq.len().saturating_sub(1);
+    let codes = (0..n_pairs).map(|t| {
+        let broken = starts.is_some_and(|s| s[t + 1]);
+        // Both symbols were checked by `alphabet`.
+        (!broken).then(|| seq[t].index().unwrap() * k + seq[t + 1].index().unwrap())
+    });
+    let (unique, nodes) = rank_codes(codes, k.saturating_mul(k));
+    let pairs = unique.iter().flat_map(|&c| [(c / k) as i64, (c % k) as i64]).collect();
+    Ok(Transitions { nodes, pairs })
+}
+
+/// Counts of `nodes[t] -> nodes[t+1]` where both are >= 0 (-1 marks a gap),
+/// as an `n_nodes` x `n_nodes` CSR matrix with sorted indices.
+pub fn transition_counts(nodes: &[i64], n_nodes: usize) -> Result<Csr> {
+    for (t, &v) in nodes.iter().enumerate() {
+        if v < -1 || v >= n_nodes as i64 {
+            return Err(core_err!(
+                "node ids must be in [-1, {}] (n_nodes = {n_nodes}); element {t} is {v}",
+                n_nodes as i64 - 1
+            ));
+        }
+    }
+    let m = n_nodes as u64;
+    let mut codes: Vec<u64> = nodes
+        .windows(2)
+        .filter(|w| w[0] >= 0 && w[1] >= 0)
+        .map(|w| w[0] as u64 * m + w[1] as u64)
+        .collect();
+    let mut csr = Csr { indptr: vec![0; n_nodes + 1], indices: Vec::new(), data: Vec::new() };
+    let mut push = |code: u64, count: i64| {
+        csr.indptr[(code / m) as usize + 1] += 1;
+        csr.indices.push((code % m) as i64);
+        csr.data.push(count);
+    };
+    if m.saturating_mul(m) <= DENSE_PAIRS {
+        let mut table = vec![0i64; (m * m) as usize];
+        for &c in &codes {
+            table[c as usize] += 1;
+        }
+        for (c, &count) in table.iter().enumerate() {
+            if count > 0 {
+                push(c as u64, count);
+            }
+        }
+    } else {
+        codes.sort_unstable();
+        for run in codes.chunk_by(|a, b| a == b) {
+            push(run[0], run.len() as i64);
+        }
+    }
+    for i in 0..n_nodes {
+        csr.indptr[i + 1] += csr.indptr[i];
+    }
+    Ok(csr)
+}
+
+/// Maximal runs of equal symbols: each run's value and first index. A run
+/// also ends where `starts` marks a new episode.
+pub fn run_length<T: Symbol>(seq: &[T], starts: Option<&[bool]>) -> Result<(Vec<i64>, Vec<i64>)> {
+    check_starts(starts, seq.len())?;
+    alphabet(seq)?;
+    let mut values = Vec::new();
+    let mut first = Vec::new();
+    for (t, &x) in seq.iter().enumerate() {
+        let v = x.index().unwrap() as i64;
+        let new_episode = starts.is_some_and(|s| s[t]);
+        if t == 0 || new_episode || values.last() != Some(&v) {
+            values.push(v);
+            first.push(t as i64);
+        }
+    }
+    Ok((values, first))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn transitions_of_a_small_sequence() {
+        let t = transitions(&[2u8, 0, 2, 0, 1], None).unwrap();
+        // pairs sorted: (0,1)=0, (0,2)=1, (2,0)=2
+        assert_eq!(t.pairs, vec![0, 1, 0, 2, 2, 0]);
+        assert_eq!(t.nodes, vec![2, 1, 2, 0]);
+    }
+
+    #[test]
+    fn boundaries_break_pairs() {
+        let starts = [true, false, true, false];
+        let t = transitions(&[1i32, 2, 1, 2], Some(&starts)).unwrap();
+        assert_eq!(t.nodes, vec![0, -1, 0]);
+        assert_eq!(t.pairs, vec![1, 2]);
+    }
+
+    #[test]
+    fn sparse_path_equals_dense_path() {
+        let big: Vec<u32> = (0..5000u32).map(|i| (i * 7919) % 4099 * 1000).collect();
+        let t = transitions(&big, None).unwrap();
+        let small: Vec<u32> = big.iter().map(|&x| x / 1000).collect();
+        let u = transitions(&small, None).unwrap();
+        assert_eq!(t.nodes, u.nodes);
+        let scaled: Vec<i64> = u.pairs.iter().map(|&x| x * 1000).collect();
+        assert_eq!(t.pairs, scaled);
+    }
+
+    #[test]
+    fn negative_symbol_is_rejected() {
+        assert!(transitions(&[1i64, -3], None).unwrap_err().0.contains("element 1"));
+    }
+
+    #[test]
+    fn counts_skip_gaps_and_agree_on_both_paths() {
+        let nodes = [0i64, 1, 1, -1, 1, 0, 1];
+        let csr = transition_counts(&nodes, 2).unwrap();
+        assert_eq!(csr.indptr, vec![0, 1, 3]);
+        assert_eq!(csr.indices, vec![1, 0, 1]);
+        assert_eq!(csr.data, vec![2, 1, 1]);
+        let wide = transition_counts(&nodes, 3000).unwrap();
+        assert_eq!(wide.indices, csr.indices);
+        assert_eq!(wide.data, csr.data);
+        assert!(transition_counts(&[0, 2], 2).is_err());
+    }
+
+    #[test]
+    fn run_length_breaks_at_episodes() {
+        let (v, s) = run_length(&[3u16, 3, 1, 1, 1, 3], Some(&[true, false, false, true, false, false]))
+            .unwrap();
+        assert_eq!(v, vec![3, 1, 1, 3]);
+        assert_eq!(s, vec![0, 2, 3, 5]);
+    }
+}

@@ -1,0 +1,219 @@
+//! The random walk: each step the robot records what it observes and picks
+//! one of its valid moves uniformly. The state lives in a [`Walker`] so a long
+//! walk can be produced in chunks (progress, Ctrl-C) with identical output.
+
+use crate::rng::Xoshiro256StarStar;
+use crate::rooms::RoomsSpec;
+use crate::world::{CellTables, Grid, Observation, PositionIds};
+use crate::{core_err, Result};
+
+/// The rooms world's moving parts.
+#[derive(Clone, Debug)]
+struct Rooms {
+    spec: RoomsSpec,
+    door: usize,
+    corridor_entry: usize,
+}
+
+/// A robot walking in a world, with its generator.
+#[derive(Clone, Debug)]
+pub struct Walker {
+    grid: Grid,
+    tables: CellTables,
+    observation: Observation,
+    rng: Xoshiro256StarStar,
+    pos: usize,
+    room_id: i32,
+    rooms: Option<Rooms>,
+}
+
+/// Output buffers of one chunk; all of length `n` (positions `2 n`, row-major
+/// `(row, column)` pairs).
+pub struct Outputs<'a> {
+    pub observations: &'a mut [u16],
+    pub positions: &'a mut [i16],
+    pub context: &'a mut [i8],
+    pub room_ids: &'a mut [i32],
+}
+
+impl Walker {
+    /// A walk in a static map. Without `start`, the start is the free cell of
+    /// rank `bounded(n_free)` (the first draw).
+    pub fn grid(
+        grid: Grid,
+        contexts: Vec<i8>,
+        observation: Observation,
+        start: Option<(usize, usize)>,
+        seed: u64,
+    ) -> Result<Self> {
+        let tables = CellTables::new(&grid, contexts, observation, PositionIds::FreeCellRank)?;
+        let mut rng = Xoshiro256StarStar::seed_from_u64(seed);
+        let pos = match start {
+            Some(rc) => free_start(&grid, rc)?,
+            None => {
+                let rank = rng.bounded(grid.n_free() as u32) as usize;
+                grid.free_cell(rank).expect("rank < n_free")
+            }
+        };
+        Ok(Self { grid, tables, observation, rng, pos, room_id: 0, rooms: None })
+    }
+
+    /// A walk in the rooms world; the first room (id 0) is generated before
+    /// step 0. The default start is the first corridor cell.
+    pub fn rooms(
+        spec: RoomsSpec,
+        observation: Observation,
+        start: Option<(usize, usize)>,
+        seed: u64,
+    ) -> Result<Self> {
+        let mut rng = Xoshiro256StarStar::seed_from_u64(seed);
+        let mut grid = spec.base_grid();
+        let room_type = rng.bounded(spec.object_sets.len() as u32) as usize;
+        spec.furnish(&mut grid, room_type, &mut rng)?;
+        let tables =
+            CellTables::new(&grid, spec.contexts(room_type as i8), observation, PositionIds::CellIndex)?;
+        let pos = free_start(&grid, start.unwrap_or_else(|| spec.corridor_entry()))?;
+        let (door, entry) = (spec.door(), spec.corridor_entry());
+        let rooms = Rooms {
+            door: grid.index(door.0, door.1),
+            corridor_entry: grid.index(entry.0, entry.1),
+            spec,
+        };
+        Ok(Self { grid, tables, observation, rng, pos, room_id: 0, rooms: Some(rooms) })
+    }
+
+    /// Walk `out.observations.len()` steps, filling the outputs. On an error
+    /// (a room that cannot be furnished) the walker is left unusable.
+    pub fn fill(&mut self, out: Outputs<'_>) -> Result<()> {
+        let n = out.observations.len();
+        if out.positions.len() != 2 * n || out.context.len() != n || out.room_ids.len() != n {
+            return Err(core_err!("output buffers disagree in length"));
+        }
+        let (door, entry) = match &self.rooms {
+            Some(r) => (r.door, r.corridor_entry),
+            None => (usize::MAX, usize::MAX),
+        };
+        let positions = out.positions.chunks_exact_mut(2);
+        let steps = out
+            .observations
+            .iter_mut()
+            .zip(positions)
+            .zip(out.context.iter_mut())
+            .zip(out.room_ids.iter_mut());
+        let mut pos = self.pos;
+        for (((obs, rc), ctx), rid) in steps {
+            *obs = self.tables.observation[pos];
+            rc.copy_from_slice(&self.tables.row_col[pos]);
+            *ctx = self.tables.context[pos];
+            *rid = self.room_id;
+            let moves = &self.tables.moves[pos];
+            let k = self.rng.bounded(moves.n) as usize;
+            let next = pos.wrapping_add_signed(moves.delta[k]);
+            if pos == door && next == entry {
+                self.pos = next;
+                self.new_room()?;
+            }
+            pos = next;
+        }
+        self.pos = pos;
+        Ok(())
+    }
+
+    /// Draw a room type and furnish a new room, updating the cell tables.
+    fn new_room(&mut self) -> Result<()> {
+        let rooms = self.rooms.as_ref().expect("only the rooms world has rooms");
+        let spec = &rooms.spec;
+        let room_type = self.rng.bounded(spec.object_sets.len() as u32) as usize;
+        spec.furnish(&mut self.grid, room_type, &mut self.rng)?;
+        let s = spec.size;
+        let w = self.grid.width;
+        for r in 1..s - 1 {
+            self.tables.context[r * w + 1..r * w + s - 1].fill(room_type as i8);
+        }
+        self.tables
+            .refresh_rows(&self.grid, self.observation, PositionIds::CellIndex, 1, s - 1);
+        self.room_id = self
+            .room_id
+            .checked_add(1)
+            .ok_or_else(|| core_err!("more than {} rooms generated", i32::MAX))?;
+        Ok(())
+    }
+
+    /// The current cell `(row, column)`.
+    pub fn position(&self) -> (usize, usize) {
+        (self.pos / self.grid.width, self.pos % self.grid.width)
+    }
+}
+
+fn free_start(grid: &Grid, (r, c): (usize, usize)) -> Result<usize> {
+    if r >= grid.height || c >= grid.width {
+        return Err(core_err!(
+            "start (row {r}, column {c}) is outside the {}x{} map",
+            grid.height,
+            grid.width
+        ));
+    }
+    if grid.is_occupied(r, c) {
+        return Err(core_err!("start (row {r}, column {c}) is not a free cell"));
+    }
+    Ok(grid.index(r, c))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rooms::Shape;
+
+    fn run(walker: &mut Walker, n: usize) -> (Vec<u16>, Vec<i16>, Vec<i8>, Vec<i32>) {
+        let (mut o, mut p, mut c, mut r) = (vec![0; n], vec![0; 2 * n], vec![0; n], vec![0; n]);
+        walker
+            .fill(Outputs { observations: &mut o, positions: &mut p, context: &mut c, room_ids: &mut r })
+            .unwrap();
+        (o, p, c, r)
+    }
+
+    fn rooms_spec(size: usize) -> RoomsSpec {
+        let y = Shape::from_mask(3, 3, &[true, false, true, false, true, false, false, true, false])
+            .unwrap();
+        let s = Shape::from_mask(2, 3, &[false, true, true, true, true, false]).unwrap();
+        RoomsSpec::new(size, 3, vec![vec![y], vec![s]], 3, 1000).unwrap()
+    }
+
+    #[test]
+    fn chunked_walk_equals_one_walk() {
+        let mut a = Walker::rooms(rooms_spec(16), Observation::Neighborhood, None, 5).unwrap();
+        let mut b = a.clone();
+        let whole = run(&mut a, 30_000);
+        let mut parts = (vec![], vec![], vec![], vec![]);
+        for n in [1, 9_999, 20_000] {
+            let p = run(&mut b, n);
+            parts.0.extend(p.0);
+            parts.1.extend(p.1);
+            parts.2.extend(p.2);
+            parts.3.extend(p.3);
+        }
+        assert_eq!(whole, parts);
+        assert!(*whole.3.last().unwrap() >= 3, "rooms were regenerated");
+    }
+
+    #[test]
+    fn steps_move_to_a_free_neighbour() {
+        let spec = rooms_spec(16);
+        let mut w = Walker::rooms(spec, Observation::Position, None, 1).unwrap();
+        let (obs, pos, ctx, _) = run(&mut w, 5_000);
+        for t in 1..obs.len() {
+            let d = (pos[2 * t] - pos[2 * t - 2]).abs() + (pos[2 * t + 1] - pos[2 * t - 1]).abs();
+            assert_eq!(d, 1, "step {t}");
+            assert_eq!(obs[t] as i16, pos[2 * t] * 16 + pos[2 * t + 1]);
+            assert!(ctx[t] >= -1 && ctx[t] <= 1);
+        }
+    }
+
+    #[test]
+    fn start_on_wall_is_an_error() {
+        let err = Walker::rooms(rooms_spec(16), Observation::Position, Some((0, 0)), 1).unwrap_err();
+        assert!(err.0.contains("not a free cell"));
+        let err = Walker::rooms(rooms_spec(16), Observation::Position, Some((99, 0)), 1).unwrap_err();
+        assert!(err.0.contains("outside"));
+    }
+}

@@ -1,0 +1,278 @@
+"""Sparse transition counting: the Rust-backed context_discovery.counting agrees
+with the pure-Python reference on random sequences, gives the known answers on
+small cases, and rejects bad input."""
+
+import numpy as np
+import pytest
+import scipy.sparse
+from context_discovery import counting, reference
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+DTYPES = [np.uint8, np.uint16, np.int32, np.int64]
+
+
+@st.composite
+def sequences(draw, min_size=0):
+    """A 1-D array of small symbols (so that pairs repeat) of one of DTYPES."""
+    dtype = draw(st.sampled_from(DTYPES))
+    n_symbols = draw(st.integers(1, 12))
+    values = draw(st.lists(st.integers(0, n_symbols - 1), min_size=min_size, max_size=300))
+    if draw(st.booleans()):  # sometimes large symbols, within the dtype and below 2**32
+        top = min(int(np.iinfo(dtype).max), 2**32 - 1)
+        offset = draw(st.integers(0, top - n_symbols + 1))
+        values = [v + offset for v in values]
+    return np.array(values, dtype=dtype)
+
+
+@st.composite
+def sequences_with_starts(draw):
+    seq = draw(sequences())
+    starts = np.array(draw(st.lists(st.booleans(), min_size=len(seq), max_size=len(seq))),
+                      dtype=bool)
+    return seq, starts
+
+
+@st.composite
+def episode_lists(draw):
+    dtype = draw(st.sampled_from(DTYPES))
+    n_symbols = draw(st.integers(1, 8))
+    episodes = draw(
+        st.lists(st.lists(st.integers(0, n_symbols - 1), min_size=1, max_size=60), min_size=1,
+                 max_size=6)
+    )
+    return [np.array(e, dtype=dtype) for e in episodes]
+
+
+def assert_transitions_equal(got, expected):
+    (nodes, pairs), (ref_nodes, ref_pairs) = got, expected
+    assert nodes.dtype == np.int64 and pairs.dtype == np.int64
+    assert pairs.ndim == 2 and pairs.shape[1] == 2
+    np.testing.assert_array_equal(nodes, ref_nodes)
+    np.testing.assert_array_equal(pairs, ref_pairs)
+
+
+def assert_csr_equal(got, expected):
+    assert isinstance(got, scipy.sparse.csr_array)
+    assert got.shape == expected.shape
+    assert got.dtype == np.int64
+    assert got.has_canonical_format
+    assert np.all(got.data != 0)
+    np.testing.assert_array_equal(got.indptr, expected.indptr)
+    np.testing.assert_array_equal(got.indices, expected.indices)
+    np.testing.assert_array_equal(got.data, expected.data)
+
+
+def check_all(seq, starts=None):
+    """Rust vs reference for the three functions on one input."""
+    got = counting.transitions(seq, starts)
+    ref = reference.transitions(seq, starts)
+    assert_transitions_equal(got, ref)
+    nodes, pairs = ref
+    assert_csr_equal(counting.transition_counts(got[0], len(pairs)),
+                     reference.transition_counts(nodes, len(pairs)))
+    for a, b in zip(counting.run_length(seq, starts), reference.run_length(seq, starts),
+                    strict=True):
+        assert a.dtype == np.int64
+        np.testing.assert_array_equal(a, b)
+
+
+# ------------------------------------------------------------------ properties
+
+
+@settings(max_examples=200, deadline=None)
+@given(sequences())
+def test_random_sequences(seq):
+    check_all(seq)
+
+
+@settings(max_examples=200, deadline=None)
+@given(sequences_with_starts())
+def test_random_sequences_with_starts(seq_starts):
+    seq, starts = seq_starts
+    check_all(seq, starts)
+
+
+@settings(max_examples=200, deadline=None)
+@given(episode_lists())
+def test_random_episode_lists(episodes):
+    check_all(episodes)
+    # A list of episodes is the concatenation with a starts mask at each episode's start.
+    seq = np.concatenate(episodes)
+    starts = np.zeros(len(seq), dtype=bool)
+    starts[np.cumsum([0] + [len(e) for e in episodes[:-1]])] = True
+    assert_transitions_equal(counting.transitions(episodes), counting.transitions(seq, starts))
+    for a, b in zip(counting.run_length(episodes), counting.run_length(seq, starts), strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(1, 40).flatmap(
+    lambda n: st.tuples(st.just(n), st.lists(st.integers(-1, n - 1), max_size=300))))
+def test_random_node_sequences(n_nodes_and_nodes):
+    n_nodes, nodes = n_nodes_and_nodes
+    nodes = np.array(nodes, dtype=np.int64)
+    assert_csr_equal(counting.transition_counts(nodes, n_nodes),
+                     reference.transition_counts(nodes, n_nodes))
+
+
+@settings(max_examples=100, deadline=None)
+@given(sequences(min_size=1))
+def test_invariants(seq):
+    nodes, pairs = counting.transitions(seq)
+    assert len(nodes) == len(seq) - 1
+    # Every node decodes back to its pair; pairs are unique and sorted.
+    np.testing.assert_array_equal(pairs[nodes], np.stack([seq[:-1], seq[1:]], axis=1))
+    assert len(np.unique(pairs, axis=0)) == len(pairs)
+    assert np.all(np.lexsort(pairs.T[::-1]) == np.arange(len(pairs)))
+    counts = counting.transition_counts(nodes, len(pairs))
+    assert counts.sum() == max(len(nodes) - 1, 0)
+    values, first = counting.run_length(seq)
+    np.testing.assert_array_equal(seq[first], values)
+    np.testing.assert_array_equal(np.repeat(values, np.diff(np.append(first, len(seq)))), seq)
+
+
+# ------------------------------------------------------------------ known answers
+
+
+@pytest.mark.parametrize("dtype", DTYPES)
+def test_transitions_known(dtype):
+    seq = np.array([0, 1, 0, 1, 1], dtype=dtype)
+    for impl in (counting, reference):
+        nodes, pairs = impl.transitions(seq)
+        assert nodes.tolist() == [0, 1, 0, 2]
+        assert pairs.tolist() == [[0, 1], [1, 0], [1, 1]]
+
+
+def test_transitions_known_unsorted_symbols():
+    for impl in (counting, reference):
+        nodes, pairs = impl.transitions(np.array([2, 0, 2, 0, 1]))
+        assert pairs.tolist() == [[0, 1], [0, 2], [2, 0]]
+        assert nodes.tolist() == [2, 1, 2, 0]
+
+
+def test_transitions_known_with_starts_and_episodes():
+    seq = np.array([0, 1, 0, 1, 1])
+    starts = np.array([True, False, True, False, False])
+    for impl in (counting, reference):
+        for nodes, pairs in (impl.transitions(seq, starts),
+                             impl.transitions([np.array([0, 1]), np.array([0, 1, 1])])):
+            assert nodes.tolist() == [0, -1, 0, 1]
+            assert pairs.tolist() == [[0, 1], [1, 1]]
+
+
+def test_starts_first_element_is_irrelevant():
+    seq = np.array([3, 3, 4])
+    for impl in (counting, reference):
+        a = impl.transitions(seq, np.array([True, False, False]))
+        b = impl.transitions(seq, np.array([False, False, False]))
+        assert_transitions_equal(a, b)
+
+
+def test_transition_counts_known():
+    nodes = np.array([0, 1, 1, -1, 1, 0, 1, 2])
+    expected = np.array([[0, 2, 0], [1, 1, 1], [0, 0, 0]])
+    for impl in (counting, reference):
+        counts = impl.transition_counts(nodes, 3)
+        assert isinstance(counts, scipy.sparse.csr_array)
+        assert counts.dtype == np.int64 and counts.has_canonical_format
+        np.testing.assert_array_equal(counts.toarray(), expected)
+        assert counts.nnz == 4
+
+
+def test_transition_counts_of_transitions():
+    nodes, pairs = counting.transitions(np.array([0, 1, 0, 1, 1]))
+    counts = counting.transition_counts(nodes, len(pairs))
+    # (0,1)->(1,0)->(0,1)->(1,1)
+    np.testing.assert_array_equal(counts.toarray(), [[0, 1, 1], [1, 0, 0], [0, 0, 0]])
+
+
+def test_run_length_known():
+    for impl in (counting, reference):
+        values, first = impl.run_length(np.array([3, 3, 1, 1, 1, 3], dtype=np.uint16))
+        assert values.tolist() == [3, 1, 3] and first.tolist() == [0, 2, 5]
+        assert values.dtype == np.int64 and first.dtype == np.int64
+        starts = np.array([True, False, False, True, False, False])
+        values, first = impl.run_length(np.array([3, 3, 1, 1, 1, 3]), starts)
+        assert values.tolist() == [3, 1, 1, 3] and first.tolist() == [0, 2, 3, 5]
+        values, first = impl.run_length([np.array([1, 1]), np.array([1, 2])])
+        assert values.tolist() == [1, 1, 2] and first.tolist() == [0, 2, 3]
+
+
+@pytest.mark.parametrize("seq", [np.array([], dtype=np.int64), np.array([5], dtype=np.uint8)])
+def test_short_sequences(seq):
+    for impl in (counting, reference):
+        nodes, pairs = impl.transitions(seq)
+        assert nodes.shape == (0,) and pairs.shape == (0, 2)
+        assert impl.transition_counts(nodes, 0).shape == (0, 0)
+        values, first = impl.run_length(seq)
+        assert values.tolist() == seq.tolist() and first.tolist() == list(range(len(seq)))
+
+
+def test_large_sequence_matches_numpy():
+    rng = np.random.default_rng(0)
+    seq = rng.integers(0, 50, size=200_000).astype(np.uint16)
+    nodes, pairs = counting.transitions(seq)
+    codes = seq[:-1].astype(np.int64) * 50 + seq[1:]
+    unique, inverse = np.unique(codes, return_inverse=True)
+    np.testing.assert_array_equal(pairs, np.stack([unique // 50, unique % 50], axis=1))
+    np.testing.assert_array_equal(nodes, inverse)
+    counts = counting.transition_counts(nodes, len(pairs))
+    dense = np.zeros((len(pairs), len(pairs)), dtype=np.int64)
+    np.add.at(dense, (nodes[:-1], nodes[1:]), 1)
+    np.testing.assert_array_equal(counts.toarray(), dense)
+
+
+# ------------------------------------------------------------------ bad input
+
+IMPLS = pytest.mark.parametrize("impl", [counting, reference], ids=["rust", "reference"])
+
+
+@IMPLS
+@pytest.mark.parametrize("func", ["transitions", "run_length"])
+def test_negative_values_rejected(impl, func):
+    with pytest.raises(ValueError, match=r"\[0, 2\*\*32 - 1\]"):
+        getattr(impl, func)(np.array([1, 2, -3], dtype=np.int32))
+
+
+@IMPLS
+@pytest.mark.parametrize("func", ["transitions", "run_length"])
+def test_2d_rejected(impl, func):
+    with pytest.raises(ValueError, match="1-D"):
+        getattr(impl, func)(np.zeros((3, 2), dtype=np.int64))
+
+
+@IMPLS
+@pytest.mark.parametrize("func", ["transitions", "run_length"])
+def test_float_rejected(impl, func):
+    with pytest.raises(TypeError, match="integer"):
+        getattr(impl, func)(np.array([0.0, 1.0, 2.0]))
+
+
+@IMPLS
+@pytest.mark.parametrize("func", ["transitions", "run_length"])
+def test_starts_wrong_length_rejected(impl, func):
+    with pytest.raises(ValueError, match="starts"):
+        getattr(impl, func)(np.array([0, 1, 2]), np.array([True, False]))
+
+
+@IMPLS
+@pytest.mark.parametrize("func", ["transitions", "run_length"])
+def test_bad_episode_rejected(impl, func):
+    with pytest.raises(ValueError, match=r"\[0, 2\*\*32 - 1\]"):
+        getattr(impl, func)([np.array([0, 1]), np.array([2, -1])])
+    with pytest.raises(ValueError, match="1-D"):
+        getattr(impl, func)([np.array([0, 1]), np.zeros((2, 2), dtype=np.int64)])
+
+
+@IMPLS
+@pytest.mark.parametrize("bad", [3, 7, -2])
+def test_node_ids_out_of_range_rejected(impl, bad):
+    with pytest.raises(ValueError, match="node"):
+        impl.transition_counts(np.array([0, 1, bad, 2]), 3)
+
+
+@IMPLS
+def test_transition_counts_2d_rejected(impl):
+    with pytest.raises(ValueError, match="1-D"):
+        impl.transition_counts(np.zeros((2, 2), dtype=np.int64), 3)
