@@ -4,9 +4,8 @@
 
 use numpy::ndarray::Array2;
 use numpy::{
-    
-    IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2,
-    PyReadwriteArray1, PyReadwriteArray2, PyUntypedArrayMethods,
+    IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, PyReadwriteArray1,
+    PyReadwriteArray2, PyUntypedArrayMethods,
 };
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
@@ -18,13 +17,17 @@ use crate::walk::{Outputs, Walker};
 use crate::world::{Grid, Observation};
 use crate::CoreError;
 
+type Ids<'py> = Bound<'py, PyArray1<i64>>;
+/// `(nodes, pairs)` of [`counting::transitions`].
+type NodesAndPairs<'py> = (Ids<'py>, Bound<'py, PyArray2<i64>>);
+
 impl From<CoreError> for PyErr {
     fn from(err: CoreError) -> PyErr {
         PyValueError::new_err(err.0)
     }
 }
 
-fn contiguous<'a, T>(slice: Result<&'a [T], numpy::AsSliceError>) -> PyResult<&'a [T]> {
+fn contiguous<T>(slice: Result<&[T], numpy::AsSliceError>) -> PyResult<&[T]> {
     slice.map_err(|_| PyValueError::new_err("array must be C-contiguous"))
 }
 
@@ -62,12 +65,16 @@ impl PyWalker {
     ) -> PyResult<Self> {
         let [h, w] = [layout.shape()[0], layout.shape()[1]];
         if contexts.shape() != layout.shape() {
-            return Err(PyValueError::new_err("contexts must have the layout's shape"));
+            return Err(PyValueError::new_err(
+                "contexts must have the layout's shape",
+            ));
         }
         let grid = Grid::new(h, w, layout.as_array().iter().copied().collect())?;
         let ctx = contexts.as_array().iter().copied().collect();
         let obs = Observation::parse(observation)?;
-        Ok(Self { inner: Walker::grid(grid, ctx, obs, start, seed)? })
+        Ok(Self {
+            inner: Walker::grid(grid, ctx, obs, start, seed)?,
+        })
     }
 
     /// A walk in the rooms world.
@@ -87,7 +94,9 @@ impl PyWalker {
         let sets = shapes_from_arrays(object_sets)?;
         let spec = RoomsSpec::new(size, corridor_length, sets, n_objects, max_attempts)?;
         let obs = Observation::parse(observation)?;
-        Ok(Self { inner: Walker::rooms(spec, obs, start, seed)? })
+        Ok(Self {
+            inner: Walker::rooms(spec, obs, start, seed)?,
+        })
     }
 
     /// Walk `len(observations)` steps into the given C-contiguous arrays
@@ -152,7 +161,10 @@ fn generate_room<'py>(
 #[pyfunction]
 fn rng_first_values(py: Python<'_>, seed: u64, n: usize) -> Bound<'_, PyArray1<u64>> {
     let mut rng = Xoshiro256StarStar::seed_from_u64(seed);
-    (0..n).map(|_| rng.next_u64()).collect::<Vec<_>>().into_pyarray(py)
+    (0..n)
+        .map(|_| rng.next_u64())
+        .collect::<Vec<_>>()
+        .into_pyarray(py)
 }
 
 /// Run `$body` with `$slice` bound to the 1-D integer array's data, whatever
@@ -175,15 +187,20 @@ macro_rules! with_int_slice {
     }};
 }
 
-fn starts_slice<'a>(starts: &'a Option<PyReadonlyArray1<'_, bool>>) -> PyResult<Option<&'a [bool]>> {
-    starts.as_ref().map(|s| contiguous(s.as_slice())).transpose()
+fn starts_slice<'a>(
+    starts: &'a Option<PyReadonlyArray1<'_, bool>>,
+) -> PyResult<Option<&'a [bool]>> {
+    starts
+        .as_ref()
+        .map(|s| contiguous(s.as_slice()))
+        .transpose()
 }
 
 fn transitions_of<'py, T: Symbol + Send + Sync>(
     py: Python<'py>,
     seq: &[T],
     starts: Option<&[bool]>,
-) -> PyResult<(Bound<'py, PyArray1<i64>>, Bound<'py, PyArray2<i64>>)> {
+) -> PyResult<NodesAndPairs<'py>> {
     let t = py.detach(|| counting::transitions(seq, starts))?;
     let m = t.pairs.len() / 2;
     let pairs = Array2::from_shape_vec((m, 2), t.pairs)
@@ -194,27 +211,29 @@ fn transitions_of<'py, T: Symbol + Send + Sync>(
 /// `(nodes, pairs)`: the transition id of each step and the unique pairs.
 #[pyfunction]
 #[pyo3(signature = (seq, starts=None))]
-#[allow(clippy::type_complexity)]
 fn transitions<'py>(
     py: Python<'py>,
     seq: &Bound<'py, PyAny>,
     starts: Option<PyReadonlyArray1<'py, bool>>,
-) -> PyResult<(Bound<'py, PyArray1<i64>>, Bound<'py, PyArray2<i64>>)> {
+) -> PyResult<NodesAndPairs<'py>> {
     let starts = starts_slice(&starts)?;
     with_int_slice!(seq, s => transitions_of(py, s, starts))
 }
 
 /// `(indptr, indices, data)` of the node -> next node count matrix.
 #[pyfunction]
-#[allow(clippy::type_complexity)]
 fn transition_counts<'py>(
     py: Python<'py>,
     nodes: PyReadonlyArray1<'py, i64>,
     n_nodes: usize,
-) -> PyResult<(Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<i64>>)> {
+) -> PyResult<(Ids<'py>, Ids<'py>, Ids<'py>)> {
     let nodes = contiguous(nodes.as_slice())?;
     let csr = py.detach(|| counting::transition_counts(nodes, n_nodes))?;
-    Ok((csr.indptr.into_pyarray(py), csr.indices.into_pyarray(py), csr.data.into_pyarray(py)))
+    Ok((
+        csr.indptr.into_pyarray(py),
+        csr.indices.into_pyarray(py),
+        csr.data.into_pyarray(py),
+    ))
 }
 
 /// `(values, starts)` of the maximal runs.
@@ -224,7 +243,7 @@ fn run_length<'py>(
     py: Python<'py>,
     seq: &Bound<'py, PyAny>,
     starts: Option<PyReadonlyArray1<'py, bool>>,
-) -> PyResult<(Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<i64>>)> {
+) -> PyResult<(Ids<'py>, Ids<'py>)> {
     let starts = starts_slice(&starts)?;
     with_int_slice!(seq, s => {
         let (values, first) = py.detach(|| counting::run_length(s, starts))?;

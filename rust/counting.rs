@@ -69,12 +69,12 @@ fn check_starts(starts: Option<&[bool]>, n: usize) -> Result<()> {
     }
 }
 
-/// Unique codes in increasing order and, for each input code, its rank.
-/// `None` inputs stay -1.
-fn rank_codes(codes: impl Iterator<Item = Option<u64>> + Clone, n_codes: u64) -> (Vec<u64>, Vec<i64>) {
+/// Replace each code in `codes` (-1 = none) by its rank among the distinct
+/// codes, in place, and return the distinct codes in increasing order.
+fn rank_codes(codes: &mut [i64], n_codes: u64) -> Vec<u64> {
     if n_codes <= DENSE_PAIRS {
         let mut table = vec![u32::MAX; n_codes as usize];
-        for c in codes.clone().flatten() {
+        for &c in codes.iter().filter(|&&c| c >= 0) {
             table[c as usize] = 0;
         }
         let mut unique = Vec::new();
@@ -84,16 +84,22 @@ fn rank_codes(codes: impl Iterator<Item = Option<u64>> + Clone, n_codes: u64) ->
                 unique.push(c as u64);
             }
         }
-        let ranks = codes.map(|c| c.map_or(-1, |c| i64::from(table[c as usize]))).collect();
-        (unique, ranks)
+        for c in codes.iter_mut().filter(|c| **c >= 0) {
+            *c = i64::from(table[*c as usize]);
+        }
+        unique
     } else {
-        let mut unique: Vec<u64> = codes.clone().flatten().collect();
+        let mut unique: Vec<u64> = codes
+            .iter()
+            .filter(|&&c| c >= 0)
+            .map(|&c| c as u64)
+            .collect();
         unique.sort_unstable();
         unique.dedup();
-        let ranks = codes
-            .map(|c| c.map_or(-1, |c| unique.binary_search(&c).expect("code is present") as i64))
-            .collect();
-        (unique, ranks)
+        for c in codes.iter_mut().filter(|c| **c >= 0) {
+            *c = unique.binary_search(&(*c as u64)).expect("code is present") as i64;
+        }
+        unique
     }
 }
 
@@ -102,51 +108,59 @@ fn rank_codes(codes: impl Iterator<Item = Option<u64>> + Clone, n_codes: u64) ->
 pub fn transitions<T: Symbol>(seq: &[T], starts: Option<&[bool]>) -> Result<Transitions> {
     check_starts(starts, seq.len())?;
     let k = alphabet(seq)?;
-    let n_pairs = seq.len().saturating_sub(1);
-    let codes = (0..n_pairs).map(|t| {
-        let broken = starts.is_some_and(|s| s[t + 1]);
-        // Both symbols were checked by `alphabet`.
-        (!broken).then(|| seq[t].index().unwrap() * k + seq[t + 1].index().unwrap())
-    });
-    let (unique, nodes) = rank_codes(codes, k.saturating_mul(k));
-    let pairs = unique.iter().flat_map(|&c| [(c / k) as i64, (c % k) as i64]).collect();
+    // Both symbols were checked by `alphabet`, so `index` cannot fail here.
+    let sym = |x: T| x.index().unwrap_or(0);
+    let mut nodes: Vec<i64> = seq
+        .windows(2)
+        .map(|w| (sym(w[0]) * k + sym(w[1])) as i64)
+        .collect();
+    if let Some(starts) = starts {
+        for (node, &new_episode) in nodes.iter_mut().zip(&starts[1..]) {
+            if new_episode {
+                *node = -1;
+            }
+        }
+    }
+    let unique = rank_codes(&mut nodes, k.saturating_mul(k));
+    let pairs = unique
+        .iter()
+        .flat_map(|&c| [(c / k) as i64, (c % k) as i64])
+        .collect();
     Ok(Transitions { nodes, pairs })
 }
 
 /// Counts of `nodes[t] -> nodes[t+1]` where both are >= 0 (-1 marks a gap),
 /// as an `n_nodes` x `n_nodes` CSR matrix with sorted indices.
 pub fn transition_counts(nodes: &[i64], n_nodes: usize) -> Result<Csr> {
-    for (t, &v) in nodes.iter().enumerate() {
-        if v < -1 || v >= n_nodes as i64 {
-            return Err(core_err!(
-                "node ids must be in [-1, {}] (n_nodes = {n_nodes}); element {t} is {v}",
-                n_nodes as i64 - 1
-            ));
-        }
+    if let Some(t) = nodes.iter().position(|&v| v < -1 || v >= n_nodes as i64) {
+        return Err(core_err!(
+            "node ids must be in [-1, {}] (n_nodes = {n_nodes}); element {t} is {}",
+            n_nodes as i64 - 1,
+            nodes[t]
+        ));
     }
     let m = n_nodes as u64;
-    let mut codes: Vec<u64> = nodes
-        .windows(2)
-        .filter(|w| w[0] >= 0 && w[1] >= 0)
-        .map(|w| w[0] as u64 * m + w[1] as u64)
-        .collect();
-    let mut csr = Csr { indptr: vec![0; n_nodes + 1], indices: Vec::new(), data: Vec::new() };
+    let pairs = nodes.windows(2).filter(|w| w[0] >= 0 && w[1] >= 0);
+    let mut csr = Csr {
+        indptr: vec![0; n_nodes + 1],
+        indices: Vec::new(),
+        data: Vec::new(),
+    };
     let mut push = |code: u64, count: i64| {
         csr.indptr[(code / m) as usize + 1] += 1;
         csr.indices.push((code % m) as i64);
         csr.data.push(count);
     };
-    if m.saturating_mul(m) <= DENSE_PAIRS {
-        let mut table = vec![0i64; (m * m) as usize];
-        for &c in &codes {
-            table[c as usize] += 1;
+    if m.saturating_mul(m) <= DENSE_PAIRS && nodes.len() < u32::MAX as usize {
+        let mut table = vec![0u32; (m * m) as usize];
+        for w in pairs {
+            table[(w[0] as u64 * m + w[1] as u64) as usize] += 1;
         }
-        for (c, &count) in table.iter().enumerate() {
-            if count > 0 {
-                push(c as u64, count);
-            }
+        for (c, &count) in table.iter().enumerate().filter(|(_, &n)| n > 0) {
+            push(c as u64, i64::from(count));
         }
     } else {
+        let mut codes: Vec<u64> = pairs.map(|w| w[0] as u64 * m + w[1] as u64).collect();
         codes.sort_unstable();
         for run in codes.chunk_by(|a, b| a == b) {
             push(run[0], run.len() as i64);
@@ -209,7 +223,10 @@ mod tests {
 
     #[test]
     fn negative_symbol_is_rejected() {
-        assert!(transitions(&[1i64, -3], None).unwrap_err().0.contains("element 1"));
+        assert!(transitions(&[1i64, -3], None)
+            .unwrap_err()
+            .0
+            .contains("element 1"));
     }
 
     #[test]
@@ -227,8 +244,11 @@ mod tests {
 
     #[test]
     fn run_length_breaks_at_episodes() {
-        let (v, s) = run_length(&[3u16, 3, 1, 1, 1, 3], Some(&[true, false, false, true, false, false]))
-            .unwrap();
+        let (v, s) = run_length(
+            &[3u16, 3, 1, 1, 1, 3],
+            Some(&[true, false, false, true, false, false]),
+        )
+        .unwrap();
         assert_eq!(v, vec![3, 1, 1, 3]);
         assert_eq!(s, vec![0, 2, 3, 5]);
     }

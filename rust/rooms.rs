@@ -32,7 +32,11 @@ impl Shape {
         if cells.is_empty() {
             return Err(core_err!("an object shape has no occupied cell"));
         }
-        Ok(Self { height, width, cells })
+        Ok(Self {
+            height,
+            width,
+            cells,
+        })
     }
 }
 
@@ -56,10 +60,15 @@ impl RoomsSpec {
         max_attempts: usize,
     ) -> Result<Self> {
         if !(7..=i16::MAX as usize - 64).contains(&size) {
-            return Err(core_err!("size must be in [7, {}], got {size}", i16::MAX - 64));
+            return Err(core_err!(
+                "size must be in [7, {}], got {size}",
+                i16::MAX - 64
+            ));
         }
         if !(1..=64).contains(&corridor_length) {
-            return Err(core_err!("corridor_length must be in [1, 64], got {corridor_length}"));
+            return Err(core_err!(
+                "corridor_length must be in [1, 64], got {corridor_length}"
+            ));
         }
         if object_sets.is_empty() || object_sets.len() > i8::MAX as usize {
             return Err(core_err!("object_sets must name 1 to 127 room types"));
@@ -81,7 +90,13 @@ impl RoomsSpec {
                 }
             }
         }
-        Ok(Self { size, corridor_length, object_sets, n_objects, max_attempts })
+        Ok(Self {
+            size,
+            corridor_length,
+            object_sets,
+            n_objects,
+            max_attempts,
+        })
     }
 
     pub fn height(&self) -> usize {
@@ -112,7 +127,11 @@ impl RoomsSpec {
         for r in door_r..=door_r + self.corridor_length {
             occupied[r * w + door_c] = false;
         }
-        Grid { height: h, width: w, occupied }
+        Grid {
+            height: h,
+            width: w,
+            occupied,
+        }
     }
 
     /// Contexts for a room of `room_type`: the type inside, -1 elsewhere.
@@ -127,7 +146,12 @@ impl RoomsSpec {
 
     /// Remove every object and place `n_objects` new ones of `room_type` in
     /// `grid` (a grid of this spec), drawing from `rng` as documented.
-    pub fn furnish(&self, grid: &mut Grid, room_type: usize, rng: &mut Xoshiro256StarStar) -> Result<()> {
+    pub fn furnish(
+        &self,
+        grid: &mut Grid,
+        room_type: usize,
+        rng: &mut Xoshiro256StarStar,
+    ) -> Result<()> {
         let (w, s) = (grid.width, self.size);
         for r in 1..s - 1 {
             grid.occupied[r * w + 1..r * w + s - 1].fill(false);
@@ -187,8 +211,12 @@ mod tests {
     use super::*;
 
     fn y_and_s() -> Vec<Vec<Shape>> {
-        let y = Shape::from_mask(3, 3, &[true, false, true, false, true, false, false, true, false])
-            .unwrap();
+        let y = Shape::from_mask(
+            3,
+            3,
+            &[true, false, true, false, true, false, false, true, false],
+        )
+        .unwrap();
         let s = Shape::from_mask(2, 3, &[false, true, true, true, true, false]).unwrap();
         vec![vec![y], vec![s]]
     }

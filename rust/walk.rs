@@ -55,7 +55,15 @@ impl Walker {
                 grid.free_cell(rank).expect("rank < n_free")
             }
         };
-        Ok(Self { grid, tables, observation, rng, pos, room_id: 0, rooms: None })
+        Ok(Self {
+            grid,
+            tables,
+            observation,
+            rng,
+            pos,
+            room_id: 0,
+            rooms: None,
+        })
     }
 
     /// A walk in the rooms world; the first room (id 0) is generated before
@@ -70,8 +78,12 @@ impl Walker {
         let mut grid = spec.base_grid();
         let room_type = rng.bounded(spec.object_sets.len() as u32) as usize;
         spec.furnish(&mut grid, room_type, &mut rng)?;
-        let tables =
-            CellTables::new(&grid, spec.contexts(room_type as i8), observation, PositionIds::CellIndex)?;
+        let tables = CellTables::new(
+            &grid,
+            spec.contexts(room_type as i8),
+            observation,
+            PositionIds::CellIndex,
+        )?;
         let pos = free_start(&grid, start.unwrap_or_else(|| spec.corridor_entry()))?;
         let (door, entry) = (spec.door(), spec.corridor_entry());
         let rooms = Rooms {
@@ -79,7 +91,15 @@ impl Walker {
             corridor_entry: grid.index(entry.0, entry.1),
             spec,
         };
-        Ok(Self { grid, tables, observation, rng, pos, room_id: 0, rooms: Some(rooms) })
+        Ok(Self {
+            grid,
+            tables,
+            observation,
+            rng,
+            pos,
+            room_id: 0,
+            rooms: Some(rooms),
+        })
     }
 
     /// Walk `out.observations.len()` steps, filling the outputs. On an error
@@ -100,22 +120,29 @@ impl Walker {
             .zip(positions)
             .zip(out.context.iter_mut())
             .zip(out.room_ids.iter_mut());
+        // Locals keep the generator state and the tables in registers; a new
+        // room (rare) writes them back, regenerates and reloads.
         let mut pos = self.pos;
+        let mut rng = self.rng.clone();
+        let mut room_id = self.room_id;
         for (((obs, rc), ctx), rid) in steps {
-            *obs = self.tables.observation[pos];
-            rc.copy_from_slice(&self.tables.row_col[pos]);
-            *ctx = self.tables.context[pos];
-            *rid = self.room_id;
-            let moves = &self.tables.moves[pos];
-            let k = self.rng.bounded(moves.n) as usize;
-            let next = pos.wrapping_add_signed(moves.delta[k]);
+            let cell = self.tables.cells[pos];
+            *obs = cell.observation;
+            rc.copy_from_slice(&[cell.row, cell.col]);
+            *ctx = cell.context;
+            *rid = room_id;
+            let k = rng.bounded(u32::from(cell.n_moves));
+            let next = pos.wrapping_add_signed(cell.delta(k));
             if pos == door && next == entry {
-                self.pos = next;
+                self.rng = rng;
                 self.new_room()?;
+                rng = self.rng.clone();
+                room_id = self.room_id;
             }
             pos = next;
         }
         self.pos = pos;
+        self.rng = rng;
         Ok(())
     }
 
@@ -126,12 +153,15 @@ impl Walker {
         let room_type = self.rng.bounded(spec.object_sets.len() as u32) as usize;
         spec.furnish(&mut self.grid, room_type, &mut self.rng)?;
         let s = spec.size;
-        let w = self.grid.width;
-        for r in 1..s - 1 {
-            self.tables.context[r * w + 1..r * w + s - 1].fill(room_type as i8);
-        }
         self.tables
-            .refresh_rows(&self.grid, self.observation, PositionIds::CellIndex, 1, s - 1);
+            .set_context(self.grid.width, (1, s - 1), (1, s - 1), room_type as i8);
+        self.tables.refresh_rows(
+            &self.grid,
+            self.observation,
+            PositionIds::CellIndex,
+            1,
+            s - 1,
+        );
         self.room_id = self
             .room_id
             .checked_add(1)
@@ -167,14 +197,23 @@ mod tests {
     fn run(walker: &mut Walker, n: usize) -> (Vec<u16>, Vec<i16>, Vec<i8>, Vec<i32>) {
         let (mut o, mut p, mut c, mut r) = (vec![0; n], vec![0; 2 * n], vec![0; n], vec![0; n]);
         walker
-            .fill(Outputs { observations: &mut o, positions: &mut p, context: &mut c, room_ids: &mut r })
+            .fill(Outputs {
+                observations: &mut o,
+                positions: &mut p,
+                context: &mut c,
+                room_ids: &mut r,
+            })
             .unwrap();
         (o, p, c, r)
     }
 
     fn rooms_spec(size: usize) -> RoomsSpec {
-        let y = Shape::from_mask(3, 3, &[true, false, true, false, true, false, false, true, false])
-            .unwrap();
+        let y = Shape::from_mask(
+            3,
+            3,
+            &[true, false, true, false, true, false, false, true, false],
+        )
+        .unwrap();
         let s = Shape::from_mask(2, 3, &[false, true, true, true, true, false]).unwrap();
         RoomsSpec::new(size, 3, vec![vec![y], vec![s]], 3, 1000).unwrap()
     }
@@ -211,9 +250,11 @@ mod tests {
 
     #[test]
     fn start_on_wall_is_an_error() {
-        let err = Walker::rooms(rooms_spec(16), Observation::Position, Some((0, 0)), 1).unwrap_err();
+        let err =
+            Walker::rooms(rooms_spec(16), Observation::Position, Some((0, 0)), 1).unwrap_err();
         assert!(err.0.contains("not a free cell"));
-        let err = Walker::rooms(rooms_spec(16), Observation::Position, Some((99, 0)), 1).unwrap_err();
+        let err =
+            Walker::rooms(rooms_spec(16), Observation::Position, Some((99, 0)), 1).unwrap_err();
         assert!(err.0.contains("outside"));
     }
 }

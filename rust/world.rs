@@ -50,7 +50,9 @@ impl Grid {
     /// the walk never needs bounds checks.
     pub fn new(height: usize, width: usize, occupied: Vec<bool>) -> Result<Self> {
         if height < 3 || width < 3 {
-            return Err(core_err!("a map must be at least 3x3, got {height}x{width}"));
+            return Err(core_err!(
+                "a map must be at least 3x3, got {height}x{width}"
+            ));
         }
         if height > i16::MAX as usize || width > i16::MAX as usize {
             return Err(core_err!("map sides must be at most {}", i16::MAX));
@@ -61,7 +63,11 @@ impl Grid {
                 occupied.len()
             ));
         }
-        let grid = Self { height, width, occupied };
+        let grid = Self {
+            height,
+            width,
+            occupied,
+        };
         for r in 0..height {
             for c in 0..width {
                 let on_border = r == 0 || c == 0 || r == height - 1 || c == width - 1;
@@ -126,22 +132,33 @@ impl Grid {
     }
 }
 
-/// The valid moves of one cell as index offsets; a cell without a free
-/// neighbour gets the single move "stay", so the walk never branches on it.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct Moves {
-    pub n: u32,
-    pub delta: [isize; 4],
+/// Everything the walk reads at one cell, packed into 16 bytes so the hot
+/// loop's dependent chain (cell -> draw -> next cell) touches one cache line.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[repr(C, align(16))]
+pub struct Cell {
+    /// The valid moves' index offsets, four `i16` packed little-end first.
+    pub deltas: u64,
+    pub observation: u16,
+    pub row: i16,
+    pub col: i16,
+    pub context: i8,
+    /// Number of valid moves; 1 with offset 0 ("stay") when there is none.
+    pub n_moves: u8,
 }
 
-/// Everything the walk records or reads per cell, precomputed.
+impl Cell {
+    /// The index offset of the `k`-th valid move.
+    #[inline(always)]
+    pub fn delta(&self, k: u32) -> isize {
+        (self.deltas >> (16 * k)) as i16 as isize
+    }
+}
+
+/// The per-cell tables of a map, precomputed.
 #[derive(Clone, Debug)]
 pub struct CellTables {
-    pub observation: Vec<u16>,
-    pub context: Vec<i8>,
-    pub moves: Vec<Moves>,
-    /// `(row, column)` of each cell, ready to copy into the output.
-    pub row_col: Vec<[i16; 2]>,
+    pub cells: Vec<Cell>,
 }
 
 impl CellTables {
@@ -165,21 +182,30 @@ impl CellTables {
                 ));
             }
         }
-        let n = grid.occupied.len();
-        let mut row_col = Vec::with_capacity(n);
-        for r in 0..grid.height {
-            for c in 0..grid.width {
-                row_col.push([r as i16, c as i16]);
-            }
+        let mut cells = vec![Cell::default(); grid.occupied.len()];
+        for (i, cell) in cells.iter_mut().enumerate() {
+            cell.row = (i / grid.width) as i16;
+            cell.col = (i % grid.width) as i16;
+            cell.context = contexts[i];
         }
-        let mut tables = Self {
-            observation: vec![0; n],
-            context: contexts,
-            moves: vec![Moves::default(); n],
-            row_col,
-        };
+        let mut tables = Self { cells };
         tables.refresh_rows(grid, obs, ids, 0, grid.height);
         Ok(tables)
+    }
+
+    /// Set the context of the rows `r0..r1`, columns `c0..c1`.
+    pub fn set_context(
+        &mut self,
+        width: usize,
+        rows: (usize, usize),
+        cols: (usize, usize),
+        ctx: i8,
+    ) {
+        for r in rows.0..rows.1 {
+            for cell in &mut self.cells[r * width + cols.0..r * width + cols.1] {
+                cell.context = ctx;
+            }
+        }
     }
 
     /// Recompute observations and moves of the rows `r0..r1` after the
@@ -193,41 +219,36 @@ impl CellTables {
         r1: usize,
     ) {
         let w = grid.width as isize;
-        let mut rank = match (obs, ids) {
-            (Observation::Position, PositionIds::FreeCellRank) => {
-                grid.occupied[..r0 * grid.width].iter().filter(|&&o| !o).count()
-            }
-            _ => 0,
-        };
+        let mut rank = grid.occupied[..r0 * grid.width]
+            .iter()
+            .filter(|&&o| !o)
+            .count();
         for r in r0..r1 {
             for c in 0..grid.width {
                 let i = grid.index(r, c);
+                let cell = &mut self.cells[i];
                 if grid.occupied[i] {
-                    self.observation[i] = u16::MAX;
-                    self.moves[i] = Moves { n: 1, delta: [0; 4] };
+                    (cell.observation, cell.n_moves, cell.deltas) = (u16::MAX, 1, 0);
                     continue;
                 }
-                self.observation[i] = match (obs, ids) {
+                cell.observation = match (obs, ids) {
                     (Observation::Neighborhood, _) => grid.neighborhood_code(r, c),
                     (Observation::Position, PositionIds::CellIndex) => i as u16,
-                    (Observation::Position, PositionIds::FreeCellRank) => {
-                        rank += 1;
-                        (rank - 1) as u16
-                    }
+                    (Observation::Position, PositionIds::FreeCellRank) => rank as u16,
                 };
-                let mut m = Moves::default();
+                rank += 1;
+                let (mut n, mut deltas) = (0u32, 0u64);
                 for (dr, dc) in MOVES {
                     // Border cells are walls, so a free cell's neighbours are in the map.
-                    let j = (i as isize + dr * w + dc) as usize;
-                    if !grid.occupied[j] {
-                        m.delta[m.n as usize] = dr * w + dc;
-                        m.n += 1;
+                    let d = dr * w + dc;
+                    if !grid.occupied[(i as isize + d) as usize] {
+                        deltas |= u64::from(d as i16 as u16) << (16 * n);
+                        n += 1;
                     }
                 }
-                if m.n == 0 {
-                    m.n = 1; // no free neighbour: the robot stays (still one draw)
-                }
-                self.moves[i] = m;
+                // No free neighbour: one move, offset 0 (the robot stays; still one draw).
+                cell.n_moves = n.max(1) as u8;
+                cell.deltas = deltas;
             }
         }
     }
@@ -239,7 +260,10 @@ mod tests {
 
     fn grid(text: &str) -> Grid {
         let rows: Vec<&str> = text.lines().collect();
-        let occ = rows.iter().flat_map(|r| r.chars().map(|ch| ch == '#')).collect();
+        let occ = rows
+            .iter()
+            .flat_map(|r| r.chars().map(|ch| ch == '#'))
+            .collect();
         Grid::new(rows.len(), rows[0].len(), occ).unwrap()
     }
 
@@ -264,20 +288,35 @@ mod tests {
     #[test]
     fn isolated_cell_stays() {
         let g = grid("###\n#.#\n###");
-        let t = CellTables::new(&g, vec![0; 9], Observation::Neighborhood, PositionIds::FreeCellRank)
-            .unwrap();
-        assert_eq!(t.moves[4].n, 1);
-        assert_eq!(t.moves[4].delta[0], 0);
-        assert_eq!(t.observation[4], 0b1_1110_1111);
+        let t = CellTables::new(
+            &g,
+            vec![0; 9],
+            Observation::Neighborhood,
+            PositionIds::FreeCellRank,
+        )
+        .unwrap();
+        assert_eq!(t.cells[4].n_moves, 1);
+        assert_eq!(t.cells[4].delta(0), 0);
+        assert_eq!(t.cells[4].observation, 0b1_1110_1111);
     }
 
     #[test]
     fn position_ids_are_free_cell_ranks() {
         let g = grid("####\n#..#\n#.##\n####");
-        let t = CellTables::new(&g, vec![0; 16], Observation::Position, PositionIds::FreeCellRank)
-            .unwrap();
-        assert_eq!(t.observation[5], 0);
-        assert_eq!(t.observation[6], 1);
-        assert_eq!(t.observation[9], 2);
+        let t = CellTables::new(
+            &g,
+            vec![0; 16],
+            Observation::Position,
+            PositionIds::FreeCellRank,
+        )
+        .unwrap();
+        assert_eq!(t.cells[5].observation, 0);
+        assert_eq!(t.cells[6].observation, 1);
+        assert_eq!(t.cells[9].observation, 2);
+        // (1,1) can move right (+1) and down (+4), in that order: down first.
+        assert_eq!(
+            (t.cells[5].n_moves, t.cells[5].delta(0), t.cells[5].delta(1)),
+            (2, 4, 1)
+        );
     }
 }

@@ -1,0 +1,167 @@
+"""Time the Rust-backed simulator and counting against the pure-Python reference.
+
+Run after installing the package (``pip install .`` or ``maturin develop --release``)::
+
+    python benches/bench_simulate.py            # defaults below
+    python benches/bench_simulate.py --quick    # smaller sizes, a smoke test
+
+Prints, for the rooms world (the paper's experiment, default parameters):
+
+* ns per step of ``context_discovery.simulate`` (``--rust-steps``, default 10M)
+  and of ``context_discovery.reference.simulate`` (``--ref-steps``, default
+  200k), medians over ``--repeats`` runs, and their ratio;
+* ms for ``counting.transitions`` + ``counting.transition_counts`` on the
+  observations of a ``--count-symbols`` (default 10M) step walk, and the
+  reference's ns per symbol on a shorter prefix;
+* the peak resident memory (``resource.getrusage``) of a fresh interpreter
+  that runs one ``--rust-steps`` simulate, and the number of unique
+  observations and transitions of that walk (the paper reports 46 and 376).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+
+import context_discovery as cd
+import numpy as np
+from context_discovery import counting, reference
+
+
+def median_seconds(func: Callable[[], object], repeats: int) -> float:
+    """Median wall time of ``func()`` over ``repeats`` runs (after one warm-up)."""
+    func()
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        func()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+PEAK_RSS_SCRIPT = """
+import json, resource, sys
+import context_discovery as cd
+
+def status_kib(key):
+    # This process's own figures (Linux); None elsewhere.
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith(key + ":"):
+                    return int(line.split()[1])
+    except OSError:
+        return None
+
+world = cd.RoomsWorld()
+rss_before = status_kib("VmRSS")
+traj = cd.simulate(world, int(sys.argv[1]), seed=int(sys.argv[2]))
+print(json.dumps({"rss_before_kib": rss_before,
+                  "maxrss_kib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss,
+                  "hwm_kib": status_kib("VmHWM"),
+                  "array_bytes": sum(a.nbytes for a in (traj.observations, traj.positions,
+                                                        traj.context, traj.room_ids)),
+                  "rooms": int(traj.room_ids.max()) + 1}))
+"""
+
+
+def peak_rss(n_steps: int, seed: int) -> dict:
+    """Peak RSS of a fresh interpreter running one ``simulate`` of ``n_steps``.
+
+    Call it before this process holds large arrays: on Linux a child's
+    ``ru_maxrss`` starts from its parent's RSS at the fork (it survives
+    ``exec``), so it is reported beside ``VmHWM``, the child's own peak.
+    """
+    out = subprocess.run(
+        [sys.executable, "-c", PEAK_RSS_SCRIPT, str(n_steps), str(seed)],
+        check=True, capture_output=True, text=True,
+    ).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--rust-steps", type=int, default=10_000_000)
+    parser.add_argument("--ref-steps", type=int, default=200_000)
+    parser.add_argument("--count-symbols", type=int, default=10_000_000)
+    parser.add_argument("--ref-count-symbols", type=int, default=200_000)
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--quick", action="store_true", help="small sizes, one repeat")
+    args = parser.parse_args(argv)
+    if args.quick:
+        args.rust_steps, args.ref_steps = 1_000_000, 20_000
+        args.count_symbols, args.ref_count_symbols, args.repeats = 1_000_000, 20_000, 1
+
+    world = cd.RoomsWorld()
+    print(f"context-discovery {cd.__version__}, Python {sys.version.split()[0]}, "
+          f"numpy {np.__version__}")
+    print(f"world: {world!r}")
+    print(f"medians over {args.repeats} runs (after one warm-up run)\n")
+
+    # --- memory first, while this process is still small (see peak_rss) ---------------
+    rss = peak_rss(args.rust_steps, args.seed)
+    mib = 1 / 1024
+    print(f"peak RSS of one {args.rust_steps:,}-step simulate in a fresh interpreter")
+    if rss["rss_before_kib"] is not None:
+        print(f"  before simulate (after import)  {rss['rss_before_kib'] * mib:8.1f} MiB")
+    print(f"  peak, getrusage ru_maxrss       {rss['maxrss_kib'] * mib:8.1f} MiB")
+    if rss["hwm_kib"] is not None:
+        print(f"  peak, /proc VmHWM               {rss['hwm_kib'] * mib:8.1f} MiB")
+    print(f"  (trajectory arrays {rss['array_bytes'] / 2**20:.1f} MiB, {rss['rooms']} rooms)\n")
+
+    # --- simulate ---------------------------------------------------------------------
+    rust_s = median_seconds(lambda: cd.simulate(world, args.rust_steps, seed=args.seed),
+                            args.repeats)
+    ref_repeats = max(1, min(args.repeats, 3))
+    ref_s = median_seconds(lambda: reference.simulate(world, args.ref_steps, seed=args.seed),
+                           ref_repeats)
+    rust_ns = rust_s / args.rust_steps * 1e9
+    ref_ns = ref_s / args.ref_steps * 1e9
+    print("simulate, rooms world, neighborhood observations")
+    print(f"  rust       {args.rust_steps:>12,} steps  {rust_s * 1e3:10.1f} ms  "
+          f"{rust_ns:10.2f} ns/step")
+    print(f"  reference  {args.ref_steps:>12,} steps  {ref_s * 1e3:10.1f} ms  "
+          f"{ref_ns:10.2f} ns/step")
+    print(f"  ratio reference / rust: {ref_ns / rust_ns:,.0f}x\n")
+
+    # --- counting ---------------------------------------------------------------------
+    seq = cd.simulate(world, args.count_symbols, seed=args.seed + 1).observations
+
+    def count_rust() -> None:
+        nodes, pairs = counting.transitions(seq)
+        counting.transition_counts(nodes, len(pairs))
+
+    short = seq[: args.ref_count_symbols]
+
+    def count_ref() -> None:
+        nodes, pairs = reference.transitions(short)
+        reference.transition_counts(nodes, len(pairs))
+
+    count_s = median_seconds(count_rust, args.repeats)
+    count_ref_s = median_seconds(count_ref, ref_repeats)
+    count_ns = count_s / len(seq) * 1e9
+    count_ref_ns = count_ref_s / len(short) * 1e9
+    nodes, pairs = counting.transitions(seq)
+    print(f"transitions + transition_counts ({len(pairs)} nodes)")
+    print(f"  rust       {len(seq):>12,} symbols {count_s * 1e3:10.1f} ms  "
+          f"{count_ns:10.2f} ns/symbol")
+    print(f"  reference  {len(short):>12,} symbols {count_ref_s * 1e3:10.1f} ms  "
+          f"{count_ref_ns:10.2f} ns/symbol")
+    print(f"  ratio reference / rust: {count_ref_ns / count_ns:,.0f}x\n")
+
+    # --- the walk's alphabet ------------------------------------------------------------
+    walk = cd.simulate(world, args.rust_steps, seed=args.seed).observations
+    n_obs = len(np.unique(walk))
+    n_trans = len(counting.transitions(walk)[1])
+    print(f"{args.rust_steps:,}-step walk: {n_obs} unique observations, {n_trans} unique "
+          "transitions (paper: 46 and 376)")
+
+
+if __name__ == "__main__":
+    main()
