@@ -69,59 +69,48 @@ fn check_starts(starts: Option<&[bool]>, n: usize) -> Result<()> {
     }
 }
 
-/// Replace each code in `codes` (-1 = none) by its rank among the distinct
-/// codes, in place, and return the distinct codes in increasing order.
-fn rank_codes(codes: &mut [i64], n_codes: u64) -> Vec<u64> {
-    if n_codes <= DENSE_PAIRS {
-        let mut table = vec![u32::MAX; n_codes as usize];
-        for &c in codes.iter().filter(|&&c| c >= 0) {
-            table[c as usize] = 0;
-        }
-        let mut unique = Vec::new();
-        for (c, slot) in table.iter_mut().enumerate() {
-            if *slot == 0 {
-                *slot = unique.len() as u32;
-                unique.push(c as u64);
-            }
-        }
-        for c in codes.iter_mut().filter(|c| **c >= 0) {
-            *c = i64::from(table[*c as usize]);
-        }
-        unique
-    } else {
-        let mut unique: Vec<u64> = codes
-            .iter()
-            .filter(|&&c| c >= 0)
-            .map(|&c| c as u64)
-            .collect();
-        unique.sort_unstable();
-        unique.dedup();
-        for c in codes.iter_mut().filter(|c| **c >= 0) {
-            *c = unique.binary_search(&(*c as u64)).expect("code is present") as i64;
-        }
-        unique
-    }
-}
-
 /// The transition `seq[t] -> seq[t+1]` for each `t`; `starts[t+1]` (an
 /// episode starting there) breaks the pair.
 pub fn transitions<T: Symbol>(seq: &[T], starts: Option<&[bool]>) -> Result<Transitions> {
     check_starts(starts, seq.len())?;
     let k = alphabet(seq)?;
-    // Both symbols were checked by `alphabet`, so `index` cannot fail here.
+    let n_pairs = seq.len().saturating_sub(1);
+    let broken = |t: usize| starts.is_some_and(|s| s[t + 1]);
+    // `alphabet` checked every symbol, so `index` cannot fail; with k <= 2^32
+    // the code a * k + b fits in a u64.
     let sym = |x: T| x.index().unwrap_or(0);
-    let mut nodes: Vec<i64> = seq
-        .windows(2)
-        .map(|w| (sym(w[0]) * k + sym(w[1])) as i64)
-        .collect();
-    if let Some(starts) = starts {
-        for (node, &new_episode) in nodes.iter_mut().zip(&starts[1..]) {
-            if new_episode {
-                *node = -1;
-            }
+    let code = |t: usize| sym(seq[t]) * k + sym(seq[t + 1]);
+    let live = || (0..n_pairs).filter(|&t| !broken(t)).map(code);
+    let (unique, nodes): (Vec<u64>, Vec<i64>) = if k.saturating_mul(k) <= DENSE_PAIRS {
+        let mut table = vec![u32::MAX; (k * k) as usize];
+        for c in live() {
+            table[c as usize] = 0;
         }
-    }
-    let unique = rank_codes(&mut nodes, k.saturating_mul(k));
+        let mut unique = Vec::new();
+        for (c, slot) in table.iter_mut().enumerate().filter(|(_, s)| **s == 0) {
+            *slot = unique.len() as u32;
+            unique.push(c as u64);
+        }
+        let nodes = (0..n_pairs)
+            .map(|t| {
+                if broken(t) {
+                    -1
+                } else {
+                    i64::from(table[code(t) as usize])
+                }
+            })
+            .collect();
+        (unique, nodes)
+    } else {
+        let mut unique: Vec<u64> = live().collect();
+        unique.sort_unstable();
+        unique.dedup();
+        let rank = |c: u64| unique.binary_search(&c).map_or(-1, |i| i as i64);
+        let nodes = (0..n_pairs)
+            .map(|t| if broken(t) { -1 } else { rank(code(t)) })
+            .collect();
+        (unique, nodes)
+    };
     let pairs = unique
         .iter()
         .flat_map(|&c| [(c / k) as i64, (c % k) as i64])
@@ -139,6 +128,16 @@ pub fn transition_counts(nodes: &[i64], n_nodes: usize) -> Result<Csr> {
             nodes[t]
         ));
     }
+    if n_nodes > u32::MAX as usize {
+        return Err(core_err!(
+            "n_nodes must be at most 2**32 - 1, got {n_nodes}"
+        ));
+    }
+    let mut indptr = Vec::new();
+    indptr
+        .try_reserve_exact(n_nodes + 1)
+        .map_err(|_| core_err!("cannot allocate a count matrix with {n_nodes} rows"))?;
+    indptr.resize(n_nodes + 1, 0);
     let m = n_nodes as u64;
     let pairs = nodes.windows(2).filter(|w| w[0] >= 0 && w[1] >= 0);
     let mut csr = Csr {
@@ -219,6 +218,19 @@ mod tests {
         assert_eq!(t.nodes, u.nodes);
         let scaled: Vec<i64> = u.pairs.iter().map(|&x| x * 1000).collect();
         assert_eq!(t.pairs, scaled);
+    }
+
+    #[test]
+    fn largest_symbols_keep_their_pairs() {
+        let top = u32::MAX;
+        let t = transitions(&[top, 0, top, top], None).unwrap();
+        assert_eq!(
+            t.pairs,
+            vec![0, top as i64, top as i64, 0, top as i64, top as i64]
+        );
+        assert_eq!(t.nodes, vec![1, 0, 2]);
+        let empty: [u8; 0] = [];
+        assert!(transitions(&empty, Some(&[])).unwrap().nodes.is_empty());
     }
 
     #[test]

@@ -2,6 +2,9 @@
 with the pure-Python reference on random sequences, gives the known answers on
 small cases, and rejects bad input."""
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 import scipy.sparse
@@ -9,7 +12,7 @@ from context_discovery import counting, reference
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-DTYPES = [np.uint8, np.uint16, np.int32, np.int64]
+DTYPES = [np.uint8, np.uint16, np.int32, np.int64, np.int8, np.uint32, np.uint64]
 
 
 @st.composite
@@ -38,7 +41,7 @@ def episode_lists(draw):
     dtype = draw(st.sampled_from(DTYPES))
     n_symbols = draw(st.integers(1, 8))
     episodes = draw(
-        st.lists(st.lists(st.integers(0, n_symbols - 1), min_size=1, max_size=60), min_size=1,
+        st.lists(st.lists(st.integers(0, n_symbols - 1), min_size=0, max_size=60), min_size=1,
                  max_size=6)
     )
     return [np.array(e, dtype=dtype) for e in episodes]
@@ -99,15 +102,14 @@ def test_random_episode_lists(episodes):
     check_all(episodes)
     # A list of episodes is the concatenation with a starts mask at each episode's start.
     seq = np.concatenate(episodes)
-    starts = np.zeros(len(seq), dtype=bool)
-    starts[np.cumsum([0] + [len(e) for e in episodes[:-1]])] = True
+    starts = np.array([t == 0 for e in episodes for t in range(len(e))], dtype=bool)
     assert_transitions_equal(counting.transitions(episodes), counting.transitions(seq, starts))
     for a, b in zip(counting.run_length(episodes), counting.run_length(seq, starts), strict=True):
         np.testing.assert_array_equal(a, b)
 
 
 @settings(max_examples=200, deadline=None)
-@given(st.integers(1, 40).flatmap(
+@given(st.one_of(st.integers(1, 40), st.integers(2049, 6000)).flatmap(
     lambda n: st.tuples(st.just(n), st.lists(st.integers(-1, n - 1), max_size=300))))
 def test_random_node_sequences(n_nodes_and_nodes):
     n_nodes, nodes = n_nodes_and_nodes
@@ -187,6 +189,19 @@ def test_transition_counts_of_transitions():
     np.testing.assert_array_equal(counts.toarray(), [[0, 1, 1], [1, 0, 0], [0, 0, 0]])
 
 
+@pytest.mark.parametrize("dtype", [np.uint32, np.int64, np.uint64])
+def test_symbols_near_the_limit(dtype):
+    # The largest symbols allowed (2**32 - 1): pair codes a * k + b need all 64 bits.
+    top = 2**32 - 1
+    seq = np.array([top, 0, top, top - 1, top], dtype=dtype)
+    for impl in (counting, reference):
+        nodes, pairs = impl.transitions(seq)
+        assert pairs.tolist() == [[0, top], [top - 1, top], [top, 0], [top, top - 1]]
+        assert nodes.tolist() == [2, 0, 3, 1]
+        values, first = impl.run_length(seq)
+        assert values.tolist() == seq.tolist() and first.tolist() == [0, 1, 2, 3, 4]
+
+
 def test_run_length_known():
     for impl in (counting, reference):
         values, first = impl.run_length(np.array([3, 3, 1, 1, 1, 3], dtype=np.uint16))
@@ -207,6 +222,13 @@ def test_short_sequences(seq):
         assert impl.transition_counts(nodes, 0).shape == (0, 0)
         values, first = impl.run_length(seq)
         assert values.tolist() == seq.tolist() and first.tolist() == list(range(len(seq)))
+        starts = np.ones(len(seq), dtype=bool)
+        nodes, pairs = impl.transitions(seq, starts)
+        assert nodes.shape == (0,) and pairs.shape == (0, 2)
+        values, first = impl.run_length(seq, starts)
+        assert values.tolist() == seq.tolist()
+        nodes, pairs = impl.transitions([seq])
+        assert nodes.shape == (0,) and pairs.shape == (0, 2)
 
 
 def test_large_sequence_matches_numpy():
@@ -251,9 +273,47 @@ def test_float_rejected(impl, func):
 
 @IMPLS
 @pytest.mark.parametrize("func", ["transitions", "run_length"])
-def test_starts_wrong_length_rejected(impl, func):
+@pytest.mark.parametrize(
+    "starts",
+    [np.array([True, False]), np.array([True, False, False, False]), np.zeros((3, 1), dtype=bool),
+     np.array([1, 0, 0])],
+    ids=["short", "long", "2-D", "int"],
+)
+def test_bad_starts_rejected(impl, func, starts):
     with pytest.raises(ValueError, match="starts"):
-        getattr(impl, func)(np.array([0, 1, 2]), np.array([True, False]))
+        getattr(impl, func)(np.array([0, 1, 2]), starts)
+
+
+@IMPLS
+def test_episodes_and_starts_together_rejected(impl):
+    with pytest.raises(ValueError, match="starts"):
+        impl.transitions([np.array([0, 1]), np.array([1])], np.array([True, False, True]))
+
+
+@IMPLS
+@pytest.mark.parametrize("n_nodes", [-1, 2.0, None])
+def test_bad_n_nodes_rejected(impl, n_nodes):
+    with pytest.raises(ValueError, match="n_nodes"):
+        impl.transition_counts(np.array([0, 1]), n_nodes)
+
+
+@IMPLS
+def test_symbols_too_large_rejected(impl):
+    with pytest.raises(ValueError, match=r"\[0, 2\*\*32 - 1\]"):
+        impl.transitions(np.array([0, 2**32], dtype=np.uint64))
+
+
+@IMPLS
+def test_plain_list_of_ints_is_one_sequence(impl):
+    nodes, pairs = impl.transitions([0, 1, 0])
+    assert nodes.tolist() == [0, 1] and pairs.tolist() == [[0, 1], [1, 0]]
+
+
+@IMPLS
+def test_empty_episodes_are_skipped(impl):
+    a = impl.transitions([np.array([0, 1]), np.array([], dtype=np.int64), np.array([1, 1])])
+    b = impl.transitions([np.array([0, 1]), np.array([1, 1])])
+    assert_transitions_equal(a, b)
 
 
 @IMPLS
@@ -261,8 +321,11 @@ def test_starts_wrong_length_rejected(impl, func):
 def test_bad_episode_rejected(impl, func):
     with pytest.raises(ValueError, match=r"\[0, 2\*\*32 - 1\]"):
         getattr(impl, func)([np.array([0, 1]), np.array([2, -1])])
-    with pytest.raises(ValueError, match="1-D"):
+    # Not all items 1-D: not a list of episodes, and not a 1-D sequence either.
+    with pytest.raises(ValueError):
         getattr(impl, func)([np.array([0, 1]), np.zeros((2, 2), dtype=np.int64)])
+    with pytest.raises(ValueError, match="1-D"):
+        getattr(impl, func)([np.zeros((2, 2), dtype=np.int64), np.zeros((2, 2), dtype=np.int64)])
 
 
 @IMPLS
@@ -276,3 +339,25 @@ def test_node_ids_out_of_range_rejected(impl, bad):
 def test_transition_counts_2d_rejected(impl):
     with pytest.raises(ValueError, match="1-D"):
         impl.transition_counts(np.zeros((2, 2), dtype=np.int64), 3)
+
+
+@pytest.mark.parametrize(
+    "call",
+    ["transition_counts(np.array([0, 1]), 2**40)",
+     "transition_counts(np.array([2**33, 2**33 + 1, 5]), 2**33 + 2)"],
+)
+def test_huge_n_nodes_is_an_error_not_an_abort(call):
+    # A matrix too large to allocate must raise (MemoryError or ValueError), never abort
+    # the interpreter; run in a subprocess so that an abort cannot take pytest down.
+    code = (
+        "import numpy as np\n"
+        "from context_discovery import counting\n"
+        "try:\n"
+        f"    counting.{call}\n"
+        "except (MemoryError, ValueError) as err:\n"
+        "    print(type(err).__name__)\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.strip() in ("MemoryError", "ValueError")

@@ -1,11 +1,15 @@
 """The Rust simulator and the pure-Python reference give identical trajectories
 (docs/simulation.md), for every world and observation model."""
 
+import re
+
 import context_discovery as cd
 import numpy as np
 import pytest
 from context_discovery import reference
 from context_discovery.worlds import FourRooms, GridWorld, RoomsWorld
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 ASCII_MAP = """
 ##########
@@ -74,9 +78,11 @@ def test_gridworld_with_contexts():
 
 @pytest.mark.parametrize("observation", ["neighborhood", "position"])
 def test_rooms_world_default(observation):
-    native, ref = both(RoomsWorld(), 20_000, seed=5, observation=observation)
+    # seed 2: 7 room regenerations and both room types within 20,000 steps
+    native, ref = both(RoomsWorld(), 20_000, seed=2, observation=observation)
     assert_same(native, ref)
-    assert native.room_ids.max() >= 1
+    assert native.room_ids.max() >= 3
+    assert set(np.unique(native.context)) == {-1, 0, 1}
 
 
 @pytest.mark.parametrize("observation", ["neighborhood", "position"])
@@ -148,3 +154,67 @@ def test_sample_room_small_world(small_rooms):
         expected[small_rooms.door] = True
         np.testing.assert_array_equal(small_rooms.sample_room(seed % 2, seed=seed).layout, expected)
 
+
+
+# ------------------------------------------------------------------ random worlds
+
+
+@st.composite
+def grid_worlds(draw):
+    h, w = draw(st.integers(3, 9)), draw(st.integers(3, 9))
+    interior = draw(st.lists(st.booleans(), min_size=(h - 2) * (w - 2),
+                             max_size=(h - 2) * (w - 2)))
+    layout = np.ones((h, w), dtype=bool)
+    layout[1:-1, 1:-1] = np.array(interior, dtype=bool).reshape(h - 2, w - 2)
+    if layout.all():
+        layout[1, 1] = False
+    contexts = np.array(draw(st.lists(st.integers(-1, 3), min_size=h * w, max_size=h * w)))
+    return GridWorld(layout, contexts=contexts.reshape(h, w))
+
+
+@settings(max_examples=60, deadline=None)
+@given(grid_worlds(), st.integers(0, 2**64 - 1), st.sampled_from(["neighborhood", "position"]),
+       st.integers(1, 400), st.data())
+def test_random_grid_worlds(world, seed, observation, n_steps, data):
+    start = None
+    if data.draw(st.booleans()):
+        free = [tuple(int(v) for v in cell) for cell in world.free_cells]
+        start = data.draw(st.sampled_from(free))
+    native, ref = both(world, n_steps, seed=seed, observation=observation, start=start)
+    assert_same(native, ref)
+
+
+SHAPES = st.sampled_from(["#", "##", "#\n#", "#.\n.#", ".#.\n###", "#.#\n.#.\n.#.",
+                          ".##\n##.", "###\n#.#"])
+
+
+@st.composite
+def rooms_worlds(draw):
+    n_types = draw(st.integers(1, 3))
+    sets = {f"t{i}": draw(st.lists(SHAPES, min_size=1, max_size=3)) for i in range(n_types)}
+    return RoomsWorld(object_sets=sets, n_objects=draw(st.integers(0, 4)),
+                      size=draw(st.integers(8, 16)), corridor_length=draw(st.integers(1, 4)),
+                      max_attempts=draw(st.integers(1, 50)))
+
+
+def _failure(call):
+    """The object and room type named by a placement failure, or the trajectory."""
+    try:
+        return call()
+    except ValueError as err:
+        match = re.search(r"could not place object (\d+) of \d+ in a room of type (\d+)",
+                          str(err))
+        assert match, str(err)
+        return match.groups()
+
+
+@settings(max_examples=40, deadline=None)
+@given(rooms_worlds(), st.integers(0, 2**64 - 1),
+       st.sampled_from(["neighborhood", "position"]))
+def test_random_rooms_worlds(world, seed, observation):
+    native = _failure(lambda: cd.simulate(world, 2_000, seed=seed, observation=observation))
+    ref = _failure(lambda: reference.simulate(world, 2_000, seed=seed, observation=observation))
+    if isinstance(native, tuple) or isinstance(ref, tuple):
+        assert native == ref  # both fail, at the same object of the same room type
+    else:
+        assert_same(native, ref)

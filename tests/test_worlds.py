@@ -100,10 +100,10 @@ def test_rooms_world_corridor_codes(simulate):
     # Corridor entry (50, 25): only north (the door) and south are free.
     traj = simulate(world, 1)
     assert tuple(traj.positions[0]) == world.default_start == (50, 25)
-    assert traj.observations.tolist() == [511 - 2 - 128]
+    assert traj.observations.tolist() == [511 - 2 - 16 - 128]  # bit 4 is the robot's cell
     assert traj.context.tolist() == [-1] and traj.room_ids.tolist() == [0]
     # The dead end (52, 25): only north is free.
-    assert simulate(world, 1, start=(52, 25)).observations.tolist() == [511 - 2]
+    assert simulate(world, 1, start=(52, 25)).observations.tolist() == [511 - 2 - 16]
     # Position ids are cell indices r * W + c.
     assert simulate(world, 1, observation="position").observations.tolist() == [50 * 50 + 25]
 
@@ -178,6 +178,16 @@ def test_bad_maps(text, match):
         GridWorld.from_ascii(text)
 
 
+def test_gridworld_copies_the_callers_layout():
+    layout = np.ones((5, 5), dtype=bool)
+    layout[1:4, 1:4] = False
+    world = GridWorld(layout)
+    assert layout.flags.writeable  # the caller's array is not frozen
+    layout[2, 2] = True
+    assert not world.layout[2, 2]  # and the world does not change with it
+    assert not world.layout.flags.writeable
+
+
 def test_bad_layout_arrays():
     with pytest.raises(TypeError, match="bool"):
         GridWorld(np.ones((3, 3), dtype=int))
@@ -217,15 +227,40 @@ def test_parse_shape():
 
 
 @SIMULATORS
-@pytest.mark.parametrize("world", [FourRooms(), RoomsWorld()], ids=["fourrooms", "rooms"])
 @pytest.mark.parametrize(
-    ("start", "match"),
-    [((0, 0), "start.*free"), ((6, 1), "start.*free"), ((99, 3), "start.*outside"),
-     ((-1, 3), "start.*outside"), ((3, 100), "start.*outside")],
+    ("world", "start", "match"),
+    [
+        (FourRooms(), (0, 0), "start.*not a free cell"),
+        (FourRooms(), (6, 1), "start.*not a free cell"),
+        (FourRooms(), (13, 3), "start.*outside"),
+        (FourRooms(), (-1, 3), "start.*outside"),
+        (FourRooms(), (3, 100), "start.*outside"),
+        (RoomsWorld(), (0, 0), "start.*not a free cell"),
+        (RoomsWorld(), (49, 24), "start.*not a free cell"),  # beside the door
+        (RoomsWorld(), (53, 25), "start.*not a free cell"),  # the corridor's end wall
+        (RoomsWorld(), (54, 25), "start.*outside"),
+        (RoomsWorld(), (3, -2), "start.*outside"),
+        (FourRooms(), (2**64, 1), "start.*outside"),  # beyond any native integer
+        (RoomsWorld(), (1, 2**70), "start.*outside"),
+    ],
 )
 def test_bad_start(simulate, world, start, match):
     with pytest.raises(ValueError, match=match):
         simulate(world, 10, start=start)
+
+
+@SIMULATORS
+def test_start_on_an_object(simulate):
+    # The walk's first room: one room-type draw, then the placement draws.
+    world = RoomsWorld()
+    rng = reference.Xoshiro256StarStar(0)
+    room_type = rng.bounded(len(world.room_types))
+    objects = reference._place_objects(world, room_type, rng, reference._parsed_shapes(world))
+    r, c = np.argwhere(np.array(objects))[0]
+    with pytest.raises(ValueError, match="start.*not a free cell"):
+        simulate(world, 10, seed=0, start=(int(r), int(c)))
+    # Any other seed's first room is unlikely to have an object there.
+    assert len(simulate(world, 10, seed=0, start=(48, 25))) == 10
 
 
 @SIMULATORS

@@ -37,7 +37,11 @@ def as_sequence(
         if starts is not None:
             raise ValueError("give either a list of episodes or a starts mask, not both")
         lengths = np.array([len(e) for e in episodes])
-        flat = np.concatenate(episodes) if episodes else np.empty(0, np.int64)
+        flat = np.concatenate(episodes)
+        if not np.issubdtype(flat.dtype, np.integer):
+            # int64 with uint64 promotes to float64; symbols are < 2**32, so int64 holds
+            # them all (larger uint64 values wrap negative and are rejected as such).
+            flat = np.concatenate([e.astype(np.int64) for e in episodes])
         mask = np.zeros(flat.shape[0], dtype=bool)
         mask[np.cumsum(lengths)[:-1][lengths[1:] > 0]] = True
         return np.ascontiguousarray(flat), mask
@@ -57,8 +61,8 @@ def _integer_array(values: object, name: str) -> np.ndarray:
     arr = np.asarray(values)
     if arr.ndim != 1:
         raise ValueError(f"{name} must be 1-D, got shape {arr.shape}")
-    if arr.size == 0:
-        return arr.astype(np.int64)
+    if arr.size == 0 and not np.issubdtype(arr.dtype, np.integer):
+        return arr.astype(np.int64)  # an empty list has dtype float64
     if not np.issubdtype(arr.dtype, np.integer):
         raise TypeError(f"{name} must hold integers, got dtype {arr.dtype}")
     if arr.dtype.byteorder == ">":

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from . import _native
-from .worlds import OBSERVATION_MODELS, GridWorld, RoomsWorld, World
+from .worlds import MAX_SIDE, OBSERVATION_MODELS, GridWorld, RoomsWorld, World
 
 __all__ = ["Trajectory", "simulate", "check_seed", "check_n_steps"]
 
@@ -165,9 +165,18 @@ def _check_start(start: object) -> tuple[int, int] | None:
     for v in (row, col):
         if isinstance(v, bool) or not isinstance(v, int | np.integer):
             raise TypeError(f"start must be a pair of integers, got {start!r}")
-    if row < 0 or col < 0:
+    if not (0 <= row <= MAX_SIDE and 0 <= col <= MAX_SIDE):
         raise ValueError(f"start (row {row}, column {col}) is outside the map")
     return (int(row), int(col))
+
+
+def _name_room_types(err: ValueError, world: World) -> ValueError:
+    """The core numbers room types; name them in its message."""
+    message = str(err)
+    if isinstance(world, RoomsWorld):
+        for i, name in enumerate(world.room_types):
+            message = message.replace(f"room of type {i} ", f"room of type {i} ({name!r}) ")
+    return ValueError(message)
 
 
 def _walker(world: World, observation: str, start: tuple[int, int] | None, seed: int):
@@ -225,7 +234,10 @@ def simulate(
     n_steps = check_n_steps(n_steps)
     seed = check_seed(seed)
     observation = check_observation(observation)
-    walker = _walker(world, observation, _check_start(start), seed)
+    try:
+        walker = _walker(world, observation, _check_start(start), seed)
+    except ValueError as err:
+        raise _name_room_types(err, world) from None
     observations = np.empty(n_steps, dtype=np.uint16)
     positions = np.empty((n_steps, 2), dtype=np.int16)
     context = np.empty(n_steps, dtype=np.int8)
@@ -238,7 +250,10 @@ def simulate(
     try:
         for a in range(0, n_steps, CHUNK_STEPS):
             b = min(a + CHUNK_STEPS, n_steps)
-            walker.fill(observations[a:b], positions[a:b], context[a:b], room_ids[a:b])
+            try:
+                walker.fill(observations[a:b], positions[a:b], context[a:b], room_ids[a:b])
+            except ValueError as err:
+                raise _name_room_types(err, world) from None
             if bar is not None:
                 bar.update(b - a)
     finally:

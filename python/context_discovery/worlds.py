@@ -132,7 +132,8 @@ class GridWorld:
             if contexts.min() < -1 or contexts.max() > 127:
                 raise ValueError("contexts must lie in [-1, 127]")
             ctx = np.where(layout, -1, contexts).astype(np.int8)
-        self.layout: np.ndarray = np.ascontiguousarray(layout)
+        # A copy, so that freezing it below never touches the caller's array.
+        self.layout: np.ndarray = np.array(layout, order="C")
         self.contexts: np.ndarray = np.ascontiguousarray(ctx)
         self.name = name
         self.layout.flags.writeable = False
