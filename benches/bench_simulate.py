@@ -28,8 +28,9 @@ import sys
 import time
 from collections.abc import Callable
 
-import context_discovery as cd
 import numpy as np
+
+import context_discovery as cd
 from context_discovery import counting, reference
 
 

@@ -8,9 +8,10 @@ import sys
 import numpy as np
 import pytest
 import scipy.sparse
-from context_discovery import counting, reference
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
+from context_discovery import counting, reference
 
 DTYPES = [np.uint8, np.uint16, np.int32, np.int64, np.int8, np.uint32, np.uint64]
 

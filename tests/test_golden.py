@@ -7,9 +7,10 @@ reference and the Rust core must reproduce them.
 
 import hashlib
 
-import context_discovery as cd
 import numpy as np
 import pytest
+
+import context_discovery as cd
 from context_discovery import reference
 from context_discovery.worlds import FourRooms, RoomsWorld
 

@@ -3,13 +3,14 @@
 
 import re
 
-import context_discovery as cd
 import numpy as np
 import pytest
-from context_discovery import reference
-from context_discovery.worlds import FourRooms, GridWorld, RoomsWorld
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
+import context_discovery as cd
+from context_discovery import reference
+from context_discovery.worlds import FourRooms, GridWorld, RoomsWorld
 
 ASCII_MAP = """
 ##########

@@ -3,6 +3,7 @@ pure-Python reference and in the Rust core."""
 
 import numpy as np
 import pytest
+
 from context_discovery import _native
 from context_discovery.reference import SplitMix64, Xoshiro256StarStar
 

@@ -1,9 +1,10 @@
 """The worlds (layouts, contexts, observation codes) and the bad input every
 simulator must reject with a ValueError or TypeError naming the problem."""
 
-import context_discovery as cd
 import numpy as np
 import pytest
+
+import context_discovery as cd
 from context_discovery import reference
 from context_discovery.worlds import FourRooms, GridWorld, RoomsWorld, parse_shape
 
