@@ -1,0 +1,350 @@
+"""How well discovered units match the true contexts, and what they buy for
+prediction (DESIGN.md, "Measuring context discovery").
+
+Conventions shared by every function here:
+
+* ``units`` is the active unit at each step (``-1`` = no unit yet, e.g.
+  before a level's first event); ``context`` the true context (``-1`` =
+  none: corridors, doors, hallways). Steps where either is ``-1``, or where
+  ``mask`` is False, are left out of every score.
+* Scores are time-weighted: every scored step counts once.
+* A score over zero scored steps raises :class:`ValueError` (there is
+  nothing to measure; a silent ``nan`` would poison medians).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+__all__ = [
+    "contingency",
+    "context_accuracy",
+    "context_purity",
+    "adjusted_rand",
+    "normalized_mutual_info",
+    "type_specific_observations",
+    "specific_from_trajectory",
+    "informed_mask",
+    "bits_per_step",
+    "neighborhood_codes",
+]
+
+
+def _scored(
+    units: np.ndarray, context: np.ndarray, mask: np.ndarray | None
+) -> tuple[np.ndarray, np.ndarray]:
+    u = np.asarray(units)
+    c = np.asarray(context)
+    if u.ndim != 1 or c.ndim != 1 or u.shape != c.shape:
+        raise ValueError(f"units and context must be 1-D of equal length, got {u.shape}, {c.shape}")
+    for name, a in (("units", u), ("context", c)):
+        if a.size and not np.issubdtype(a.dtype, np.integer):
+            raise TypeError(f"{name} must hold integers, got dtype {a.dtype}")
+    ok = (u >= 0) & (c >= 0)
+    if mask is not None:
+        m = np.asarray(mask)
+        if m.dtype != bool or m.shape != u.shape:
+            raise ValueError(f"mask must be a bool array of shape {u.shape}")
+        ok &= m
+    if not ok.any():
+        raise ValueError("no step to score: every step is masked out or has unit/context -1")
+    return u[ok].astype(np.int64), c[ok].astype(np.int64)
+
+
+def contingency(
+    units: np.ndarray, context: np.ndarray, mask: np.ndarray | None = None
+) -> np.ndarray:
+    """Steps per (unit, context) pair over the scored steps: int64 array of
+    shape ``(max unit + 1, max context + 1)``."""
+    u, c = _scored(units, context, mask)
+    nu, nc = int(u.max()) + 1, int(c.max()) + 1
+    return np.bincount(u * nc + c, minlength=nu * nc).reshape(nu, nc)
+
+
+def context_accuracy(
+    units: np.ndarray, context: np.ndarray, mask: np.ndarray | None = None
+) -> float:
+    """Time-weighted accuracy under the best one-to-one unit -> context map.
+
+    Units and contexts are matched by the Hungarian algorithm to maximise the
+    number of steps whose unit maps to the true context; steps in an
+    unmatched unit (more units than contexts) count as wrong. With two top
+    units and two room types this is the plain accuracy of the better of the
+    two labellings.
+
+    Parameters
+    ----------
+    units, context : array_like of int, shape (n,)
+    mask : ndarray of bool, shape (n,), optional
+        Only steps where it is True are scored (e.g. :func:`informed_mask`).
+
+    Returns
+    -------
+    float in [0, 1]
+    """
+    table = contingency(units, context, mask)
+    rows, cols = linear_sum_assignment(table, maximize=True)
+    return float(table[rows, cols].sum() / table.sum())
+
+
+def context_purity(
+    units: np.ndarray, context: np.ndarray, mask: np.ndarray | None = None
+) -> float:
+    """Many-to-one accuracy: each unit maps to its majority context. Useful
+    for levels with more units than contexts (it rises with the number of
+    units, so compare it only between equal unit counts)."""
+    table = contingency(units, context, mask)
+    return float(table.max(axis=1).sum() / table.sum())
+
+
+def adjusted_rand(labels: np.ndarray, truth: np.ndarray, mask: np.ndarray | None = None) -> float:
+    """Adjusted Rand index over the scored steps (or nodes), -1 left out."""
+    from sklearn.metrics import adjusted_rand_score
+
+    u, c = _scored(labels, truth, mask)
+    return float(adjusted_rand_score(c, u))
+
+
+def normalized_mutual_info(
+    labels: np.ndarray, truth: np.ndarray, mask: np.ndarray | None = None
+) -> float:
+    """Normalised mutual information (arithmetic mean normalisation) over the
+    scored steps, -1 left out."""
+    from sklearn.metrics import normalized_mutual_info_score
+
+    u, c = _scored(labels, truth, mask)
+    return float(normalized_mutual_info_score(c, u))
+
+
+def neighborhood_codes(layout: np.ndarray) -> np.ndarray:
+    """The ``"neighborhood"`` observation of every cell of a map: int64 (H, W),
+    bit ``3 * (dr + 1) + (dc + 1)`` set when ``(r + dr, c + dc)`` is occupied or
+    outside the map (``docs/simulation.md``)."""
+    occ = np.pad(np.asarray(layout, dtype=bool), 1, constant_values=True)
+    h, w = layout.shape
+    code = np.zeros((h, w), dtype=np.int64)
+    for dr in (-1, 0, 1):
+        for dc in (-1, 0, 1):
+            bit = 3 * (dr + 1) + (dc + 1)
+            code |= occ[1 + dr : 1 + dr + h, 1 + dc : 1 + dc + w].astype(np.int64) << bit
+    return code
+
+
+def type_specific_observations(
+    world: object, n_rooms: int = 100, seed: int = 0
+) -> dict[int, np.ndarray]:
+    """The room-type-specific ``"neighborhood"`` observations of a rooms world,
+    from the world itself (not from any walk).
+
+    For each room type, ``n_rooms`` rooms are generated with
+    :meth:`RoomsWorld.sample_room` (seeds ``seed, seed + 1, ...``) and the
+    observations of all their interior free cells collected. An observation is
+    specific to a type when it occurs in that type's rooms and in no other
+    type's. With 100 rooms of 20 objects per type, every observation that the
+    objects can produce with a reasonable probability is found.
+
+    Returns
+    -------
+    dict of int to ndarray of int64
+        Room type index -> its sorted specific observations.
+    """
+    n_types = len(world.room_types)  # type: ignore[attr-defined]
+    seen: list[set[int]] = []
+    for k in range(n_types):
+        obs: set[int] = set()
+        for i in range(n_rooms):
+            room = world.sample_room(k, seed=seed + i)  # type: ignore[attr-defined]
+            codes = neighborhood_codes(room.layout)
+            interior = (~room.layout) & (room.contexts >= 0)
+            obs.update(np.unique(codes[interior]).tolist())
+        seen.append(obs)
+    out = {}
+    for k in range(n_types):
+        others = set().union(*(seen[j] for j in range(n_types) if j != k))
+        out[k] = np.array(sorted(seen[k] - others), dtype=np.int64)
+    return out
+
+
+def specific_from_trajectory(trajectory: object) -> dict[int, np.ndarray]:
+    """Room-type-specific observations as seen in one walk: observations that
+    occur at in-room steps of exactly one context. A cheaper, walk-dependent
+    alternative to :func:`type_specific_observations` (a rare shared
+    observation seen in only one type by chance is counted as specific)."""
+    obs = np.asarray(trajectory.observations, dtype=np.int64)  # type: ignore[attr-defined]
+    ctx = np.asarray(trajectory.context, dtype=np.int64)  # type: ignore[attr-defined]
+    inroom = ctx >= 0
+    if not inroom.any():
+        return {}
+    n_types = int(ctx.max()) + 1
+    sets = [set(np.unique(obs[ctx == k]).tolist()) for k in range(n_types)]
+    out = {}
+    for k in range(n_types):
+        others = set().union(*(sets[j] for j in range(n_types) if j != k))
+        out[k] = np.array(sorted(sets[k] - others), dtype=np.int64)
+    return out
+
+
+def informed_mask(
+    trajectory: object, specific: Mapping[int, np.ndarray] | np.ndarray | None = None
+) -> np.ndarray:
+    """In-room steps at or after the first room-type-specific observation of
+    the current room visit: the steps at which the room type can be known.
+
+    A room visit is a maximal stretch of steps with the same ``room_ids``
+    value (the rooms world makes a new room, and a new id, each time the robot
+    leaves through the door). A step is informed when its context is not -1
+    and some step of the same visit up to and including it observed an
+    observation specific to *that visit's* room type.
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+        Needs ``observations``, ``context`` and ``room_ids``.
+    specific : mapping of int to array, or array of int, optional
+        Room type -> its specific observations (e.g. from
+        :func:`type_specific_observations`, the documented source used by the
+        experiments), or one flat array of observations specific to some type.
+        Default: :func:`specific_from_trajectory` of this trajectory.
+
+    Returns
+    -------
+    ndarray of bool, shape (n,)
+    """
+    obs = np.asarray(trajectory.observations, dtype=np.int64)  # type: ignore[attr-defined]
+    ctx = np.asarray(trajectory.context, dtype=np.int64)  # type: ignore[attr-defined]
+    rooms = np.asarray(trajectory.room_ids, dtype=np.int64)  # type: ignore[attr-defined]
+    n = obs.shape[0]
+    if n == 0:
+        return np.zeros(0, dtype=bool)
+    if specific is None:
+        specific = specific_from_trajectory(trajectory)
+    size = int(obs.max()) + 1
+    if isinstance(specific, Mapping):
+        table = np.zeros((max([*specific.keys(), -1]) + 2, size), dtype=bool)
+        for k, values in specific.items():
+            v = np.asarray(values, dtype=np.int64)
+            table[k, v[v < size]] = True
+        row = np.where(ctx >= 0, np.minimum(ctx, table.shape[0] - 1), table.shape[0] - 1)
+        table[-1] = False  # steps without a context never inform
+        hit = table[row, obs]
+    else:
+        flat = np.zeros(size, dtype=bool)
+        v = np.asarray(specific, dtype=np.int64)
+        flat[v[(v >= 0) & (v < size)]] = True
+        hit = flat[obs] & (ctx >= 0)
+    visit_start = np.r_[True, rooms[1:] != rooms[:-1]]
+    csum = np.cumsum(hit)
+    before = (csum - hit)[visit_start]  # hits before each visit
+    visit = np.cumsum(visit_start) - 1
+    return (ctx >= 0) & (csum - before[visit] > 0)
+
+
+def _encode(symbols: np.ndarray, vocab: np.ndarray) -> np.ndarray:
+    """Index of each symbol in the sorted ``vocab``; ``len(vocab)`` if absent."""
+    pos = np.searchsorted(vocab, symbols)
+    pos = np.minimum(pos, max(len(vocab) - 1, 0))
+    found = (vocab[pos] == symbols) if len(vocab) else np.zeros(len(symbols), bool)
+    return np.where(found, pos, len(vocab))
+
+
+def bits_per_step(
+    train_obs: np.ndarray,
+    train_units: np.ndarray,
+    test_obs: np.ndarray,
+    test_units: np.ndarray,
+    *,
+    alpha: float = 1.0,
+    beta: float = 1.0,
+    mask: np.ndarray | None = None,
+) -> dict[str, float]:
+    """Next-observation prediction on a held-out walk: the flat first-order
+    model against one conditioned on the active unit.
+
+    The step ``t -> t+1`` is predicted from ``x_t`` (flat) or from ``x_t`` and
+    the unit active at ``t`` (conditioned; the unit at ``t`` depends only on
+    ``x_0..x_t``). Both models are estimated on the training walk.
+
+    Smoothing (a hierarchy of Dirichlet priors, so no test event has
+    probability zero):
+
+    * base: ``P0(x') = (n(x') + 1) / (N + V + 1)``, add-one over the training
+      vocabulary of ``V`` observations plus one slot for any unseen one;
+    * flat: ``P(x'|x) = (n(x, x') + alpha P0(x')) / (n(x) + alpha)``;
+    * conditioned: ``P(x'|x, u) = (n(x, u, x') + beta P(x'|x)) / (n(x, u) + beta)``,
+      which falls back to the flat model for a unit never seen with ``x``;
+      steps whose unit is -1 use the flat model.
+
+    Parameters
+    ----------
+    train_obs, test_obs : array_like of int, shape (n,), (n_test,)
+    train_units, test_units : array_like of int, same shapes
+        Active unit at each step (-1 allowed).
+    alpha, beta : float, default 1.0
+        Prior strengths (pseudo-counts) of the two smoothing stages.
+    mask : ndarray of bool, shape (n_test - 1,), optional
+        Score only the test transitions ``t -> t+1`` where it is True.
+
+    Returns
+    -------
+    dict
+        ``flat`` and ``conditioned`` (mean bits per predicted step),
+        ``gain`` (flat - conditioned) and ``n_steps`` (steps scored).
+    """
+    xtr = np.asarray(train_obs, dtype=np.int64)
+    utr = np.asarray(train_units, dtype=np.int64)
+    xte = np.asarray(test_obs, dtype=np.int64)
+    ute = np.asarray(test_units, dtype=np.int64)
+    if xtr.shape != utr.shape or xte.shape != ute.shape or xtr.ndim != 1 or xte.ndim != 1:
+        raise ValueError("observations and units must be 1-D arrays of matching shapes")
+    if xtr.shape[0] < 2 or xte.shape[0] < 2:
+        raise ValueError("need at least two training and two test steps")
+    if alpha <= 0 or beta <= 0:
+        raise ValueError("alpha and beta must be positive")
+    vocab = np.unique(xtr)
+    v1 = len(vocab) + 1  # +1: the unseen-observation slot
+    a_tr, b_tr = _encode(xtr[:-1], vocab), _encode(xtr[1:], vocab)
+    a_te, b_te = _encode(xte[:-1], vocab), _encode(xte[1:], vocab)
+    u_all = np.concatenate([utr[:-1], ute[:-1]])
+    n_units = int(u_all.max()) + 2  # shift by one: unit -1 -> slot 0
+    u_tr, u_te = utr[:-1] + 1, ute[:-1] + 1
+
+    n_next = np.bincount(b_tr, minlength=v1).astype(np.float64)
+    p0 = (n_next + 1.0) / (n_next.sum() + v1)
+
+    def lookup(codes_tr: np.ndarray, codes_te: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Training counts of each test code: a dense bincount when the code
+        space is small (the usual case), sorted unique codes otherwise."""
+        top = int(max(codes_tr.max(), codes_te.max())) + 1
+        if top <= 50_000_000:
+            table = np.bincount(codes_tr, minlength=top)
+            got = table[codes_te]
+            return got.astype(np.float64), got > 0
+        uniq, cnt = np.unique(codes_tr, return_counts=True)
+        pos = np.minimum(np.searchsorted(uniq, codes_te), len(uniq) - 1)
+        hit = uniq[pos] == codes_te
+        return np.where(hit, cnt[pos], 0).astype(np.float64), hit
+
+    n_ab, _ = lookup(a_tr * v1 + b_tr, a_te * v1 + b_te)
+    n_a, _ = lookup(a_tr, a_te)
+    p_flat = (n_ab + alpha * p0[b_te]) / (n_a + alpha)
+
+    key_tr = (a_tr * n_units + u_tr) * v1 + b_tr
+    key_te = (a_te * n_units + u_te) * v1 + b_te
+    n_aub, _ = lookup(key_tr, key_te)
+    n_au, _ = lookup(a_tr * n_units + u_tr, a_te * n_units + u_te)
+    p_cond = (n_aub + beta * p_flat) / (n_au + beta)
+    p_cond = np.where(u_te > 0, p_cond, p_flat)
+
+    if mask is not None:
+        m = np.asarray(mask)
+        if m.dtype != bool or m.shape != (xte.shape[0] - 1,):
+            raise ValueError(f"mask must be a bool array of shape ({xte.shape[0] - 1},)")
+        p_flat, p_cond = p_flat[m], p_cond[m]
+        if p_flat.size == 0:
+            raise ValueError("mask selects no test step")
+    flat = float(-np.mean(np.log2(p_flat)))
+    cond = float(-np.mean(np.log2(p_cond)))
+    return {"flat": flat, "conditioned": cond, "gain": flat - cond, "n_steps": int(p_flat.size)}

@@ -1,0 +1,221 @@
+"""HierarchicalTransitionModel: estimator conventions, bad inputs, the time
+semantics of transform, determinism, persistence arrays, and a fast check
+that the top level separates two room types on a small world."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from sklearn.base import clone
+from sklearn.exceptions import NotFittedError
+
+import context_discovery as cd
+from context_discovery import metrics
+from context_discovery.hierarchy import (
+    DEFAULT_SCHEDULE,
+    PAPER_SCHEDULE,
+    HierarchicalTransitionModel,
+    normalized_cut,
+)
+
+SMALL = dict(n_clusters=(6, 4, 2), min_count=0)
+
+
+@pytest.fixture(scope="module")
+def walk() -> np.ndarray:
+    return cd.simulate(cd.FourRooms(), 20_000, seed=3).observations
+
+
+@pytest.fixture(scope="module")
+def small_rooms() -> tuple[cd.RoomsWorld, dict[int, np.ndarray]]:
+    world = cd.RoomsWorld(size=20, n_objects=6)
+    return world, metrics.type_specific_observations(world, n_rooms=30)
+
+
+def test_defaults_and_paper_settings() -> None:
+    m = HierarchicalTransitionModel()
+    assert tuple(m.n_clusters) == DEFAULT_SCHEDULE
+    p = HierarchicalTransitionModel.paper()
+    assert tuple(p.n_clusters) == PAPER_SCHEDULE == (20, 18, 16, 14, 12, 10, 8, 6, 4, 2)
+    assert p.n_components == 3
+    assert p.embedding == "paper"
+    assert p.clustering == "agglomerative"
+
+
+def test_sklearn_conventions(walk: np.ndarray) -> None:
+    m = HierarchicalTransitionModel(**SMALL, random_state=1)
+    c = clone(m)
+    assert c.get_params() == m.get_params()
+    c.set_params(min_count=5)
+    assert c.min_count == 5 and m.min_count == 0
+    with pytest.raises(NotFittedError):
+        m.transform(walk)
+    assert m.fit(walk) is m
+    assert not hasattr(clone(m), "levels_")
+    assert m.n_levels_ == 3 == len(m.levels_)
+    assert m.n_events_.shape == (3,)
+    for lv in m.levels_:
+        assert lv.nodes.ndim == 2 and lv.nodes.shape[1] == 2
+        assert lv.labels.shape == (lv.nodes.shape[0],)
+        assert lv.counts.shape == (lv.nodes.shape[0],) * 2
+        assert lv.embedding.shape[0] == lv.nodes.shape[0]
+        assert lv.labels.min() == 0 and lv.labels.max() == lv.n_clusters - 1
+        assert lv["labels"] is lv.labels  # dict-style access
+
+
+def test_transform_shape_and_time_semantics(walk: np.ndarray) -> None:
+    m = HierarchicalTransitionModel(**SMALL).fit(walk)
+    u = m.transform(walk)
+    assert u.shape == (3, walk.shape[0]) and u.dtype == np.int64
+    assert np.all(u[:, 0] == -1)  # no transition seen at step 0
+    assert np.all(u[0, 1:] >= 0)  # level 0: a node at every later step
+    for li, lv in enumerate(m.levels_):
+        assert u[li].max() < lv.n_clusters
+        first = np.argmax(u[li] >= 0)
+        assert np.all(u[li, :first] == -1) and np.all(u[li, first:] >= 0)
+    # causal: the units of a prefix are the prefix of the units
+    np.testing.assert_array_equal(m.transform(walk[:5000]), u[:, :5000])
+    # level 0 is the cluster of the node x_{t-1} -> x_t
+    lv = m.levels_[0]
+    code = lv.nodes[:, 0] * 1000 + lv.nodes[:, 1]
+    t = 123
+    x = walk.astype(np.int64)
+    node = np.flatnonzero(code == x[t - 1] * 1000 + x[t])[0]
+    assert u[0, t] == lv.labels[node]
+
+
+def test_unseen_transitions_keep_last_unit(walk: np.ndarray) -> None:
+    m = HierarchicalTransitionModel(**SMALL).fit(walk)
+    x = walk[:300].astype(np.int64).copy()
+    x[100:110] = 999  # an observation never seen in fit
+    u = m.transform(x)
+    assert u.shape == (3, 300)
+    assert u.max() < 6
+    # transitions into/out of 999 emit no event: the unit stays the last one
+    assert np.all(u[0, 100:111] == u[0, 99])
+
+
+def test_episodes(walk: np.ndarray) -> None:
+    m = HierarchicalTransitionModel(**SMALL).fit([walk[:8000], walk[8000:]])
+    u = m.transform([walk[:100], walk[100:200]])
+    assert u.shape == (3, 200)
+    assert u[0, 100] == -1  # a new episode: no transition at its first step
+    assert u[0, 101] >= 0
+
+
+def test_determinism(walk: np.ndarray) -> None:
+    a = HierarchicalTransitionModel(**SMALL, random_state=7).fit(walk)
+    b = HierarchicalTransitionModel(**SMALL, random_state=7).fit(walk)
+    for la, lb in zip(a.levels_, b.levels_, strict=True):
+        np.testing.assert_array_equal(la.labels, lb.labels)
+        np.testing.assert_array_equal(la.embedding, lb.embedding)
+    np.testing.assert_array_equal(a.transform(walk), b.transform(walk))
+
+
+@pytest.mark.parametrize(
+    "bad, err",
+    [
+        (np.array([], dtype=np.int64), ValueError),
+        (np.array([3]), ValueError),
+        (np.array([0.5, 1.5, 2.5]), TypeError),
+        (np.array([0, -1, 2, 3]), ValueError),
+        (np.zeros((3, 3), dtype=np.int64), ValueError),
+    ],
+)
+def test_bad_inputs(bad: np.ndarray, err: type[Exception]) -> None:
+    with pytest.raises(err):
+        HierarchicalTransitionModel(**SMALL).fit(bad)
+
+
+def test_schedule_longer_than_data_supports() -> None:
+    # one cluster at level 0: level 1 is a single collapsed event
+    x = np.array([0, 1, 2] * 50)
+    with pytest.raises(ValueError, match="supports only 1 level"):
+        HierarchicalTransitionModel(n_clusters=(1, 2), min_count=0).fit(x)
+    # without collapsing, the same data supports it
+    m = HierarchicalTransitionModel(n_clusters=(1, 2), min_count=0, collapse_repeats=False)
+    assert m.fit(x).n_levels_ == 2
+
+
+@pytest.mark.parametrize(
+    "params",
+    [
+        {"n_clusters": 5},
+        {"n_clusters": ()},
+        {"n_clusters": (3, 0)},
+        {"n_components": (3,)},
+        {"embedding": "pca"},
+        {"clustering": "dbscan"},
+        {"weighting": "magic"},
+        {"min_count": -1},
+        {"n_restarts": 0},
+    ],
+)
+def test_bad_params(params: dict, walk: np.ndarray) -> None:
+    with pytest.raises((ValueError, TypeError)):
+        HierarchicalTransitionModel(**{**SMALL, **params}).fit(walk)
+
+
+def test_fitted_arrays_round_trip(walk: np.ndarray) -> None:
+    m = HierarchicalTransitionModel(**SMALL).fit(walk)
+    arrays = m._fitted_arrays()
+    assert all(isinstance(v, np.ndarray) for v in arrays.values())
+    assert "level2/nodes" in arrays and "level0/counts/indptr" in arrays
+    r = HierarchicalTransitionModel(**SMALL)
+    r._restore_fitted({k: v.copy() for k, v in arrays.items()})
+    np.testing.assert_array_equal(r.transform(walk), m.transform(walk))
+    assert r.levels_[1].counts.shape == m.levels_[1].counts.shape
+    np.testing.assert_array_equal(r.restart_scores_, m.restart_scores_)
+    assert r.best_restart_ == m.best_restart_
+
+
+def test_progress_callback(walk: np.ndarray) -> None:
+    ticks: list[tuple[int, int]] = []
+    m = HierarchicalTransitionModel(**SMALL, n_restarts=2)
+    m.fit(walk, progress=lambda i, n: ticks.append((i, n)))
+    assert ticks == [(i, 6) for i in range(1, 7)]
+
+
+def test_restarts_keep_the_cleanest_top_level(walk: np.ndarray) -> None:
+    m = HierarchicalTransitionModel(**SMALL, n_restarts=3).fit(walk)
+    assert m.restart_scores_.shape == (3,)
+    assert m.best_restart_ == int(np.argmin(m.restart_scores_))
+    top = m.levels_[-1]
+    assert normalized_cut(top.counts, top.labels) == pytest.approx(m.restart_scores_.min())
+    # the first restart alone is what n_restarts=1 fits
+    one = HierarchicalTransitionModel(**SMALL, n_restarts=1).fit(walk)
+    assert one.restart_scores_[0] == pytest.approx(m.restart_scores_[0])
+
+
+def test_normalized_cut_hand_made() -> None:
+    import scipy.sparse as sp
+
+    c = sp.csr_array(np.array([[0, 3, 1], [3, 0, 0], [1, 0, 0]], dtype=float))
+    # clusters {0, 1} and {2}: volumes in C + C^T 14 and 2, cut weight 2
+    assert normalized_cut(c, np.array([0, 0, 1])) == pytest.approx(2 / 14 + 2 / 2)
+    assert normalized_cut(c, np.array([0, 0, 0])) == 0.0
+
+
+def test_paper_settings_run(walk: np.ndarray) -> None:
+    m = HierarchicalTransitionModel.paper().set_params(n_clusters=(8, 4, 2)).fit(walk)
+    assert m.levels_[0].embedding.shape[1] == 3
+    assert np.iscomplexobj(m.levels_[0].eigenvalues)
+
+
+def test_top_level_separates_room_types_on_a_small_world(
+    small_rooms: tuple[cd.RoomsWorld, dict[int, np.ndarray]],
+) -> None:
+    """The method works: two room types told apart well above chance (0.5)."""
+    world, specific = small_rooms
+    train = cd.simulate(world, 300_000, seed=1)
+    test = cd.simulate(world, 100_000, seed=101)
+    m = HierarchicalTransitionModel(
+        n_clusters=(30,) * 6 + (2,), weighting="duration", min_count=20
+    ).fit(train.observations)
+    u = m.transform(test.observations)
+    informed = metrics.informed_mask(test, specific)
+    acc = metrics.context_accuracy(u[-1], test.context.astype(np.int64), informed)
+    assert acc > 0.75
+    bits = metrics.bits_per_step(train.observations, m.transform(train.observations)[-1],
+                                 test.observations, u[-1])
+    assert bits["conditioned"] < bits["flat"]
