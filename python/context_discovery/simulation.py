@@ -9,9 +9,9 @@ plain Python and the tests check that both agree exactly.
 from __future__ import annotations
 
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import IO
 
 import numpy as np
 
@@ -73,25 +73,22 @@ class Trajectory:
         path = Path(path)
         if path.suffix != ".npz":
             path = path.with_suffix(path.suffix + ".npz")
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "wb") as fh:
-                np.savez(
-                    fh,
-                    format_version=np.int64(_TRAJECTORY_FORMAT),
-                    observations=self.observations,
-                    positions=self.positions,
-                    context=self.context,
-                    room_ids=self.room_ids,
-                    observation=np.str_(self.observation),
-                    seed=np.uint64(self.seed),
-                    world=np.str_(self.world),
-                )
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        from .persistence import atomic_write
+
+        def write(fh: IO[bytes]) -> None:
+            np.savez(
+                fh,
+                format_version=np.int64(_TRAJECTORY_FORMAT),
+                observations=self.observations,
+                positions=self.positions,
+                context=self.context,
+                room_ids=self.room_ids,
+                observation=np.str_(self.observation),
+                seed=np.uint64(self.seed),
+                world=np.str_(self.world),
+            )
+
+        atomic_write(path, write)
         return path
 
     @classmethod

@@ -1,0 +1,254 @@
+"""The command line: ``reproduce --quick`` end to end (files, report fields and
+values), the simulate / fit / evaluate / plot round trip, and user errors."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import context_discovery as cd
+from context_discovery.cli import main
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+FIGURES = {
+    "fourrooms": ["fourrooms_full.png"],
+    "fourrooms-partial": ["fourrooms_partial.png", "hierarchy_top_units.png"],
+    "rooms": ["test_rooms.png", "heatmaps_default.png", "heatmaps_paper.png",
+              "top_level_default.png", "top_level_paper.png", "levels.png"],
+}
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("results")
+    assert main(["reproduce", "--quick", "--out", str(out), "--quiet"]) == 0
+    return out
+
+
+def _report(root: Path, name: str) -> dict:
+    return json.loads((root / name / "report.json").read_text())
+
+
+def _is_png(path: Path) -> bool:
+    return path.is_file() and path.stat().st_size > 5_000 and path.read_bytes()[:8] == PNG_MAGIC
+
+
+def _in_unit(x: object) -> bool:
+    return isinstance(x, float) and 0.0 <= x <= 1.0
+
+
+@pytest.mark.parametrize("name", sorted(FIGURES))
+def test_reproduce_quick_files_and_common_fields(quick, name):
+    import scipy
+    import sklearn
+
+    report = _report(quick, name)
+    for fig in FIGURES[name]:
+        assert _is_png(quick / name / fig), fig
+    assert sorted(report["figures"].values()) == sorted(FIGURES[name])
+    assert report["experiment"] == name
+    assert report["quick"] is True and report["seed"] == 0
+    assert report["package_version"] == cd.__version__
+    v = report["versions"]
+    assert (v["numpy"], v["scipy"], v["scikit-learn"]) == (
+        np.__version__, scipy.__version__, sklearn.__version__)
+    assert report["configuration"]["n_steps"] > 0
+    assert report["counts"]["unique_observations"] > 0
+    assert report["counts"]["unique_transitions"] >= report["counts"]["unique_observations"]
+    secs = report["seconds"]
+    assert secs["total"] >= secs["experiment"] > 0 and secs["figures"] > 0
+    assert secs["stages"] and all(s >= 0 for s in secs["stages"].values())
+    assert report["metrics"]  # the experiment's complete output
+
+
+def test_reproduce_quick_fourrooms_values(quick):
+    report = _report(quick, "fourrooms")
+    assert report["counts"]["unique_observations"] == 104  # one per free cell
+    # the paper's Fig. 1: four clean clusters. At quick scale the default
+    # embedding already recovers the rooms exactly.
+    assert report["summary"]["ari_states"] >= 0.95
+    assert all(-1.0 <= a <= 1.0 for a in report["summary"]["variants"].values())
+
+
+def test_reproduce_quick_fourrooms_partial_values(quick):
+    report = _report(quick, "fourrooms-partial")
+    s = report["summary"]
+    # the paper's Fig. 2: flat clustering of the observations misses the rooms
+    assert s["flat_ari"]["njw"] < 0.3
+    assert _in_unit(s["hierarchy_top_accuracy"])
+    # the hierarchy does better than flat clustering
+    assert s["hierarchy_top_ari"] > s["flat_ari"]["njw"]
+    events = report["counts"]["events_per_level"]
+    assert events == sorted(events, reverse=True) and events[0] > 0
+
+
+def test_reproduce_quick_rooms_values(quick):
+    report = _report(quick, "rooms")
+    counts = report["counts"]
+    assert 20 <= counts["unique_observations"] <= 512
+    assert counts["paper"]["n_observations"] == 46 and counts["paper"]["n_transitions"] == 376
+    for name in ("default", "paper"):
+        summary = report["summary"][name]
+        for key in ("top_accuracy_informed", "top_accuracy_inroom"):
+            stats = summary[key]
+            assert _in_unit(stats["min"]) and stats["min"] <= stats["median"] <= stats["max"]
+        for run in report["metrics"]["configs"][name]["runs"]:
+            for level in run["levels"]:
+                # None: a level with no event in the short test walk (the
+                # paper's settings at quick scale); the defaults score at all
+                for key in ("accuracy_informed", "accuracy_inroom"):
+                    assert _in_unit(level[key]) or (name == "paper" and level[key] is None)
+                assert level["bits"]["flat"] > 0 and level["bits"]["conditioned"] > 0
+        for events in counts["events_per_level"][name]:
+            assert events == sorted(events, reverse=True)
+    # the defaults tell the room types apart even at quick scale (200k steps),
+    # well above chance (0.5)
+    assert report["summary"]["default"]["top_accuracy_informed"]["median"] >= 0.75
+    heat = report["configuration"]["heatmaps"]
+    assert heat["walk_steps"] > 0
+
+
+def test_round_trip_simulate_fit_evaluate_plot(tmp_path, capsys):
+    tr, te = tmp_path / "train.npz", tmp_path / "test.npz"
+    assert main(["simulate", "rooms", "--steps", "150_000", "--seed", "3", "--out", str(tr)]) == 0
+    assert main(["simulate", "rooms", "--steps", "5e4", "--seed", "4", "--out", str(te),
+                 "--quiet"]) == 0
+    captured = capsys.readouterr()
+    assert "150,000 steps" in captured.out
+    assert captured.err == ""  # stderr is not a terminal here: no progress bar
+    model = tmp_path / "model.npz"
+    assert main(["fit", str(tr), "--out", str(model), "--n-clusters", "20,20,20,2",
+                 "--quiet"]) == 0
+    fitted = cd.HierarchicalTransitionModel.load(model)
+    assert fitted.n_levels_ == 4
+    ev = tmp_path / "ev"
+    assert main(["evaluate", str(model), str(te), "--train", str(tr), "--out", str(ev)]) == 0
+    out = capsys.readouterr().out
+    assert out.splitlines()[0].split()[:3] == ["level", "units", "changes"]
+    metrics = json.loads((ev / "metrics.json").read_text())
+    assert metrics["n_steps"] == 50_000 and len(metrics["levels"]) == 4
+    top = metrics["levels"][-1]
+    assert top["n_units"] == 2
+    assert _in_unit(top["accuracy"]) and _in_unit(top["accuracy_informed"])
+    assert top["bits"]["flat"] > 0
+    pl = tmp_path / "pl"
+    assert main(["plot", str(model), str(te), "--out", str(pl), "--steps", "20000",
+                 "--levels", "0,-1", "--quiet"]) == 0
+    for name in ("heatmaps_trajectory.png", "test_rooms.png", "heatmaps.png",
+                 "heatmaps_top.png"):
+        assert _is_png(pl / name), name
+
+
+def test_fit_paper_settings(tmp_path):
+    tr = tmp_path / "t.npz"
+    assert main(["simulate", "fourrooms", "--steps", "20000", "--out", str(tr), "--quiet"]) == 0
+    assert main(["fit", str(tr), "--out", str(tmp_path / "m"), "--paper", "--n-clusters",
+                 "8,4", "--seed", "5", "--quiet"]) == 0
+    model = cd.HierarchicalTransitionModel.load(tmp_path / "m.npz")
+    assert model.embedding == "paper" and tuple(model.n_clusters) == (8, 4)
+    assert model.random_state == 5
+
+
+def test_figures_are_deterministic(tmp_path):
+    from context_discovery import plots
+
+    traj = cd.simulate(cd.FourRooms(), 5_000, seed=1, observation="position")
+    a = plots.fourrooms_figure(traj, tmp_path / "a.png")
+    b = plots.fourrooms_figure(traj, tmp_path / "b.png")
+    assert a.read_bytes() == b.read_bytes()
+
+
+def _error(args: list[str], capsys) -> str:
+    code = main(args)
+    err = capsys.readouterr().err
+    assert code == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("context-discovery: error: ")
+    assert "Traceback" not in err
+    return lines[0]
+
+
+def test_error_unknown_world(tmp_path, capsys):
+    msg = _error(["simulate", "marsworld", "--out", str(tmp_path / "x.npz")], capsys)
+    assert "unknown world 'marsworld'" in msg
+    assert not (tmp_path / "x.npz").exists()
+
+
+def test_error_bad_ascii_map(tmp_path, capsys):
+    bad = tmp_path / "map.txt"
+    bad.write_text("#####\n#...\n#####\n")
+    assert "rows must be of equal length" in _error(
+        ["simulate", str(bad), "--out", str(tmp_path / "x.npz")], capsys)
+
+
+@pytest.mark.parametrize("value", ["abc", "-5", "0", "1.5", "nan"])
+def test_error_bad_number(tmp_path, capsys, value):
+    msg = _error(["simulate", "fourrooms", "--steps", value, "--out", str(tmp_path / "x.npz")],
+                 capsys)
+    assert "--steps" in msg
+
+
+@pytest.mark.parametrize("args", [["--seed", "-1"], ["--seed", "x"], ["--n-clusters", "3,a"]])
+def test_error_bad_number_fit(tmp_path, capsys, args):
+    _error(["fit", str(tmp_path / "t.npz"), "--out", str(tmp_path / "m.npz"), *args], capsys)
+
+
+def test_error_missing_files(tmp_path, capsys):
+    assert "no trajectory file" in _error(
+        ["fit", str(tmp_path / "nope.npz"), "--out", str(tmp_path / "m.npz")], capsys)
+    tr = tmp_path / "t.npz"
+    cd.simulate(cd.FourRooms(), 1_000, seed=0).save(tr)
+    assert "no model file" in _error(["evaluate", str(tmp_path / "nope.npz"), str(tr)], capsys)
+    assert "no model file" in _error(["plot", str(tmp_path / "nope.npz"), str(tr)], capsys)
+
+
+def test_error_corrupt_or_swapped_model(tmp_path, capsys):
+    tr = tmp_path / "t.npz"
+    cd.simulate(cd.FourRooms(), 1_000, seed=0).save(tr)
+    bad = tmp_path / "m.npz"
+    bad.write_bytes(b"PK\x03\x04 this is not a model")
+    assert "not a readable model file" in _error(["evaluate", str(bad), str(tr)], capsys)
+    assert "looks like a trajectory" in _error(["evaluate", str(tr), str(tr)], capsys)
+
+
+def test_error_too_little_data(tmp_path, capsys):
+    tr = tmp_path / "t.npz"
+    cd.simulate(cd.FourRooms(), 1, seed=0).save(tr)
+    assert "at least 2 observations" in _error(
+        ["fit", str(tr), "--out", str(tmp_path / "m.npz")], capsys)
+    assert not (tmp_path / "m.npz").exists()
+
+
+def test_error_unknown_experiment_and_command(capsys):
+    assert "invalid choice" in _error(["reproduce", "everything"], capsys)
+    assert "invalid choice" in _error(["frobnicate"], capsys)
+
+
+def test_help_of_every_subcommand(capsys):
+    for cmd in ([], ["reproduce"], ["simulate"], ["fit"], ["evaluate"], ["plot"]):
+        assert main([*cmd, "--help"]) == 0
+        out = capsys.readouterr().out
+        assert out.startswith("usage: context-discovery")
+        if cmd:
+            assert "--seed" in out and "--out" in out and "--quiet" in out
+
+
+def test_console_entry_point_exit_status(tmp_path):
+    """As a process: exit status 2 and one line on stderr, no traceback."""
+    proc = subprocess.run(
+        [sys.executable, "-m", "context_discovery.cli", "fit", str(tmp_path / "missing.npz"),
+         "--out", str(tmp_path / "m.npz")],
+        capture_output=True, text=True, timeout=60,
+    )
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [
+        f"context-discovery: error: no trajectory file at {tmp_path / 'missing.npz'}"
+    ]
+    assert proc.stdout == ""

@@ -1,0 +1,178 @@
+"""Saving and loading models: round trips, corrupt files, atomic saves."""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import context_discovery as cd
+from context_discovery import persistence
+from context_discovery.hierarchy import HierarchicalTransitionModel
+
+SCHEDULE = (12, 8, 2)
+
+
+@pytest.fixture(scope="module")
+def walks() -> tuple[np.ndarray, np.ndarray]:
+    world = cd.RoomsWorld()
+    train = cd.simulate(world, 60_000, seed=5).observations
+    test = cd.simulate(world, 20_000, seed=6).observations
+    return train, test
+
+
+@pytest.fixture(scope="module")
+def model(walks: tuple[np.ndarray, np.ndarray]) -> HierarchicalTransitionModel:
+    return HierarchicalTransitionModel(n_clusters=SCHEDULE, min_count=5).fit(walks[0])
+
+
+@pytest.fixture()
+def saved(model: HierarchicalTransitionModel, tmp_path: Path) -> Path:
+    return persistence.save_model(model, tmp_path / "model.npz")
+
+
+def test_round_trip_transform_identical(model, walks, saved):
+    loaded = HierarchicalTransitionModel.load(saved)
+    assert loaded.get_params() == model.get_params()
+    for obs in walks:
+        np.testing.assert_array_equal(loaded.transform(obs), model.transform(obs))
+    # unseen observations too
+    odd = np.array([0, 511, 3, 511, 7, 7, 7], dtype=np.int64)
+    np.testing.assert_array_equal(loaded.transform(odd), model.transform(odd))
+    np.testing.assert_array_equal(loaded.n_events_, model.n_events_)
+    assert loaded.n_observations_ == model.n_observations_
+    for a, b in zip(loaded.levels_, model.levels_, strict=True):
+        np.testing.assert_array_equal(a.nodes, b.nodes)
+        np.testing.assert_array_equal(a.labels, b.labels)
+        np.testing.assert_array_equal(a.embedding, b.embedding)
+        assert (a.counts != b.counts).nnz == 0
+
+
+def test_method_save_and_paper_params(walks, tmp_path):
+    paper = HierarchicalTransitionModel.paper()
+    paper.set_params(n_clusters=(6, 4, 2))
+    paper.fit(walks[0])
+    path = paper.save(tmp_path / "paper")  # .npz appended
+    assert path == tmp_path / "paper.npz" and path.is_file()
+    loaded = HierarchicalTransitionModel.load(tmp_path / "paper")  # found without suffix too
+    assert loaded.get_params() == paper.get_params()
+    np.testing.assert_array_equal(loaded.transform(walks[1]), paper.transform(walks[1]))
+
+
+def test_metadata(saved):
+    meta = persistence.read_metadata(saved)
+    assert meta["format"] == persistence.FORMAT_NAME
+    assert meta["format_version"] == persistence.FORMAT_VERSION
+    assert meta["package_version"] == cd.__version__
+    assert meta["params"]["n_clusters"] == list(SCHEDULE)
+    with np.load(saved, allow_pickle=False) as data:  # no pickle needed anywhere
+        assert all(data[name].dtype != object for name in data.files)
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(FileNotFoundError):
+        persistence.load_model(tmp_path / "nope.npz")
+
+
+@pytest.mark.parametrize("keep", [0, 10, 0.5, -30])
+def test_truncated_file(saved, tmp_path, keep):
+    data = saved.read_bytes()
+    if isinstance(keep, float):
+        n = int(len(data) * keep)
+    else:
+        n = keep if keep >= 0 else len(data) + keep
+    bad = tmp_path / "truncated.npz"
+    bad.write_bytes(data[:n])
+    with pytest.raises(ValueError, match="model"):
+        persistence.load_model(bad)
+
+
+def test_corrupt_bytes(saved, tmp_path):
+    data = bytearray(saved.read_bytes())
+    mid = len(data) // 2
+    data[mid : mid + 64] = bytes(64)
+    bad = tmp_path / "corrupt.npz"
+    bad.write_bytes(bytes(data))
+    with pytest.raises(ValueError):
+        persistence.load_model(bad)
+
+
+def _rewrite_metadata(src: Path, dst: Path, change) -> None:
+    with np.load(src, allow_pickle=False) as data:
+        arrays = {name: data[name] for name in data.files}
+    meta = json.loads(str(arrays["__metadata__"]))
+    change(meta)
+    arrays["__metadata__"] = np.array(json.dumps(meta))
+    np.savez(dst, **arrays)
+
+
+def test_other_format_version(saved, tmp_path):
+    bad = tmp_path / "future.npz"
+    _rewrite_metadata(saved, bad, lambda m: m.update(format_version=persistence.FORMAT_VERSION + 1))
+    with pytest.raises(ValueError, match="format version"):
+        persistence.load_model(bad)
+
+
+def test_unknown_class_is_refused(saved, tmp_path):
+    bad = tmp_path / "evil.npz"
+    _rewrite_metadata(saved, bad, lambda m: m.update({"class": "os:system"}))
+    with pytest.raises(ValueError, match="unknown model class"):
+        persistence.load_model(bad)
+
+
+def test_missing_array(saved, tmp_path):
+    with np.load(saved, allow_pickle=False) as data:
+        arrays = {name: data[name] for name in data.files if not name.endswith("level1/labels")}
+    bad = tmp_path / "incomplete.npz"
+    np.savez(bad, **arrays)
+    with pytest.raises(ValueError, match="incomplete"):
+        persistence.load_model(bad)
+
+
+@pytest.mark.parametrize("kind", ["trajectory", "other_npz", "text", "empty", "zip"])
+def test_not_a_model(tmp_path, kind):
+    path = tmp_path / f"{kind}.npz"
+    if kind == "trajectory":
+        cd.simulate(cd.FourRooms(), 100, seed=0).save(path)
+    elif kind == "other_npz":
+        np.savez(path, a=np.arange(3))
+    elif kind == "text":
+        path.write_text("hello, I am not a model\n")
+    elif kind == "empty":
+        path.write_bytes(b"")
+    else:
+        with zipfile.ZipFile(path, "w") as zf:
+            zf.writestr("readme.txt", "a zip, not an npz")
+    with pytest.raises(ValueError, match="model"):
+        persistence.load_model(path)
+
+
+def test_unfitted_model_cannot_be_saved(tmp_path):
+    from sklearn.exceptions import NotFittedError
+
+    with pytest.raises(NotFittedError):
+        persistence.save_model(HierarchicalTransitionModel(), tmp_path / "m.npz")
+    assert not list(tmp_path.iterdir())
+
+
+def test_interrupted_save_keeps_old_file(model, saved, tmp_path, monkeypatch):
+    before = saved.read_bytes()
+
+    def boom(fh, **arrays):
+        fh.write(b"PK\x03\x04 partial garbage")
+        raise KeyboardInterrupt  # the user pressed Ctrl-C in the middle of the write
+
+    monkeypatch.setattr(persistence.np, "savez_compressed", boom)
+    with pytest.raises(KeyboardInterrupt):
+        persistence.save_model(model, saved)
+    assert saved.read_bytes() == before  # the old model is intact
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["model.npz"]  # no temp file left
+    persistence.load_model(saved)
+
+    with pytest.raises(KeyboardInterrupt):
+        persistence.save_model(model, tmp_path / "new.npz")
+    assert not (tmp_path / "new.npz").exists()  # no half-written new file
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["model.npz"]
