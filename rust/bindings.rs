@@ -220,6 +220,29 @@ fn transitions<'py>(
     with_int_slice!(seq, s => transitions_of(py, s, starts))
 }
 
+/// The row of `pairs` (m, 2) holding each step's transition, or -1.
+#[pyfunction]
+#[pyo3(signature = (seq, pairs, starts=None))]
+fn lookup_transitions<'py>(
+    py: Python<'py>,
+    seq: &Bound<'py, PyAny>,
+    pairs: PyReadonlyArray2<'py, i64>,
+    starts: Option<PyReadonlyArray1<'py, bool>>,
+) -> PyResult<Ids<'py>> {
+    if pairs.shape()[1] != 2 {
+        return Err(PyValueError::new_err(format!(
+            "pairs must have shape (m, 2), got {:?}",
+            pairs.shape()
+        )));
+    }
+    let pairs = contiguous(pairs.as_slice())?;
+    let starts = starts_slice(&starts)?;
+    with_int_slice!(seq, s => {
+        let nodes = py.detach(|| counting::lookup_transitions(s, pairs, starts))?;
+        Ok(nodes.into_pyarray(py))
+    })
+}
+
 /// `(indptr, indices, data)` of the node -> next node count matrix.
 #[pyfunction]
 fn transition_counts<'py>(
@@ -257,6 +280,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(generate_room, m)?)?;
     m.add_function(wrap_pyfunction!(rng_first_values, m)?)?;
     m.add_function(wrap_pyfunction!(transitions, m)?)?;
+    m.add_function(wrap_pyfunction!(lookup_transitions, m)?)?;
     m.add_function(wrap_pyfunction!(transition_counts, m)?)?;
     m.add_function(wrap_pyfunction!(run_length, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

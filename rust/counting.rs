@@ -1,7 +1,8 @@
 //! Sparse transition counting in O(n): the id of each transition between
-//! consecutive symbols, the unique transitions, counts of node -> next node
-//! as CSR, and run-length encoding. Symbols are non-negative integers below
-//! 2^32 of any integer type.
+//! consecutive symbols, the unique transitions, the ids of transitions in a
+//! given pair table, counts of node -> next node as CSR, and run-length
+//! encoding. Symbols are non-negative integers below 2^32 of any integer
+//! type.
 
 use crate::{core_err, Result};
 
@@ -116,6 +117,93 @@ pub fn transitions<T: Symbol>(seq: &[T], starts: Option<&[bool]>) -> Result<Tran
         .flat_map(|&c| [(c / k) as i64, (c % k) as i64])
         .collect();
     Ok(Transitions { nodes, pairs })
+}
+
+/// Validate a flattened `(m, 2)` pair table and return each row's code
+/// `a << 32 | b`; strictly increasing codes are exactly strictly increasing
+/// rows in lexicographic order.
+fn pair_codes(pairs: &[i64]) -> Result<Vec<u64>> {
+    if pairs.len() % 2 != 0 {
+        return Err(core_err!(
+            "pairs must be a flattened (m, 2) table; its length {} is odd",
+            pairs.len()
+        ));
+    }
+    let mut codes = Vec::with_capacity(pairs.len() / 2);
+    for (i, row) in pairs.chunks_exact(2).enumerate() {
+        let (a, b) = match (u32::try_from(row[0]), u32::try_from(row[1])) {
+            (Ok(a), Ok(b)) => (u64::from(a), u64::from(b)),
+            _ => {
+                return Err(core_err!(
+                    "pairs must hold integers in [0, 2**32 - 1]; row {i} ({}, {}) is out of range",
+                    row[0],
+                    row[1]
+                ))
+            }
+        };
+        let code = (a << 32) | b;
+        if let Some(&prev) = codes.last() {
+            if code <= prev {
+                return Err(core_err!(
+                    "pairs must be strictly increasing in lexicographic order; row {i} \
+                     ({a}, {b}) does not come after row {} ({}, {})",
+                    i - 1,
+                    prev >> 32,
+                    prev & u64::from(u32::MAX)
+                ));
+            }
+        }
+        codes.push(code);
+    }
+    Ok(codes)
+}
+
+/// `id(&seq[t..t + 2])` for each `t`, or -1 where `starts[t+1]` marks a new
+/// episode (`starts` has the length of `seq`).
+fn each_step<T: Copy>(seq: &[T], starts: Option<&[bool]>, id: impl Fn(&[T]) -> i64) -> Vec<i64> {
+    match starts.and_then(|s| s.get(1..)) {
+        Some(next) => seq
+            .windows(2)
+            .zip(next)
+            .map(|(w, &new)| if new { -1 } else { id(w) })
+            .collect(),
+        None => seq.windows(2).map(id).collect(),
+    }
+}
+
+/// The row of `pairs` (flattened `(m, 2)`, strictly increasing in
+/// lexicographic order, as returned by [`transitions`]) holding
+/// `(seq[t], seq[t+1])` for each `t`, or -1 when the pair is not in the table
+/// or `starts[t+1]` marks a new episode. With `pairs` from
+/// `transitions(seq, starts)` this gives back its `nodes`.
+pub fn lookup_transitions<T: Symbol>(
+    seq: &[T],
+    pairs: &[i64],
+    starts: Option<&[bool]>,
+) -> Result<Vec<i64>> {
+    check_starts(starts, seq.len())?;
+    let k = alphabet(seq)?;
+    let codes = pair_codes(pairs)?;
+    // `alphabet` checked every symbol, so `index` cannot fail.
+    let sym = |x: T| x.index().unwrap_or(0);
+    if k.saturating_mul(k) <= DENSE_PAIRS && codes.len() <= i32::MAX as usize {
+        // Rows with a symbol outside the sequence's alphabet can never match.
+        let mut table = vec![-1i32; (k * k) as usize];
+        for (i, &c) in codes.iter().enumerate() {
+            let (a, b) = (c >> 32, c & u64::from(u32::MAX));
+            if a < k && b < k {
+                table[(a * k + b) as usize] = i as i32;
+            }
+        }
+        Ok(each_step(seq, starts, |w| {
+            i64::from(table[(sym(w[0]) * k + sym(w[1])) as usize])
+        }))
+    } else {
+        Ok(each_step(seq, starts, |w| {
+            let c = (sym(w[0]) << 32) | sym(w[1]);
+            codes.binary_search(&c).map_or(-1, |i| i as i64)
+        }))
+    }
 }
 
 /// Counts of `nodes[t] -> nodes[t+1]` where both are >= 0 (-1 marks a gap),
@@ -252,6 +340,112 @@ mod tests {
         assert_eq!(wide.indices, csr.indices);
         assert_eq!(wide.data, csr.data);
         assert!(transition_counts(&[0, 2], 2).is_err());
+    }
+
+    /// `lookup_transitions` written out: a linear scan of the rows.
+    fn lookup_naive(seq: &[u32], pairs: &[i64], starts: Option<&[bool]>) -> Vec<i64> {
+        (0..seq.len().saturating_sub(1))
+            .map(|t| {
+                if starts.is_some_and(|s| s[t + 1]) {
+                    return -1;
+                }
+                let want = [i64::from(seq[t]), i64::from(seq[t + 1])];
+                pairs
+                    .chunks_exact(2)
+                    .position(|row| row == want)
+                    .map_or(-1, |i| i as i64)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn lookup_gives_back_the_nodes_of_transitions() {
+        let seq = [2u8, 0, 2, 0, 1, 1, 2];
+        let starts = [true, false, false, true, false, false, false];
+        for s in [None, Some(&starts[..])] {
+            let t = transitions(&seq, s).unwrap();
+            assert_eq!(lookup_transitions(&seq, &t.pairs, s).unwrap(), t.nodes);
+        }
+    }
+
+    #[test]
+    fn lookup_misses_unseen_pairs_and_boundaries() {
+        // (0,1)=0, (1,1)=1, (2,0)=2, (7,7)=3: (7,7) has symbols the sequence lacks.
+        let pairs = [0, 1, 1, 1, 2, 0, 7, 7];
+        let seq = [2i32, 0, 1, 1, 0, 2];
+        assert_eq!(
+            lookup_transitions(&seq, &pairs, None).unwrap(),
+            vec![2, 0, 1, -1, -1]
+        );
+        let starts = [false, false, true, false, false, false];
+        assert_eq!(
+            lookup_transitions(&seq, &pairs, Some(&starts)).unwrap(),
+            vec![2, -1, 1, -1, -1]
+        );
+    }
+
+    #[test]
+    fn lookup_sparse_path_equals_dense_path() {
+        let small: Vec<u32> = (0..5000u32).map(|i| (i * 7919) % 97).collect();
+        let t = transitions(&small, None).unwrap();
+        // Every third seen pair plus unseen ones, still sorted.
+        let mut pairs: Vec<i64> = t
+            .pairs
+            .chunks_exact(2)
+            .step_by(3)
+            .flatten()
+            .copied()
+            .collect();
+        pairs.extend([97, 0, 97, 98, 500, 3]);
+        let dense = lookup_transitions(&small, &pairs, None).unwrap();
+        assert_eq!(dense, lookup_naive(&small, &pairs, None));
+        assert!(dense.iter().any(|&i| i >= 0) && dense.contains(&-1));
+        // Symbols scaled by 1000 make the pair table too large for the dense path.
+        let big: Vec<u32> = small.iter().map(|&x| x * 1000).collect();
+        let scaled: Vec<i64> = pairs.iter().map(|&x| x * 1000).collect();
+        assert_eq!(lookup_transitions(&big, &scaled, None).unwrap(), dense);
+        let top = u32::MAX;
+        let edge = [top, 0, top, top];
+        let pairs = [0, i64::from(top), i64::from(top), i64::from(top)];
+        assert_eq!(
+            lookup_transitions(&edge, &pairs, None).unwrap(),
+            vec![-1, 0, 1]
+        );
+    }
+
+    #[test]
+    fn lookup_of_empty_inputs() {
+        let empty: [u8; 0] = [];
+        assert!(lookup_transitions(&empty, &[], None).unwrap().is_empty());
+        assert!(lookup_transitions(&empty, &[0, 1], Some(&[]))
+            .unwrap()
+            .is_empty());
+        assert!(lookup_transitions(&[4u16], &[4, 4], None)
+            .unwrap()
+            .is_empty());
+        assert_eq!(
+            lookup_transitions(&[1u8, 2, 1], &[], None).unwrap(),
+            vec![-1, -1]
+        );
+    }
+
+    #[test]
+    fn lookup_rejects_bad_tables() {
+        let seq = [0u8, 1, 0];
+        let err = |pairs: &[i64]| lookup_transitions(&seq, pairs, None).unwrap_err().0;
+        assert!(err(&[0, 1, 0]).contains("odd"));
+        assert!(err(&[1, 0, 0, 1]).contains("row 1 (0, 1)"));
+        assert!(err(&[0, 1, 0, 1]).contains("strictly increasing"));
+        assert!(err(&[0, -1]).contains("[0, 2**32 - 1]"));
+        assert!(err(&[0, 1, 1 << 32, 0]).contains("row 1"));
+        assert!(lookup_transitions(&seq, &[0, 1], Some(&[true]))
+            .unwrap_err()
+            .0
+            .contains("starts"));
+        assert!(lookup_transitions(&[0i64, -1], &[0, 1], None)
+            .unwrap_err()
+            .0
+            .contains("element 1"));
     }
 
     #[test]

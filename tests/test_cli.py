@@ -22,6 +22,7 @@ FIGURES = {
     "rooms": ["test_rooms.png", "heatmaps_default.png", "heatmaps_paper.png",
               "top_level_default.png", "top_level_paper.png", "levels.png"],
 }
+FIGURES["rooms-alt"] = FIGURES["rooms"]
 
 
 @pytest.fixture(scope="module")
@@ -88,8 +89,9 @@ def test_reproduce_quick_fourrooms_partial_values(quick):
     assert events == sorted(events, reverse=True) and events[0] > 0
 
 
-def test_reproduce_quick_rooms_values(quick):
-    report = _report(quick, "rooms")
+@pytest.mark.parametrize("experiment", ["rooms", "rooms-alt"])
+def test_reproduce_quick_rooms_values(quick, experiment):
+    report = _report(quick, experiment)
     counts = report["counts"]
     assert 20 <= counts["unique_observations"] <= 512
     assert counts["paper"]["n_observations"] == 46 and counts["paper"]["n_transitions"] == 376
@@ -110,6 +112,9 @@ def test_reproduce_quick_rooms_values(quick):
     # the defaults tell the room types apart even at quick scale (200k steps),
     # well above chance (0.5)
     assert report["summary"]["default"]["top_accuracy_informed"]["median"] >= 0.75
+    shapes = report["configuration"]["object_sets"]
+    expected = cd.experiments.ALTERNATIVE_OBJECT_SETS if experiment == "rooms-alt" else None
+    assert shapes == {k: list(v) for k, v in (expected or cd.worlds.DEFAULT_OBJECT_SETS).items()}
     heat = report["configuration"]["heatmaps"]
     assert heat["walk_steps"] > 0
 

@@ -135,6 +135,51 @@ def test_invariants(seq):
     np.testing.assert_array_equal(np.repeat(values, np.diff(np.append(first, len(seq)))), seq)
 
 
+@st.composite
+def lookup_cases(draw):
+    """A sequence (with a starts mask, or a list of episodes, or neither) and a pair
+    table: a random subset of the pairs it contains plus pairs it does not."""
+    kind = draw(st.sampled_from(["plain", "starts", "episodes"]))
+    if kind == "episodes":
+        seq, starts = draw(episode_lists()), None
+        flat = np.concatenate(seq)
+    elif kind == "starts":
+        seq, starts = draw(sequences_with_starts())
+        flat = seq
+    else:
+        seq, starts = draw(sequences()), None
+        flat = seq
+    seen = sorted({(int(a), int(b)) for a, b in zip(flat[:-1], flat[1:], strict=True)})
+    keep = draw(st.lists(st.booleans(), min_size=len(seen), max_size=len(seen)))
+    lo = int(flat.min()) if flat.size else 0
+    symbol = st.integers(max(lo - 2, 0), min(lo + 14, 2**32 - 1))
+    unseen = draw(st.lists(st.tuples(symbol, symbol), max_size=12))
+    table = sorted({p for p, k in zip(seen, keep, strict=True) if k} | set(unseen))
+    dtype = draw(st.sampled_from([np.int64, np.uint32, np.uint64]))
+    pairs = np.array(table, dtype=dtype).reshape(len(table), 2)
+    return seq, pairs, starts
+
+
+@settings(max_examples=300, deadline=None)
+@given(lookup_cases())
+def test_random_lookups(case):
+    seq, pairs, starts = case
+    got = counting.lookup_transitions(seq, pairs, starts)
+    ref = reference.lookup_transitions(seq, pairs, starts)
+    assert got.dtype == np.int64 and got.shape == ref.shape
+    np.testing.assert_array_equal(got, ref)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.one_of(sequences().map(lambda s: (s, None)), sequences_with_starts(),
+                 episode_lists().map(lambda e: (e, None))))
+def test_lookup_of_own_pairs_gives_the_nodes(seq_starts):
+    seq, starts = seq_starts
+    nodes, pairs = counting.transitions(seq, starts)
+    np.testing.assert_array_equal(counting.lookup_transitions(seq, pairs, starts), nodes)
+    np.testing.assert_array_equal(reference.lookup_transitions(seq, pairs, starts), nodes)
+
+
 # ------------------------------------------------------------------ known answers
 
 
@@ -201,6 +246,33 @@ def test_symbols_near_the_limit(dtype):
         assert nodes.tolist() == [2, 0, 3, 1]
         values, first = impl.run_length(seq)
         assert values.tolist() == seq.tolist() and first.tolist() == [0, 1, 2, 3, 4]
+
+
+def test_lookup_transitions_known():
+    pairs = np.array([[0, 1], [1, 1], [2, 0], [7, 7]])
+    seq = np.array([2, 0, 1, 1, 0, 2], dtype=np.uint8)
+    starts = np.array([False, False, True, False, False, False])
+    for impl in (counting, reference):
+        assert impl.lookup_transitions(seq, pairs).tolist() == [2, 0, 1, -1, -1]
+        assert impl.lookup_transitions(seq, pairs, starts).tolist() == [2, -1, 1, -1, -1]
+        episodes = [seq[:2], seq[2:]]
+        assert impl.lookup_transitions(episodes, pairs).tolist() == [2, -1, 1, -1, -1]
+        assert impl.lookup_transitions(seq, np.zeros((0, 2), dtype=np.int64)).tolist() == [-1] * 5
+        assert impl.lookup_transitions(seq[:1], pairs).shape == (0,)
+        assert impl.lookup_transitions(seq[:0], pairs).dtype == np.int64
+        # Not C-contiguous, other integer dtypes and an empty float table are fine.
+        wide = np.asfortranarray(np.array([[0, 1, 9], [1, 1, 9], [2, 0, 9]], dtype=np.int32))
+        assert impl.lookup_transitions(seq, wide[:, :2]).tolist() == [2, 0, 1, -1, -1]
+        assert impl.lookup_transitions(seq, np.zeros((0, 2))).tolist() == [-1] * 5
+
+
+@pytest.mark.parametrize("dtype", [np.uint32, np.int64, np.uint64])
+def test_lookup_symbols_near_the_limit(dtype):
+    top = 2**32 - 1
+    seq = np.array([top, 0, top, top - 1, top], dtype=dtype)
+    pairs = np.array([[0, top], [top - 1, top], [top, top - 1]], dtype=dtype)
+    for impl in (counting, reference):
+        assert impl.lookup_transitions(seq, pairs).tolist() == [-1, 0, 2, 1]
 
 
 def test_run_length_known():
@@ -340,6 +412,44 @@ def test_node_ids_out_of_range_rejected(impl, bad):
 def test_transition_counts_2d_rejected(impl):
     with pytest.raises(ValueError, match="1-D"):
         impl.transition_counts(np.zeros((2, 2), dtype=np.int64), 3)
+
+
+@IMPLS
+@pytest.mark.parametrize(
+    "pairs, error, match",
+    [
+        (np.array([0, 1]), ValueError, r"\(m, 2\)"),
+        (np.zeros((2, 3), dtype=np.int64), ValueError, r"\(m, 2\)"),
+        (np.zeros((1, 2, 2), dtype=np.int64), ValueError, r"\(m, 2\)"),
+        (np.array([[0.0, 1.0]]), TypeError, "integer"),
+        (np.array([[0, 1], [-1, 2]]), ValueError, r"\[0, 2\*\*32 - 1\]; row 1"),
+        (np.array([[0, 2**32]]), ValueError, r"\[0, 2\*\*32 - 1\]; row 0"),
+        (np.array([[2**63, 0]], dtype=np.uint64), ValueError, r"\[0, 2\*\*32 - 1\]"),
+        (np.array([[0, 2], [0, 1]]), ValueError, r"strictly increasing.*row 1 \(0, 1\)"),
+        (np.array([[1, 0], [0, 5]]), ValueError, "strictly increasing"),
+        (np.array([[0, 1], [0, 1]]), ValueError, "strictly increasing"),
+    ],
+    ids=["1-D", "3-columns", "3-D", "float", "negative", "too-large", "uint64-wrap",
+         "unsorted-second", "unsorted-first", "duplicate"],
+)
+def test_bad_pair_tables_rejected(impl, pairs, error, match):
+    with pytest.raises(error, match=match):
+        impl.lookup_transitions(np.array([0, 1, 0]), pairs)
+
+
+@IMPLS
+def test_lookup_bad_sequence_rejected(impl):
+    pairs = np.array([[0, 1]])
+    with pytest.raises(ValueError, match=r"\[0, 2\*\*32 - 1\]"):
+        impl.lookup_transitions(np.array([0, -1]), pairs)
+    with pytest.raises(TypeError, match="integer"):
+        impl.lookup_transitions(np.array([0.0, 1.0]), pairs)
+    with pytest.raises(ValueError, match="1-D"):
+        impl.lookup_transitions(np.zeros((2, 2), dtype=np.int64), pairs)
+    with pytest.raises(ValueError, match="starts"):
+        impl.lookup_transitions(np.array([0, 1, 0]), pairs, np.array([True, False]))
+    with pytest.raises(ValueError, match="starts"):
+        impl.lookup_transitions([np.array([0, 1])], pairs, np.array([True, False]))
 
 
 @pytest.mark.parametrize(

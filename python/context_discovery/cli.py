@@ -43,7 +43,7 @@ __all__ = ["main", "build_parser", "EXPERIMENTS"]
 PROG = "context-discovery"
 
 #: ``reproduce`` experiments, in the order ``all`` runs them.
-EXPERIMENTS: tuple[str, ...] = ("fourrooms", "fourrooms-partial", "rooms")
+EXPERIMENTS: tuple[str, ...] = ("fourrooms", "fourrooms-partial", "rooms", "rooms-alt")
 
 #: Worlds ``simulate`` knows by name (anything else must be an ASCII map file).
 WORLDS: tuple[str, ...] = ("fourrooms", "rooms")
@@ -671,14 +671,19 @@ def _model_from_params(params: dict[str, Any] | None, name: str) -> Any:
     return HierarchicalTransitionModel(**kwargs)
 
 
-def _run_rooms(args: argparse.Namespace, out: Path, con: _Console) -> dict[str, Any]:
+def _run_rooms(args: argparse.Namespace, out: Path, con: _Console,
+               experiment: str = "rooms") -> dict[str, Any]:
+    """The rooms world; ``rooms-alt`` is the same experiment with the other
+    object sets (:data:`context_discovery.experiments.ALTERNATIVE_OBJECT_SETS`),
+    to show the defaults are not tuned to the default shapes."""
     from . import experiments, plots
     from .simulation import simulate
     from .worlds import RoomsWorld
 
     seeds = [int(s) + int(args.seed) for s in experiments.TRAIN_SEEDS]
+    object_sets = experiments.ALTERNATIVE_OBJECT_SETS if experiment == "rooms-alt" else None
     t0 = time.perf_counter()
-    result = experiments.rooms(seeds=seeds, quick=args.quick,
+    result = experiments.rooms(seeds=seeds, quick=args.quick, object_sets=object_sets,
                                progress=con.note if con.progress else None)
     t_exp = time.perf_counter() - t0
     t1 = time.perf_counter()
@@ -749,7 +754,7 @@ def _run_rooms(args: argparse.Namespace, out: Path, con: _Console) -> dict[str, 
                                                                    [])],
     }
     summary = {name: cfg.get("summary") for name, cfg in configs.items()}
-    return _report("rooms", args, configuration, counts, summary, result, figures,
+    return _report(experiment, args, configuration, counts, summary, result, figures,
                    {"experiment": t_exp, "stages": _stage_seconds(result), "figures": t_fig})
 
 
@@ -757,6 +762,7 @@ _RUNNERS: dict[str, Callable[[argparse.Namespace, Path, _Console], dict[str, Any
     "fourrooms": _run_fourrooms,
     "fourrooms-partial": _run_fourrooms_partial,
     "rooms": _run_rooms,
+    "rooms-alt": lambda args, out, con: _run_rooms(args, out, con, experiment="rooms-alt"),
 }
 
 

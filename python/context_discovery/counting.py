@@ -6,7 +6,9 @@ transition is counted. Instead of a list, a boolean ``starts`` mask of the
 sequence's length may mark the first element of each episode.
 
 Transition ids are the row indices of the unique pairs ``(a, b)`` sorted
-lexicographically; steps with no transition carry -1.
+lexicographically; steps with no transition carry -1. ``lookup_transitions``
+gives the ids of a sequence's transitions in a pair table found before (a
+fitted model's), with -1 for transitions not in it.
 """
 
 from __future__ import annotations
@@ -18,7 +20,13 @@ from scipy import sparse
 
 from . import _native
 
-__all__ = ["transitions", "transition_counts", "run_length", "as_sequence"]
+__all__ = [
+    "transitions",
+    "lookup_transitions",
+    "transition_counts",
+    "run_length",
+    "as_sequence",
+]
 
 SequenceLike = np.ndarray | Sequence[np.ndarray] | Sequence[int]
 
@@ -93,6 +101,56 @@ def transitions(
     """
     flat, mask = as_sequence(seq, starts)
     return _native.transitions(flat, mask)
+
+
+def lookup_transitions(
+    seq: SequenceLike, pairs: np.ndarray, starts: np.ndarray | None = None
+) -> np.ndarray:
+    """The row of a pair table holding the transition ``seq[t] -> seq[t+1]``.
+
+    The ids :func:`transitions` would give, but in a given table: for
+    ``nodes, pairs = transitions(x)``, ``lookup_transitions(x, pairs)`` equals
+    ``nodes``. O(n) for small alphabets (a dense table), else O(n log m).
+
+    Parameters
+    ----------
+    seq : array_like of int, shape (n,), or list of such arrays
+        The symbols (non-negative, below ``2**32``), or episodes.
+    pairs : array_like of int, shape (m, 2)
+        The pairs ``(a, b)``, in ``[0, 2**32 - 1]`` and strictly increasing in
+        lexicographic order, such as the ``pairs`` returned by
+        :func:`transitions`.
+    starts : ndarray of bool, shape (n,), optional
+        True at the first element of each episode.
+
+    Returns
+    -------
+    nodes : ndarray of int64, shape (n - 1,)
+        ``nodes[t]`` is the row of ``pairs`` equal to ``(seq[t], seq[t+1])``,
+        or -1 when there is none or ``seq[t+1]`` starts a new episode.
+
+    Raises
+    ------
+    ValueError
+        If ``pairs`` is not of shape (m, 2), holds values outside
+        ``[0, 2**32 - 1]`` or is not strictly increasing; or for a bad
+        ``seq`` or ``starts`` (as in :func:`transitions`).
+    TypeError
+        If ``seq`` or ``pairs`` does not hold integers.
+    """
+    flat, mask = as_sequence(seq, starts)
+    return _native.lookup_transitions(flat, _pair_table(pairs), mask)
+
+
+def _pair_table(pairs: object) -> np.ndarray:
+    """``pairs`` as a C-contiguous int64 (m, 2) array. The values are checked in
+    Rust (uint64 values above ``2**63 - 1`` wrap negative and are rejected)."""
+    arr = np.asarray(pairs)
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        raise ValueError(f"pairs must have shape (m, 2), got shape {arr.shape}")
+    if arr.size and not np.issubdtype(arr.dtype, np.integer):
+        raise TypeError(f"pairs must hold integers, got dtype {arr.dtype}")
+    return np.ascontiguousarray(arr, dtype=np.int64)
 
 
 def transition_counts(nodes: np.ndarray, n_nodes: int) -> sparse.csr_array:

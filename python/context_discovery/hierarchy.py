@@ -221,17 +221,9 @@ def _as_input(observations: object) -> tuple[np.ndarray, np.ndarray]:
 def _map_pairs(pairs: np.ndarray, seq: np.ndarray, starts: np.ndarray) -> np.ndarray:
     """Node id of each transition ``seq[i] -> seq[i+1]`` in a fitted, sorted
     pair table; -1 for a transition not in the table or across an episode
-    start. (numpy ``searchsorted`` on ``a * K + b`` codes; O(n log m).)"""
-    n = seq.shape[0]
-    if n < 2 or pairs.shape[0] == 0:
-        return np.full(max(n - 1, 0), -1, dtype=np.int64)
-    big = int(max(pairs.max(), seq.max())) + 1
-    table = pairs[:, 0] * big + pairs[:, 1]  # sorted: pairs are lexicographic
-    codes = seq[:-1] * big + seq[1:]
-    pos = np.searchsorted(table, codes)
-    pos = np.minimum(pos, table.shape[0] - 1)
-    ok = (table[pos] == codes) & ~starts[1:]
-    return np.where(ok, pos, -1).astype(np.int64)
+    start. (:func:`counting.lookup_transitions`, in Rust: O(n) for small
+    alphabets, else a binary search per step.)"""
+    return counting.lookup_transitions(seq, pairs, starts)
 
 
 @dataclass

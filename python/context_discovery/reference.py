@@ -38,6 +38,7 @@ __all__ = [
     "generate_room",
     "simulate",
     "transitions",
+    "lookup_transitions",
     "transition_counts",
     "run_length",
 ]
@@ -468,6 +469,43 @@ def transitions(seq: Any, starts: Any = None) -> tuple[np.ndarray, np.ndarray]:
         np.array(nodes, dtype=np.int64),
         np.array(pairs, dtype=np.int64).reshape(len(pairs), 2),
     )
+
+
+def _pair_table(pairs: Any) -> list[tuple[int, int]]:
+    """An (m, 2) integer table as a list of pairs of Python ints, checked to be
+    in ``[0, 2**32 - 1]`` and strictly increasing in lexicographic order."""
+    array = np.asarray(pairs)
+    if array.ndim != 2 or array.shape[1] != 2:
+        raise ValueError(f"pairs must have shape (m, 2), got shape {array.shape}")
+    if array.size and not np.issubdtype(array.dtype, np.integer):
+        raise TypeError(f"pairs must hold integers, got dtype {array.dtype}")
+    rows = [(int(a), int(b)) for a, b in array.tolist()]
+    for i, (a, b) in enumerate(rows):
+        if not (0 <= a <= _MAX_SYMBOL and 0 <= b <= _MAX_SYMBOL):
+            raise ValueError(
+                f"pairs must hold integers in [0, 2**32 - 1]; row {i} ({a}, {b}) is out of "
+                "range"
+            )
+        if i and rows[i - 1] >= (a, b):
+            raise ValueError(
+                f"pairs must be strictly increasing in lexicographic order; row {i} "
+                f"({a}, {b}) does not come after row {i - 1} {rows[i - 1]}"
+            )
+    return rows
+
+
+def lookup_transitions(seq: Any, pairs: Any, starts: Any = None) -> np.ndarray:
+    """The row of ``pairs`` holding ``(seq[t], seq[t + 1])`` at each step, int64
+    ``(n - 1,)``; -1 where no row does or ``seq[t + 1]`` starts a new episode.
+    ``pairs`` is an (m, 2) integer table, strictly increasing in lexicographic
+    order (as the ``pairs`` of :func:`transitions`); ``seq`` and ``starts`` as
+    in :func:`transitions`."""
+    values, mask = _sequence(seq, starts)
+    ids = {pair: i for i, pair in enumerate(_pair_table(pairs))}
+    nodes = []
+    for t in range(len(values) - 1):
+        nodes.append(-1 if mask[t + 1] else ids.get((values[t], values[t + 1]), -1))
+    return np.array(nodes, dtype=np.int64)
 
 
 def transition_counts(nodes: Any, n_nodes: int) -> scipy.sparse.csr_array:
