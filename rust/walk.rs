@@ -109,41 +109,60 @@ impl Walker {
         if out.positions.len() != 2 * n || out.context.len() != n || out.room_ids.len() != n {
             return Err(core_err!("output buffers disagree in length"));
         }
+        let mut done = 0;
+        while done < n {
+            let (steps, new_room) = self.walk_segment(Outputs {
+                observations: &mut out.observations[done..],
+                positions: &mut out.positions[2 * done..],
+                context: &mut out.context[done..],
+                room_ids: &mut out.room_ids[done..],
+            });
+            done += steps;
+            if new_room {
+                self.new_room()?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The hot loop: walk until the outputs are full or the robot steps from
+    /// the door into the corridor (the caller then makes a new room). Returns
+    /// the steps written and whether a new room is due.
+    fn walk_segment(&mut self, out: Outputs<'_>) -> (usize, bool) {
         let (door, entry) = match &self.rooms {
             Some(r) => (r.door, r.corridor_entry),
             None => (usize::MAX, usize::MAX),
         };
-        let positions = out.positions.chunks_exact_mut(2);
+        let cells = &self.tables.cells[..];
+        let room_id = self.room_id;
+        let mut rng = self.rng.clone(); // a local keeps the state in registers
+        let mut pos = self.pos;
+        let mut written = 0;
+        let mut new_room = false;
         let steps = out
             .observations
             .iter_mut()
-            .zip(positions)
+            .zip(out.positions.chunks_exact_mut(2))
             .zip(out.context.iter_mut())
             .zip(out.room_ids.iter_mut());
-        // Locals keep the generator state and the tables in registers; a new
-        // room (rare) writes them back, regenerates and reloads.
-        let mut pos = self.pos;
-        let mut rng = self.rng.clone();
-        let mut room_id = self.room_id;
         for (((obs, rc), ctx), rid) in steps {
-            let cell = self.tables.cells[pos];
+            let cell = cells[pos];
             *obs = cell.observation;
             rc.copy_from_slice(&[cell.row, cell.col]);
             *ctx = cell.context;
             *rid = room_id;
-            let k = rng.bounded(u32::from(cell.n_moves));
-            let next = pos.wrapping_add_signed(cell.delta(k));
-            if pos == door && next == entry {
-                self.rng = rng;
-                self.new_room()?;
-                rng = self.rng.clone();
-                room_id = self.room_id;
-            }
+            let offset = (move_offsets(rng.next_u64()) >> cell.choice_shift) & 0xff;
+            let next = pos.wrapping_add_signed((cell.deltas >> offset) as i16 as isize);
+            written += 1;
+            new_room = pos == door && next == entry;
             pos = next;
+            if new_room {
+                break;
+            }
         }
         self.pos = pos;
         self.rng = rng;
-        Ok(())
+        (written, new_room)
     }
 
     /// Draw a room type and furnish a new room, updating the cell tables.
@@ -173,6 +192,18 @@ impl Walker {
     pub fn position(&self) -> (usize, usize) {
         (self.pos / self.grid.width, self.pos % self.grid.width)
     }
+}
+
+/// `16 * bounded(n)` for n = 1, 2, 3, 4 from one 64-bit draw, one byte each
+/// (byte `n - 1`): the bit offset of the chosen move in [`Cell::deltas`]. The
+/// four products do not depend on the robot's cell, so they run ahead of the
+/// walk's dependent chain, which then only selects a byte; the choice is
+/// exactly `bounded(n)` of docs/simulation.md.
+#[inline(always)]
+fn move_offsets(draw: u64) -> u64 {
+    let high = draw >> 32;
+    let offset = |n: u64| ((high * n) >> 32) << 4;
+    (offset(2) << 8) | (offset(3) << 16) | (offset(4) << 24)
 }
 
 fn free_start(grid: &Grid, (r, c): (usize, usize)) -> Result<usize> {
@@ -245,6 +276,20 @@ mod tests {
             assert_eq!(d, 1, "step {t}");
             assert_eq!(obs[t] as i16, pos[2 * t] * 16 + pos[2 * t + 1]);
             assert!(ctx[t] >= -1 && ctx[t] <= 1);
+        }
+    }
+
+    #[test]
+    fn move_offsets_equal_bounded() {
+        let mut a = Xoshiro256StarStar::seed_from_u64(3);
+        for _ in 0..10_000 {
+            let mut b = a.clone();
+            let draws = move_offsets(a.next_u64());
+            for n in 1..=4u32 {
+                let expected = u64::from(b.clone().bounded(n)) * 16;
+                assert_eq!((draws >> (8 * (n - 1))) & 0xff, expected);
+            }
+            b.next_u64();
         }
     }
 

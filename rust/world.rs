@@ -143,11 +143,18 @@ pub struct Cell {
     pub row: i16,
     pub col: i16,
     pub context: i8,
-    /// Number of valid moves; 1 with offset 0 ("stay") when there is none.
-    pub n_moves: u8,
+    /// `8 * (number of valid moves - 1)`: where the walk finds this cell's
+    /// draw among the four precomputed ones (`walk::move_offsets`). A cell
+    /// without a free neighbour has one move, offset 0 ("stay").
+    pub choice_shift: u8,
 }
 
 impl Cell {
+    /// Number of valid moves (1 to 4).
+    pub fn n_moves(&self) -> u32 {
+        u32::from(self.choice_shift / 8) + 1
+    }
+
     /// The index offset of the `k`-th valid move.
     #[inline(always)]
     pub fn delta(&self, k: u32) -> isize {
@@ -228,7 +235,7 @@ impl CellTables {
                 let i = grid.index(r, c);
                 let cell = &mut self.cells[i];
                 if grid.occupied[i] {
-                    (cell.observation, cell.n_moves, cell.deltas) = (u16::MAX, 1, 0);
+                    (cell.observation, cell.choice_shift, cell.deltas) = (u16::MAX, 0, 0);
                     continue;
                 }
                 cell.observation = match (obs, ids) {
@@ -247,7 +254,7 @@ impl CellTables {
                     }
                 }
                 // No free neighbour: one move, offset 0 (the robot stays; still one draw).
-                cell.n_moves = n.max(1) as u8;
+                cell.choice_shift = (8 * (n.max(1) - 1)) as u8;
                 cell.deltas = deltas;
             }
         }
@@ -295,7 +302,7 @@ mod tests {
             PositionIds::FreeCellRank,
         )
         .unwrap();
-        assert_eq!(t.cells[4].n_moves, 1);
+        assert_eq!(t.cells[4].n_moves(), 1);
         assert_eq!(t.cells[4].delta(0), 0);
         assert_eq!(t.cells[4].observation, 0b1_1110_1111);
     }
@@ -315,7 +322,7 @@ mod tests {
         assert_eq!(t.cells[9].observation, 2);
         // (1,1) can move right (+1) and down (+4), in that order: down first.
         assert_eq!(
-            (t.cells[5].n_moves, t.cells[5].delta(0), t.cells[5].delta(1)),
+            (t.cells[5].n_moves(), t.cells[5].delta(0), t.cells[5].delta(1)),
             (2, 4, 1)
         );
     }
