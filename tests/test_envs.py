@@ -16,7 +16,7 @@ from context_discovery.envs import (  # noqa: E402
     RoomsEnv,
     collect_observations,
 )
-from context_discovery.metrics import neighborhood_codes  # noqa: E402
+from context_discovery.worlds import neighborhood_codes  # noqa: E402
 
 UP, DOWN, LEFT, RIGHT = 0, 1, 2, 3
 

@@ -117,7 +117,7 @@ def test_bits_per_step_errors() -> None:
 def test_neighborhood_codes_match_simulation() -> None:
     room = cd.RoomsWorld(size=16, n_objects=3).sample_room(0, seed=1)
     traj = cd.simulate(room, 2000, seed=0)
-    codes = metrics.neighborhood_codes(room.layout)
+    codes = cd.worlds.neighborhood_codes(room.layout)
     r, c = traj.positions[:, 0], traj.positions[:, 1]
     np.testing.assert_array_equal(codes[r, c], traj.observations)
 

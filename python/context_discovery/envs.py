@@ -73,7 +73,8 @@ except ImportError as _err:  # pragma: no cover - exercised only without gymnasi
         "context_discovery.envs needs gymnasium: pip install \"context-discovery[gym]\""
     ) from _err
 
-from .worlds import OBSERVATION_MODELS, FourRooms, GridWorld, RoomsWorld
+from .simulation import check_observation
+from .worlds import FourRooms, GridWorld, RoomsWorld, neighborhood_codes
 
 __all__ = [
     "GridWorldEnv",
@@ -83,7 +84,6 @@ __all__ = [
     "collect_observations",
     "fit_on_env",
     "valid_move_policy",
-    "neighborhood_codes",
     "ENV_IDS",
 ]
 
@@ -94,38 +94,6 @@ ACTIONS: tuple[tuple[int, int], ...] = ((-1, 0), (1, 0), (0, -1), (0, 1))
 ENV_IDS: tuple[str, ...] = ("context_discovery/FourRooms-v0", "context_discovery/Rooms-v0")
 
 Policy = Callable[[Any, dict[str, Any]], Any]
-
-
-def neighborhood_codes(layout: np.ndarray) -> np.ndarray:
-    """The ``"neighborhood"`` observation of every cell of a map.
-
-    Parameters
-    ----------
-    layout : ndarray of bool, shape (H, W)
-        True where a cell is occupied.
-
-    Returns
-    -------
-    ndarray of int64, shape (H, W)
-        Bit ``3 * (dr + 1) + (dc + 1)`` is set when ``(r + dr, c + dc)`` is
-        occupied or outside the map (``docs/simulation.md``).
-    """
-    occ = np.pad(np.asarray(layout, dtype=bool), 1, constant_values=True)
-    h, w = layout.shape
-    code = np.zeros((h, w), dtype=np.int64)
-    for dr in (-1, 0, 1):
-        for dc in (-1, 0, 1):
-            bit = 3 * (dr + 1) + (dc + 1)
-            code |= occ[1 + dr : 1 + dr + h, 1 + dc : 1 + dc + w].astype(np.int64) << bit
-    return code
-
-
-def _check_observation(observation: object) -> str:
-    if observation not in OBSERVATION_MODELS:
-        raise ValueError(
-            f"unknown observation model {observation!r}; use one of {list(OBSERVATION_MODELS)}"
-        )
-    return str(observation)
 
 
 class _GridEnvBase(gym.Env):
@@ -141,7 +109,7 @@ class _GridEnvBase(gym.Env):
     CELL_PIXELS = 8
 
     def __init__(self, observation: str, render_mode: str | None) -> None:
-        self.observation = _check_observation(observation)
+        self.observation = check_observation(observation)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"render_mode must be one of {self.metadata['render_modes']} or None, "
@@ -346,20 +314,10 @@ class RoomsEnv(_GridEnvBase):
         return self._room_type
 
     def _new_room(self) -> None:
-        from . import _native
-
         w = self.world
         room_type = int(self.np_random.integers(len(w.room_types)))
         seed = int(self.np_random.integers(0, 2**64, dtype=np.uint64))
-        layout = _native.generate_room(
-            w.size,
-            w.corridor_length,
-            [list(shapes) for shapes in w.shapes],
-            w.n_objects,
-            w.max_attempts,
-            room_type,
-            seed,
-        )
+        layout = w.furnished_layout(room_type, seed)
         self._room_type = room_type
         self._set_layout(np.asarray(layout, dtype=bool), w.base_contexts(room_type))
 

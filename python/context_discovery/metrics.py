@@ -19,6 +19,8 @@ from collections.abc import Mapping
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from .worlds import neighborhood_codes
+
 __all__ = [
     "contingency",
     "context_accuracy",
@@ -29,7 +31,6 @@ __all__ = [
     "specific_from_trajectory",
     "informed_mask",
     "bits_per_step",
-    "neighborhood_codes",
 ]
 
 
@@ -117,20 +118,6 @@ def normalized_mutual_info(
 
     u, c = _scored(labels, truth, mask)
     return float(normalized_mutual_info_score(c, u))
-
-
-def neighborhood_codes(layout: np.ndarray) -> np.ndarray:
-    """The ``"neighborhood"`` observation of every cell of a map: int64 (H, W),
-    bit ``3 * (dr + 1) + (dc + 1)`` set when ``(r + dr, c + dc)`` is occupied or
-    outside the map (``docs/simulation.md``)."""
-    occ = np.pad(np.asarray(layout, dtype=bool), 1, constant_values=True)
-    h, w = layout.shape
-    code = np.zeros((h, w), dtype=np.int64)
-    for dr in (-1, 0, 1):
-        for dc in (-1, 0, 1):
-            bit = 3 * (dr + 1) + (dc + 1)
-            code |= occ[1 + dr : 1 + dr + h, 1 + dc : 1 + dc + w].astype(np.int64) << bit
-    return code
 
 
 def type_specific_observations(

@@ -27,6 +27,7 @@ __all__ = [
     "World",
     "OBSERVATION_MODELS",
     "parse_shape",
+    "neighborhood_codes",
     "DEFAULT_OBJECT_SETS",
 ]
 
@@ -71,6 +72,31 @@ def parse_shape(text: str) -> np.ndarray:
     if not shape.any():
         raise ValueError(f"object shape {text!r} has no occupied ('#') cell")
     return shape
+
+
+def neighborhood_codes(layout: np.ndarray) -> np.ndarray:
+    """The ``"neighborhood"`` observation of every cell of a map.
+
+    Parameters
+    ----------
+    layout : ndarray of bool, shape (H, W)
+        True where a cell is occupied.
+
+    Returns
+    -------
+    ndarray of int64, shape (H, W)
+        Bit ``3 * (dr + 1) + (dc + 1)`` is set when ``(r + dr, c + dc)`` is
+        occupied or outside the map (``docs/simulation.md``).
+    """
+    layout = np.asarray(layout, dtype=bool)
+    occ = np.pad(layout, 1, constant_values=True)
+    h, w = layout.shape
+    code = np.zeros((h, w), dtype=np.int64)
+    for dr in (-1, 0, 1):
+        for dc in (-1, 0, 1):
+            bit = 3 * (dr + 1) + (dc + 1)
+            code |= occ[1 + dr : 1 + dr + h, 1 + dc : 1 + dc + w].astype(np.int64) << bit
+    return code
 
 
 class GridWorld:
@@ -331,26 +357,31 @@ class RoomsWorld:
         The objects are placed exactly as during a walk, with a generator seeded
         by ``seed``.
         """
-        from . import _native
-        from .simulation import check_seed
-
         type_index = self._type_index(room_type)
-        seed = check_seed(seed)
-        # A room that cannot be furnished raises ValueError from the core.
-        full = _native.generate_room(
-            self.size,
-            self.corridor_length,
-            [list(shapes) for shapes in self.shapes],
-            self.n_objects,
-            self.max_attempts,
-            type_index,
-            seed,
-        )
+        full = self.furnished_layout(type_index, seed)
         layout = full[: self.size].copy()
         door_r, door_c = self.door
         layout[door_r, door_c] = True
         ctx = self.base_contexts(type_index)[: self.size]
         return GridWorld(layout, contexts=ctx, name=f"{self.room_types[type_index]}-room")
+
+    def furnished_layout(self, room_type: int | str, seed: int = 0) -> np.ndarray:
+        """The whole map (room, door, corridor) with a room of ``room_type``
+        furnished by a generator seeded with ``seed`` (no room-type draw), as
+        during a walk: ``bool`` (H, W), True = occupied. A room that cannot be
+        furnished raises ValueError."""
+        from . import _native
+        from .simulation import check_seed
+
+        return _native.generate_room(
+            self.size,
+            self.corridor_length,
+            [list(shapes) for shapes in self.shapes],
+            self.n_objects,
+            self.max_attempts,
+            self._type_index(room_type),
+            check_seed(seed),
+        )
 
     def _type_index(self, room_type: int | str) -> int:
         if isinstance(room_type, str):
