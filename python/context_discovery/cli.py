@@ -677,18 +677,21 @@ def _run_rooms(args: argparse.Namespace, out: Path, con: _Console,
     object sets (:data:`context_discovery.experiments.ALTERNATIVE_OBJECT_SETS`),
     to show the defaults are not tuned to the default shapes."""
     from . import experiments, plots
-    from .simulation import simulate
     from .worlds import RoomsWorld
 
     seeds = [int(s) + int(args.seed) for s in experiments.TRAIN_SEEDS]
     object_sets = experiments.ALTERNATIVE_OBJECT_SETS if experiment == "rooms-alt" else None
+    first_models: dict[str, Any] = {}  # the first seed's model of each configuration
+
+    def keep_first(name: str, seed: int, model: Any) -> None:
+        first_models.setdefault(name, model)
+
     t0 = time.perf_counter()
     result = experiments.rooms(seeds=seeds, quick=args.quick, object_sets=object_sets,
-                               progress=con.note if con.progress else None)
+                               progress=con.note if con.progress else None, on_fit=keep_first)
     t_exp = time.perf_counter() - t0
     t1 = time.perf_counter()
     world = RoomsWorld(object_sets=result.get("object_sets"))
-    n_steps = int(result["n_steps"])
     configs = result.get("configs", {})
     first_runs = [cfg["runs"][0] for cfg in configs.values() if cfg.get("runs")]
     train_seed = int(first_runs[0]["train_seed"]) if first_runs else seeds[0]
@@ -696,15 +699,7 @@ def _run_rooms(args: argparse.Namespace, out: Path, con: _Console,
     room_seed = int(args.seed)
     rooms, walks = _test_rooms(world, room_seed, heat_steps, con)
     figures = {"test_rooms": plots.test_rooms_figure(rooms, out / "test_rooms.png").name}
-    train = simulate(world, n_steps, seed=train_seed)
-    events: dict[str, list[int]] = {}
-    for name, cfg in configs.items():
-        if not cfg.get("runs"):
-            continue
-        # the model of the first run, refitted on the same walk (deterministic)
-        model = _model_from_params(cfg["runs"][0].get("params"), name)
-        model = _fit(model, train.observations, con, desc=f"fit {name} (figure)")
-        events[name] = [int(v) for v in model.n_events_]
+    for name, model in first_models.items():
         summ = configs[name].get("summary", {})
         acc = (summ.get("top_accuracy_informed") or {}).get("median")
         n_runs = sum(r.get("top_accuracy_informed") is not None

@@ -310,6 +310,7 @@ def rooms(
     bits: bool = True,
     quick: bool = False,
     progress: Callable[[str], None] | None = None,
+    on_fit: Callable[[str, int, HierarchicalTransitionModel], None] | None = None,
 ) -> dict[str, Any]:
     """The rooms-world experiment: each configuration trained on a walk of
     every seed and scored on a held-out walk of ``seed + test_seed_offset``.
@@ -333,6 +334,9 @@ def rooms(
         Small walks (500k training, 200k test steps, two seeds), a few seconds.
     progress : callable(str), optional
         Called with a short message after each run.
+    on_fit : callable(name, seed, model), optional
+        Called with each fitted model (configuration name, training seed), e.g.
+        to keep one for figures without fitting it again.
 
     Returns
     -------
@@ -375,6 +379,8 @@ def rooms(
             )
             res["params"] = {k: _jsonable(v) for k, v in model.get_params().items()}
             runs.append(res)
+            if on_fit is not None:
+                on_fit(name, int(s), model)
             if progress is not None:
                 acc = res["top_accuracy_informed"]
                 progress(
