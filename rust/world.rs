@@ -322,7 +322,11 @@ mod tests {
         assert_eq!(t.cells[9].observation, 2);
         // (1,1) can move right (+1) and down (+4), in that order: down first.
         assert_eq!(
-            (t.cells[5].n_moves(), t.cells[5].delta(0), t.cells[5].delta(1)),
+            (
+                t.cells[5].n_moves(),
+                t.cells[5].delta(0),
+                t.cells[5].delta(1)
+            ),
             (2, 4, 1)
         );
     }

@@ -69,3 +69,17 @@ def test_reported_and_validation_seeds_are_disjoint(name: str) -> None:
     val = {s for pair in experiments.VALIDATION_SEEDS for s in pair}
     assert not train & val
     assert getattr(experiments, name)
+
+
+def test_ablation_quick_runs_each_change_on_validation_seeds():
+    changes = {"defaults, 1 restart": {}, "no weighting": {"weighting": "none"}}
+    result = experiments.ablation(changes=changes, quick=True)
+    assert set(result["changes"]) == set(changes)
+    assert not set(result["seeds"]) & set(experiments.TRAIN_SEEDS)
+    assert result["changes"]["no weighting"]["params"] == {"weighting": "none"}
+    for entry in result["changes"].values():
+        acc = entry["summary"]["top_accuracy_informed"]
+        assert acc["min"] <= acc["median"] <= acc["max"] <= 1.0
+    # the defaults separate the room types at this small scale too (chance: 0.5)
+    assert result["changes"]["defaults, 1 restart"]["summary"]["top_accuracy_informed"][
+        "median"] >= 0.75

@@ -56,13 +56,35 @@ __all__ = [
     "ALTERNATIVE_OBJECT_SETS",
     "TRAIN_SEEDS",
     "VALIDATION_SEEDS",
+    "ABLATIONS",
+    "ablation",
 ]
 
 #: Training seeds of the reported rooms-world runs (test seed = seed + 1000).
 TRAIN_SEEDS: tuple[int, ...] = (11, 12, 13, 14, 15)
 
 #: Seeds used to choose the defaults (training seed, test seed).
-VALIDATION_SEEDS: tuple[tuple[int, int], ...] = ((0, 100), (101, 201), (102, 202), (103, 203))
+VALIDATION_SEEDS: tuple[tuple[int, int], ...] = (
+    (0, 100), (101, 201), (102, 202), (103, 203), (104, 204)
+)
+
+#: The one-at-a-time changes from the defaults that :func:`ablation` measures
+#: (model parameters; each with a single restart unless it says otherwise).
+ABLATIONS: dict[str, dict[str, Any]] = {
+    "defaults, 1 restart": {"n_restarts": 1},
+    "defaults (5 restarts)": {"n_restarts": 5},
+    "weighting by count": {"weighting": "count"},
+    "no weighting": {"weighting": "none"},
+    "6 levels of 30, then 2": {"n_clusters": (30,) * 6 + (2,)},
+    "10 levels of 30, then 2": {"n_clusters": (30,) * 10 + (2,)},
+    "20 clusters per level": {"n_clusters": (20,) * 8 + (2,)},
+    "40 clusters per level": {"n_clusters": (40,) * 8 + (2,)},
+    "a shrinking end (30 x 7, 6, 2)": {"n_clusters": (30,) * 7 + (6, 2)},
+    "no rare-node relabelling (min_count=0)": {"min_count": 0},
+    "Ward instead of k-means": {"clustering": "agglomerative"},
+    "the paper's embedding (eigenvectors of T)": {"embedding": "paper"},
+    "the paper's schedule 20, 18, ..., 2": {"n_clusters": tuple(range(20, 0, -2))},
+}
 
 #: Another pair of object shapes, to check that the defaults are not tuned to
 #: the y/s shapes: "T" shapes against "L" shapes.
@@ -416,3 +438,46 @@ def _jsonable(value: object) -> object:
     if isinstance(value, int | float | str | bool) or value is None:
         return value
     return repr(value)
+
+
+def ablation(
+    n_steps: int = 10_000_000,
+    test_steps: int = 1_000_000,
+    changes: Mapping[str, Mapping[str, Any]] | None = None,
+    quick: bool = False,
+    progress: Callable[[str], None] | None = None,
+) -> dict[str, Any]:
+    """How the defaults were chosen: each change of :data:`ABLATIONS` from the
+    defaults (one restart unless the change sets ``n_restarts``), trained and
+    scored on the validation walks (:data:`VALIDATION_SEEDS`), never on the
+    reported ones (:data:`TRAIN_SEEDS`).
+
+    Returns
+    -------
+    dict
+        ``{"seeds", "test_seeds", "changes": {name: {"params", "summary"}}}``
+        with the median / min / max top-level accuracy on informed steps.
+    """
+    changes = ABLATIONS if changes is None else changes
+    seeds = [train for train, _ in VALIDATION_SEEDS]
+    offsets = {test - train for train, test in VALIDATION_SEEDS}
+    if len(offsets) != 1:
+        raise ValueError("VALIDATION_SEEDS must share one train -> test seed offset")
+
+    def factory(params: Mapping[str, Any]) -> Callable[[], HierarchicalTransitionModel]:
+        return lambda: HierarchicalTransitionModel(**{"n_restarts": 1, **params})
+
+    result = rooms(
+        n_steps=n_steps, seeds=seeds, test_steps=test_steps, test_seed_offset=offsets.pop(),
+        configs={name: factory(params) for name, params in changes.items()},
+        bits=False, quick=quick, progress=progress,
+    )
+    return {
+        "seeds": result["seeds"],
+        "test_seeds": result["test_seeds"],
+        "changes": {
+            name: {"params": {k: _jsonable(v) for k, v in changes[name].items()},
+                   "summary": result["configs"][name]["summary"]}
+            for name in changes
+        },
+    }
