@@ -128,3 +128,22 @@ def test_type_specific_observations_default_world() -> None:
     assert len(spec[0]) > 5 and len(spec[1]) > 5
     assert not set(spec[0].tolist()) & set(spec[1].tolist())
     assert 0 not in spec[0] and 0 not in spec[1]  # empty floor is shared
+
+
+def test_bits_per_level_equals_bits_per_step_of_each_level() -> None:
+    rng = np.random.default_rng(0)
+    x_tr, x_te = rng.integers(0, 6, 500), rng.integers(0, 7, 200)
+    u_tr, u_te = rng.integers(-1, 3, (3, 500)), rng.integers(-1, 4, (3, 200))
+    mask = rng.random(199) < 0.7
+    per_level = metrics.bits_per_level(x_tr, u_tr, x_te, u_te, mask=mask)
+    assert len(per_level) == 3
+    for level, res in enumerate(per_level):
+        assert res == metrics.bits_per_step(x_tr, u_tr[level], x_te, u_te[level], mask=mask)
+    assert len({res["flat"] for res in per_level}) == 1  # one flat model for all levels
+    with pytest.raises(ValueError, match="matching shapes"):
+        metrics.bits_per_level(x_tr, u_tr[0], x_te, u_te[0])
+
+
+def test_score_or_none() -> None:
+    assert metrics.score_or_none(lambda a, b=0: a + b, 1, b=2) == 3
+    assert metrics.score_or_none(metrics.context_accuracy, np.array([-1]), np.array([0])) is None

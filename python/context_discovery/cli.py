@@ -25,7 +25,6 @@ each stage. JSON and PNG files are written atomically.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import platform
@@ -37,6 +36,8 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 import numpy as np
+
+from .persistence import write_json
 
 __all__ = ["main", "build_parser", "EXPERIMENTS"]
 
@@ -122,41 +123,6 @@ def int_list(text: str) -> tuple[int, ...]:
 
 
 # ------------------------------------------------------------ output helpers
-def _jsonable(value: Any) -> Any:
-    """A strictly JSON-compatible copy (numpy scalars/arrays converted, nan and
-    inf as None, tuples as lists, unknown objects as their repr)."""
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist())
-    if isinstance(value, bool | np.bool_):
-        return bool(value)
-    if isinstance(value, int | np.integer):
-        return int(value)
-    if isinstance(value, float | np.floating):
-        v = float(value)
-        return v if math.isfinite(v) else None
-    if isinstance(value, complex | np.complexfloating):
-        return [_jsonable(value.real), _jsonable(value.imag)]
-    if value is None or isinstance(value, str):
-        return value
-    if isinstance(value, os.PathLike):
-        return os.fspath(value)
-    return repr(value)
-
-
-def write_json(path: str | os.PathLike[str], data: Any) -> Path:
-    """Write ``data`` as indented JSON, atomically (temporary file + rename)."""
-    path = Path(path)
-    text = json.dumps(_jsonable(data), indent=2, sort_keys=False, allow_nan=False) + "\n"
-    from .persistence import atomic_write
-
-    atomic_write(path, lambda fh: fh.write(text.encode("utf-8")))
-    return path
-
-
 class _Console:
     """Messages on stdout and progress bars on stderr, as the flags say."""
 
@@ -321,14 +287,6 @@ def cmd_fit(args: argparse.Namespace) -> int:
 
 
 # ------------------------------------------------------------ evaluate
-def _safe(fn: Callable[[], Any]) -> Any:
-    """A metric, or None when there is nothing to score (ValueError)."""
-    try:
-        return fn()
-    except ValueError:
-        return None
-
-
 def evaluate_units(
     model: Any, traj: Any, train: Any = None
 ) -> dict[str, Any]:
@@ -347,7 +305,12 @@ def evaluate_units(
     in_ctx = ctx >= 0
     rooms_world = np.unique(np.asarray(traj.room_ids)).shape[0] > 1
     informed = metrics.informed_mask(traj) if rooms_world else None
-    train_units = model.transform(train.observations) if train is not None else None
+    level_bits = None
+    if train is not None:
+        level_bits = metrics.score_or_none(
+            metrics.bits_per_level, train.observations, model.transform(train.observations),
+            traj.observations, units,
+        )
     levels = []
     t1 = time.perf_counter()
     for li in range(model.n_levels_):
@@ -360,18 +323,17 @@ def evaluate_units(
             "n_unit_changes": int(np.count_nonzero(np.diff(u) != 0)
                                   + (u[0] >= 0 if u.size else 0)),
             "coverage": float(np.mean(u >= 0)) if u.size else 0.0,
-            "accuracy": _safe(lambda u=u: metrics.context_accuracy(u, ctx, in_ctx)),
-            "purity": _safe(lambda u=u: metrics.context_purity(u, ctx, in_ctx)),
-            "ari": _safe(lambda u=u: metrics.adjusted_rand(u, ctx, in_ctx)),
-            "nmi": _safe(lambda u=u: metrics.normalized_mutual_info(u, ctx, in_ctx)),
+            "accuracy": metrics.score_or_none(metrics.context_accuracy, u, ctx, in_ctx),
+            "purity": metrics.score_or_none(metrics.context_purity, u, ctx, in_ctx),
+            "ari": metrics.score_or_none(metrics.adjusted_rand, u, ctx, in_ctx),
+            "nmi": metrics.score_or_none(metrics.normalized_mutual_info, u, ctx, in_ctx),
         }
         if informed is not None:
-            row["accuracy_informed"] = _safe(
-                lambda u=u: metrics.context_accuracy(u, ctx, informed)
+            row["accuracy_informed"] = metrics.score_or_none(
+                metrics.context_accuracy, u, ctx, informed
             )
-        if train_units is not None:
-            row["bits"] = _safe(lambda li=li, u=u: metrics.bits_per_step(
-                train.observations, train_units[li], traj.observations, u))
+        if train is not None:
+            row["bits"] = None if level_bits is None else level_bits[li]
         levels.append(row)
     return {
         "n_steps": len(traj),
@@ -596,16 +558,20 @@ def _run_fourrooms(args: argparse.Namespace, out: Path, con: _Console) -> dict[s
 
 def _run_fourrooms_partial(args: argparse.Namespace, out: Path, con: _Console) -> dict[str, Any]:
     from . import experiments, plots
-    from .simulation import simulate
     from .worlds import FourRooms
 
+    fitted: dict[str, Any] = {}
+
+    def keep(model: Any, train: Any, test: Any) -> None:
+        fitted.update(model=model, train=train, test=test)
+
     t0 = time.perf_counter()
-    result = experiments.fourrooms_partial(seed=args.seed, quick=args.quick)
+    result = experiments.fourrooms_partial(seed=args.seed, quick=args.quick, on_fit=keep)
     t_exp = time.perf_counter() - t0
     t1 = time.perf_counter()
     world = FourRooms()
     seed = int(result["seed"])
-    train = simulate(world, int(result["n_steps"]), seed=seed)
+    model, train, test = fitted["model"], fitted["train"], fitted["test"]
     flat = result.get("flat", {})
     flat_ari = (flat.get("njw") or {}).get("ari")
     figures = {}
@@ -616,33 +582,24 @@ def _run_fourrooms_partial(args: argparse.Namespace, out: Path, con: _Console) -
     ).name
     hier = result.get("hierarchy", {})
     schedule = tuple(int(k) for k in hier.get("n_clusters", ()))
-    events: list[int] = []
-    if schedule:
-        params = hier.get("params") or {"n_clusters": schedule}
-        model = _model_from_params(params, "default")
-        _fit(model, train.observations, con, desc="fit (figure)")
-        events = [int(v) for v in model.n_events_]
-        test_seed = int(result.get("test_seed", seed + 1000))
-        test = simulate(world, int(result["n_steps"]), seed=test_seed)
-        top = model.n_levels_ - 1
-        levels = hier.get("levels", [])
-        top_ari = levels[-1].get("ari") if levels else None
-        figures["hierarchy_top_units"] = plots.trajectory_heatmaps(
-            model, test, out / "hierarchy_top_units.png", layout=world.layout,
-            levels=[top], units_per_level=int(schedule[-1]),
-            title=f"four rooms, 3x3 observations: the hierarchy's top-level units on a held-out "
-                  f"walk (ARI {_fmt(top_ari)})",
-        ).name
+    events = [int(v) for v in model.n_events_]
+    levels = hier.get("levels", [])
+    top_ari = levels[-1].get("ari") if levels else None
+    figures["hierarchy_top_units"] = plots.trajectory_heatmaps(
+        model, test, out / "hierarchy_top_units.png", layout=world.layout,
+        levels=[model.n_levels_ - 1], units_per_level=int(schedule[-1]),
+        title=f"four rooms, 3x3 observations: the hierarchy's top-level units on a held-out "
+              f"walk (ARI {_fmt(top_ari)})",
+    ).name
     t_fig = time.perf_counter() - t1
     configuration = {
         "n_steps": result.get("n_steps"), "seed": seed, "test_seed": result.get("test_seed"),
         "observation": "neighborhood", "flat": {"n_components": 4, "n_clusters": 4},
         "hierarchy": {"n_clusters": list(schedule)},
     }
-    nodes = train.observations[:-1].astype(np.int64) * 1024 + train.observations[1:]
     counts = {
-        "unique_observations": int(np.unique(train.observations).shape[0]),
-        "unique_transitions": int(np.unique(nodes).shape[0]),
+        "unique_observations": int(result["n_observations"]),
+        "unique_transitions": int(model.levels_[0].nodes.shape[0]),
         "events_per_level": events,
     }
     levels = hier.get("levels", [])
@@ -655,20 +612,6 @@ def _run_fourrooms_partial(args: argparse.Namespace, out: Path, con: _Console) -
     }
     return _report("fourrooms-partial", args, configuration, counts, summary, result, figures,
                    {"experiment": t_exp, "stages": _stage_seconds(result), "figures": t_fig})
-
-
-def _model_from_params(params: dict[str, Any] | None, name: str) -> Any:
-    """An unfitted model with the parameters an experiment reported (lists
-    back to tuples); without them, the defaults or the paper's settings."""
-    from .hierarchy import HierarchicalTransitionModel
-
-    if not params:
-        if name == "paper":
-            return HierarchicalTransitionModel.paper()
-        return HierarchicalTransitionModel()
-    valid = HierarchicalTransitionModel().get_params()
-    kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in params.items() if k in valid}
-    return HierarchicalTransitionModel(**kwargs)
 
 
 def _run_rooms(args: argparse.Namespace, out: Path, con: _Console,

@@ -32,13 +32,14 @@ SequenceLike = np.ndarray | Sequence[np.ndarray] | Sequence[int]
 
 
 def as_sequence(
-    seq: SequenceLike, starts: np.ndarray | None = None
+    seq: SequenceLike, starts: np.ndarray | None = None, name: str = "seq"
 ) -> tuple[np.ndarray, np.ndarray | None]:
     """Validate a sequence (or a list of episodes) and return it as one
     C-contiguous 1-D integer array plus an episode-start mask (or None).
 
     A 1-D integer numpy array is passed through without a copy; a list of
-    episodes is concatenated (one copy).
+    episodes is concatenated (one copy). ``name`` is what error messages call
+    the sequence.
     """
     if isinstance(seq, list | tuple) and seq and all(np.ndim(e) == 1 for e in seq):
         episodes = [_integer_array(e, f"episode {i}") for i, e in enumerate(seq)]
@@ -53,7 +54,7 @@ def as_sequence(
         mask = np.zeros(flat.shape[0], dtype=bool)
         mask[np.cumsum(lengths)[:-1][lengths[1:] > 0]] = True
         return np.ascontiguousarray(flat), mask
-    flat = _integer_array(seq, "seq")
+    flat = _integer_array(seq, name)
     if starts is not None:
         starts = np.asarray(starts)
         if starts.dtype != bool or starts.shape != flat.shape:

@@ -44,7 +44,8 @@ import scipy.sparse as sp
 
 from . import counting, metrics, spectral
 from .hierarchy import HierarchicalTransitionModel
-from .simulation import simulate
+from .persistence import to_jsonable
+from .simulation import Trajectory, simulate
 from .worlds import FourRooms, RoomsWorld
 
 __all__ = [
@@ -161,6 +162,7 @@ def fourrooms_full(
 def fourrooms_partial(
     seed: int = 0, n_steps: int = 1_000_000, test_seed: int | None = None,
     n_clusters: Sequence[int] = (30, 30, 30, 4), quick: bool = False,
+    on_fit: Callable[[HierarchicalTransitionModel, Trajectory, Trajectory], None] | None = None,
 ) -> dict[str, Any]:
     """Four rooms, partially observable (3x3 neighbourhood observations).
 
@@ -175,6 +177,9 @@ def fourrooms_partial(
        then 4) was chosen on walks of seeds 50 and 51 among 2-9 levels: the
        rooms are small (5x5), so fewer levels are needed than in the rooms
        world (top ARI 0.72 against 0.43 with 6 levels and 0.17 with 8).
+
+    ``on_fit(model, train, test)``, if given, receives the fitted hierarchy and
+    both walks (e.g. to draw figures without simulating and fitting again).
     """
     if quick:
         n_steps = min(n_steps, 100_000)
@@ -202,6 +207,8 @@ def fourrooms_partial(
     model = HierarchicalTransitionModel(n_clusters=tuple(n_clusters)).fit(obs)
     t_fit = _tick() - t1
     units = model.transform(test.observations)
+    if on_fit is not None:
+        on_fit(model, train, test)
     ctx = test.context.astype(np.int64)
     levels = []
     for li in range(model.n_levels_):
@@ -221,7 +228,7 @@ def fourrooms_partial(
         "flat": flat,
         "hierarchy": {
             "n_clusters": list(map(int, n_clusters)),
-            "params": {k: _jsonable(v) for k, v in model.get_params().items()},
+            "params": {k: to_jsonable(v) for k, v in model.get_params().items()},
             "levels": levels,
         },
         "seconds": {"simulate": t_sim, "fit": t_fit},
@@ -263,14 +270,19 @@ def evaluate_rooms(
     informed = metrics.informed_mask(test, specific)
     levels = []
     t = _tick()
+    level_bits = (
+        metrics.bits_per_level(train.observations, train_units, test.observations, units)
+        if train_units is not None else None
+    )
+    score = metrics.score_or_none
     for li in range(model.n_levels_):
         row: dict[str, Any] = {
             "n_units": int(model.levels_[li].n_clusters),
             "n_nodes": int(model.levels_[li].nodes.shape[0]),
             "n_events": int(model.n_events_[li]),
-            "accuracy_informed": _safe(metrics.context_accuracy, units[li], ctx, informed),
-            "accuracy_inroom": _safe(metrics.context_accuracy, units[li], ctx, inroom),
-            "purity_informed": _safe(metrics.context_purity, units[li], ctx, informed),
+            "accuracy_informed": score(metrics.context_accuracy, units[li], ctx, informed),
+            "accuracy_inroom": score(metrics.context_accuracy, units[li], ctx, inroom),
+            "purity_informed": score(metrics.context_purity, units[li], ctx, informed),
             # share of informed steps that have a unit at this level at all
             # (the rest is left out of the accuracies)
             "coverage_informed": float((units[li][informed] >= 0).mean())
@@ -280,10 +292,8 @@ def evaluate_rooms(
         row["accuracy_informed_strict"] = (row["accuracy_informed"] or 0.0) * row[
             "coverage_informed"
         ]
-        if bits and train_units is not None:
-            row["bits"] = metrics.bits_per_step(
-                train.observations, train_units[li], test.observations, units[li]
-            )
+        if level_bits is not None:
+            row["bits"] = level_bits[li]
         levels.append(row)
     timing["score"] = _tick() - t
     tr_obs = train.observations.astype(np.int64)
@@ -311,15 +321,6 @@ def _summary(values: Sequence[float | None]) -> dict[str, float | None]:
     if arr.size == 0:
         return {"median": None, "min": None, "max": None}
     return {"median": float(np.median(arr)), "min": float(arr.min()), "max": float(arr.max())}
-
-
-def _safe(score: Callable[..., float], *args: Any) -> float | None:
-    """A score, or None when there is no step to score (e.g. a level with no
-    event yet in a short test walk)."""
-    try:
-        return score(*args)
-    except ValueError:
-        return None
 
 
 def rooms(
@@ -399,7 +400,7 @@ def rooms(
                 model, world, int(s), int(s) + test_seed_offset, n_steps, test_steps,
                 specific=specific, bits=bits,
             )
-            res["params"] = {k: _jsonable(v) for k, v in model.get_params().items()}
+            res["params"] = {k: to_jsonable(v) for k, v in model.get_params().items()}
             runs.append(res)
             if on_fit is not None:
                 on_fit(name, int(s), model)
@@ -426,18 +427,6 @@ def rooms(
             )
         out["configs"][name] = {"summary": summary, "runs": runs}
     return out
-
-
-def _jsonable(value: object) -> object:
-    if isinstance(value, np.integer):
-        return int(value)
-    if isinstance(value, np.floating):
-        return float(value)
-    if isinstance(value, tuple | list):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, int | float | str | bool) or value is None:
-        return value
-    return repr(value)
 
 
 def ablation(
@@ -476,7 +465,7 @@ def ablation(
         "seeds": result["seeds"],
         "test_seeds": result["test_seeds"],
         "changes": {
-            name: {"params": {k: _jsonable(v) for k, v in changes[name].items()},
+            name: {"params": {k: to_jsonable(v) for k, v in changes[name].items()},
                    "summary": result["configs"][name]["summary"]}
             for name in changes
         },

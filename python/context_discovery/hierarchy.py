@@ -185,34 +185,11 @@ def _per_level(value: object, n_levels: int, name: str) -> list[int | None]:
 
 def _as_input(observations: object) -> tuple[np.ndarray, np.ndarray]:
     """Validate observations (array or list of episodes) -> (seq int64, starts)."""
-    if isinstance(observations, np.ndarray) and observations.ndim == 1:
-        arr = observations
-    elif isinstance(observations, list | tuple) and observations and all(
-        np.ndim(e) == 1 for e in observations
-    ):
-        arr = None
-    else:
-        arr = np.asarray(observations)
-        if arr.ndim != 1:
-            raise ValueError(
-                "observations must be a 1-D integer array or a list of 1-D episodes, got "
-                f"shape {arr.shape}"
-            )
-    if arr is not None and arr.size and not np.issubdtype(arr.dtype, np.integer):
-        raise TypeError(f"observations must be integers, got dtype {arr.dtype}")
-    if arr is None:
-        for i, e in enumerate(observations):  # type: ignore[union-attr]
-            e = np.asarray(e)
-            if e.size and not np.issubdtype(e.dtype, np.integer):
-                raise TypeError(f"episode {i} must hold integers, got dtype {e.dtype}")
-    seq, starts = counting.as_sequence(observations if arr is None else arr)
-    seq = np.asarray(seq)
+    seq, starts = counting.as_sequence(observations, name="observations")  # type: ignore[arg-type]
     if seq.size and seq.min() < 0:
         raise ValueError("observations must be non-negative integers")
     seq = seq.astype(np.int64, copy=False)
-    if starts is None:
-        starts = np.zeros(seq.shape[0], dtype=bool)
-    starts = starts.copy()
+    starts = np.zeros(seq.shape[0], dtype=bool) if starts is None else starts.copy()
     if seq.size:
         starts[0] = True
     return seq, starts

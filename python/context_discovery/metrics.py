@@ -14,7 +14,8 @@ Conventions shared by every function here:
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
+from typing import Any
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
@@ -31,6 +32,8 @@ __all__ = [
     "specific_from_trajectory",
     "informed_mask",
     "bits_per_step",
+    "bits_per_level",
+    "score_or_none",
 ]
 
 
@@ -229,12 +232,33 @@ def informed_mask(
     return (ctx >= 0) & (csum - before[visit] > 0)
 
 
+def score_or_none(score: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
+    """``score(*args, **kwargs)``, or None when there is nothing to score
+    (the scores raise ValueError then, e.g. for a level with no event yet in
+    a short test walk)."""
+    try:
+        return score(*args, **kwargs)
+    except ValueError:
+        return None
+
+
 def _encode(symbols: np.ndarray, vocab: np.ndarray) -> np.ndarray:
     """Index of each symbol in the sorted ``vocab``; ``len(vocab)`` if absent."""
     pos = np.searchsorted(vocab, symbols)
     pos = np.minimum(pos, max(len(vocab) - 1, 0))
     found = (vocab[pos] == symbols) if len(vocab) else np.zeros(len(symbols), bool)
     return np.where(found, pos, len(vocab))
+
+
+def _lookup(codes_tr: np.ndarray, codes_te: np.ndarray) -> np.ndarray:
+    """Training counts of each test code (float64): a dense bincount when the
+    code space is small (the usual case), sorted unique codes otherwise."""
+    top = int(max(codes_tr.max(), codes_te.max())) + 1
+    if top <= 50_000_000:
+        return np.bincount(codes_tr, minlength=top)[codes_te].astype(np.float64)
+    uniq, cnt = np.unique(codes_tr, return_counts=True)
+    pos = np.minimum(np.searchsorted(uniq, codes_te), len(uniq) - 1)
+    return np.where(uniq[pos] == codes_te, cnt[pos], 0).astype(np.float64)
 
 
 def bits_per_step(
@@ -279,59 +303,79 @@ def bits_per_step(
     dict
         ``flat`` and ``conditioned`` (mean bits per predicted step),
         ``gain`` (flat - conditioned) and ``n_steps`` (steps scored).
+
+    See also
+    --------
+    bits_per_level : the same for every level of a ``transform`` output at
+        once, estimating the flat model only once.
     """
+    train_units = np.asarray(train_units)
+    test_units = np.asarray(test_units)
+    if train_units.ndim != 1 or test_units.ndim != 1:
+        raise ValueError("observations and units must be 1-D arrays of matching shapes")
+    return bits_per_level(
+        train_obs, train_units[None], test_obs, test_units[None],
+        alpha=alpha, beta=beta, mask=mask,
+    )[0]
+
+
+def bits_per_level(
+    train_obs: np.ndarray,
+    train_units: np.ndarray,
+    test_obs: np.ndarray,
+    test_units: np.ndarray,
+    *,
+    alpha: float = 1.0,
+    beta: float = 1.0,
+    mask: np.ndarray | None = None,
+) -> list[dict[str, float]]:
+    """:func:`bits_per_step` for each level: ``train_units`` and
+    ``test_units`` are ``(n_levels, n)`` and ``(n_levels, n_test)`` arrays, as
+    :meth:`HierarchicalTransitionModel.transform` returns them. The flat model
+    does not depend on the units, so it is estimated once for all levels."""
     xtr = np.asarray(train_obs, dtype=np.int64)
-    utr = np.asarray(train_units, dtype=np.int64)
     xte = np.asarray(test_obs, dtype=np.int64)
-    ute = np.asarray(test_units, dtype=np.int64)
-    if xtr.shape != utr.shape or xte.shape != ute.shape or xtr.ndim != 1 or xte.ndim != 1:
+    utr_all = np.asarray(train_units, dtype=np.int64)
+    ute_all = np.asarray(test_units, dtype=np.int64)
+    if (xtr.ndim != 1 or xte.ndim != 1 or utr_all.ndim != 2 or ute_all.ndim != 2
+            or utr_all.shape[1:] != xtr.shape or ute_all.shape[1:] != xte.shape
+            or utr_all.shape[0] != ute_all.shape[0]):
         raise ValueError("observations and units must be 1-D arrays of matching shapes")
     if xtr.shape[0] < 2 or xte.shape[0] < 2:
         raise ValueError("need at least two training and two test steps")
     if alpha <= 0 or beta <= 0:
         raise ValueError("alpha and beta must be positive")
+    if mask is not None:
+        mask = np.asarray(mask)
+        if mask.dtype != bool or mask.shape != (xte.shape[0] - 1,):
+            raise ValueError(f"mask must be a bool array of shape ({xte.shape[0] - 1},)")
+        if not mask.any():
+            raise ValueError("mask selects no test step")
+
+    # the flat model, shared by every level
     vocab = np.unique(xtr)
     v1 = len(vocab) + 1  # +1: the unseen-observation slot
     a_tr, b_tr = _encode(xtr[:-1], vocab), _encode(xtr[1:], vocab)
     a_te, b_te = _encode(xte[:-1], vocab), _encode(xte[1:], vocab)
-    u_all = np.concatenate([utr[:-1], ute[:-1]])
-    n_units = int(u_all.max()) + 2  # shift by one: unit -1 -> slot 0
-    u_tr, u_te = utr[:-1] + 1, ute[:-1] + 1
-
     n_next = np.bincount(b_tr, minlength=v1).astype(np.float64)
     p0 = (n_next + 1.0) / (n_next.sum() + v1)
-
-    def lookup(codes_tr: np.ndarray, codes_te: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Training counts of each test code: a dense bincount when the code
-        space is small (the usual case), sorted unique codes otherwise."""
-        top = int(max(codes_tr.max(), codes_te.max())) + 1
-        if top <= 50_000_000:
-            table = np.bincount(codes_tr, minlength=top)
-            got = table[codes_te]
-            return got.astype(np.float64), got > 0
-        uniq, cnt = np.unique(codes_tr, return_counts=True)
-        pos = np.minimum(np.searchsorted(uniq, codes_te), len(uniq) - 1)
-        hit = uniq[pos] == codes_te
-        return np.where(hit, cnt[pos], 0).astype(np.float64), hit
-
-    n_ab, _ = lookup(a_tr * v1 + b_tr, a_te * v1 + b_te)
-    n_a, _ = lookup(a_tr, a_te)
+    n_ab = _lookup(a_tr * v1 + b_tr, a_te * v1 + b_te)
+    n_a = _lookup(a_tr, a_te)
     p_flat = (n_ab + alpha * p0[b_te]) / (n_a + alpha)
+    flat = float(-np.mean(np.log2(p_flat if mask is None else p_flat[mask])))
 
-    key_tr = (a_tr * n_units + u_tr) * v1 + b_tr
-    key_te = (a_te * n_units + u_te) * v1 + b_te
-    n_aub, _ = lookup(key_tr, key_te)
-    n_au, _ = lookup(a_tr * n_units + u_tr, a_te * n_units + u_te)
-    p_cond = (n_aub + beta * p_flat) / (n_au + beta)
-    p_cond = np.where(u_te > 0, p_cond, p_flat)
-
-    if mask is not None:
-        m = np.asarray(mask)
-        if m.dtype != bool or m.shape != (xte.shape[0] - 1,):
-            raise ValueError(f"mask must be a bool array of shape ({xte.shape[0] - 1},)")
-        p_flat, p_cond = p_flat[m], p_cond[m]
-        if p_flat.size == 0:
-            raise ValueError("mask selects no test step")
-    flat = float(-np.mean(np.log2(p_flat)))
-    cond = float(-np.mean(np.log2(p_cond)))
-    return {"flat": flat, "conditioned": cond, "gain": flat - cond, "n_steps": int(p_flat.size)}
+    results = []
+    for utr, ute in zip(utr_all, ute_all, strict=True):
+        n_units = int(max(utr[:-1].max(), ute[:-1].max())) + 2  # unit -1 -> slot 0
+        u_tr, u_te = utr[:-1] + 1, ute[:-1] + 1
+        key_tr = (a_tr * n_units + u_tr) * v1 + b_tr
+        key_te = (a_te * n_units + u_te) * v1 + b_te
+        n_aub = _lookup(key_tr, key_te)
+        n_au = _lookup(a_tr * n_units + u_tr, a_te * n_units + u_te)
+        p_cond = (n_aub + beta * p_flat) / (n_au + beta)
+        p_cond = np.where(u_te > 0, p_cond, p_flat)
+        cond = float(-np.mean(np.log2(p_cond if mask is None else p_cond[mask])))
+        n_steps = int(p_flat.size if mask is None else mask.sum())
+        results.append({"flat": flat, "conditioned": cond, "gain": flat - cond,
+                        "n_steps": n_steps})
+    return results

@@ -33,6 +33,7 @@ lists and read back as tuples; a ``random_state`` that is a
 from __future__ import annotations
 
 import json
+import math
 import os
 import secrets
 import zipfile
@@ -43,7 +44,7 @@ from typing import IO, Any
 import numpy as np
 
 __all__ = ["FORMAT_NAME", "FORMAT_VERSION", "MODEL_CLASSES", "save_model", "load_model",
-           "read_metadata", "atomic_write"]
+           "read_metadata", "atomic_write", "to_jsonable", "write_json"]
 
 #: The ``format`` field of every model file.
 FORMAT_NAME = "context-discovery-model"
@@ -83,6 +84,39 @@ def atomic_write(path: str | os.PathLike[str], write: Callable[[IO[bytes]], None
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+    return path
+
+
+def to_jsonable(value: Any) -> Any:
+    """A strictly JSON-compatible copy (numpy scalars/arrays converted, nan and
+    inf as None, tuples as lists, unknown objects as their repr)."""
+    if isinstance(value, dict):
+        return {str(k): to_jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [to_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return to_jsonable(value.tolist())
+    if isinstance(value, bool | np.bool_):
+        return bool(value)
+    if isinstance(value, int | np.integer):
+        return int(value)
+    if isinstance(value, float | np.floating):
+        v = float(value)
+        return v if math.isfinite(v) else None
+    if isinstance(value, complex | np.complexfloating):
+        return [to_jsonable(value.real), to_jsonable(value.imag)]
+    if value is None or isinstance(value, str):
+        return value
+    if isinstance(value, os.PathLike):
+        return os.fspath(value)
+    return repr(value)
+
+
+def write_json(path: str | os.PathLike[str], data: Any) -> Path:
+    """Write ``data`` as indented JSON, atomically (temporary file + rename)."""
+    path = Path(path)
+    text = json.dumps(to_jsonable(data), indent=2, sort_keys=False, allow_nan=False) + "\n"
+    atomic_write(path, lambda fh: fh.write(text.encode("utf-8")))
     return path
 
 
