@@ -472,3 +472,12 @@ def test_huge_n_nodes_is_an_error_not_an_abort(call):
                           timeout=120)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert proc.stdout.strip() in ("MemoryError", "ValueError")
+
+
+def test_symbol_counts_counts_symbol_pairs():
+    counts = counting.symbol_counts(np.array([0, 2, 0, 2, 2]), 4)
+    assert counts.shape == (4, 4)
+    expected = np.zeros((4, 4))
+    expected[0, 2], expected[2, 0], expected[2, 2] = 2, 1, 1
+    np.testing.assert_array_equal(counts.toarray(), expected)
+    assert counting.symbol_counts(np.array([1, 0])).shape == (2, 2)

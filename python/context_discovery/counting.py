@@ -26,6 +26,7 @@ __all__ = [
     "transition_counts",
     "run_length",
     "as_sequence",
+    "symbol_counts",
 ]
 
 SequenceLike = np.ndarray | Sequence[np.ndarray] | Sequence[int]
@@ -195,3 +196,18 @@ def run_length(
     """
     flat, mask = as_sequence(seq, starts)
     return _native.run_length(flat, mask)
+
+
+def symbol_counts(seq: SequenceLike, n_symbols: int | None = None) -> sparse.csr_array:
+    """Counts of ``seq[t] -> seq[t+1]`` between the symbols themselves (not
+    their transitions): the state graph of paper Figs. 1-2.
+
+    Returns
+    -------
+    scipy.sparse.csr_array of float64, shape (n_symbols, n_symbols)
+        ``n_symbols`` defaults to ``max(seq) + 1``.
+    """
+    nodes, pairs = transitions(seq)
+    occ = np.bincount(nodes[nodes >= 0], minlength=pairs.shape[0]).astype(np.float64)
+    n = int(np.max(as_sequence(seq)[0], initial=-1)) + 1 if n_symbols is None else int(n_symbols)
+    return sparse.csr_array((occ, (pairs[:, 0], pairs[:, 1])), shape=(n, n))

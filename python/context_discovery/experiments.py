@@ -40,7 +40,6 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
-import scipy.sparse as sp
 
 from . import counting, metrics, spectral
 from .hierarchy import HierarchicalTransitionModel
@@ -53,7 +52,6 @@ __all__ = [
     "fourrooms_partial",
     "rooms",
     "evaluate_rooms",
-    "symbol_counts",
     "ALTERNATIVE_OBJECT_SETS",
     "TRAIN_SEEDS",
     "VALIDATION_SEEDS",
@@ -99,15 +97,6 @@ def _tick() -> float:
     return time.perf_counter()
 
 
-def symbol_counts(seq: np.ndarray, n_symbols: int | None = None) -> sp.csr_array:
-    """Counts of ``seq[t] -> seq[t+1]`` between the symbols themselves (not
-    their transitions): the state graph of paper Figs. 1-2."""
-    nodes, pairs = counting.transitions(seq)
-    occ = np.bincount(nodes[nodes >= 0], minlength=pairs.shape[0]).astype(np.float64)
-    n = int(seq.max()) + 1 if n_symbols is None else int(n_symbols)
-    return sp.csr_array((occ, (pairs[:, 0], pairs[:, 1])), shape=(n, n))
-
-
 # --------------------------------------------------------------- four rooms
 def fourrooms_full(
     seed: int = 0, n_steps: int = 200_000, n_components: int = 4, n_clusters: int = 4,
@@ -129,7 +118,7 @@ def fourrooms_full(
     traj = simulate(world, n_steps, seed=seed, observation="position")
     t_sim = _tick() - t0
     n_states = world.n_free
-    counts = symbol_counts(traj.observations.astype(np.int64), n_states)
+    counts = counting.symbol_counts(traj.observations.astype(np.int64), n_states)
     cells = world.free_cells
     truth = world.contexts[cells[:, 0], cells[:, 1]].astype(np.int64)
     results: dict[str, Any] = {}
@@ -190,7 +179,7 @@ def fourrooms_partial(
     test = simulate(world, n_steps, seed=test_seed)
     t_sim = _tick() - t0
     obs = train.observations.astype(np.int64)
-    counts = symbol_counts(obs, 512)
+    counts = counting.symbol_counts(obs, 512)
     flat: dict[str, Any] = {}
     for variant in ("njw", "paper"):
         emb = spectral.embed(counts, 4, variant=variant)

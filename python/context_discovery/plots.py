@@ -95,12 +95,6 @@ def _draw_map(ax: Any, layout: np.ndarray, contexts: np.ndarray | None = None,
 
 
 # ------------------------------------------------------------ four rooms
-def _symbol_counts(seq: np.ndarray, n: int) -> np.ndarray:
-    """Dense counts of ``seq[t] -> seq[t+1]`` (n x n)."""
-    seq = np.asarray(seq, dtype=np.int64)
-    return np.bincount(seq[:-1] * n + seq[1:], minlength=n * n).reshape(n, n).astype(np.float64)
-
-
 def fourrooms_figure(
     trajectory: Any,
     path: str | os.PathLike[str],
@@ -142,7 +136,7 @@ def fourrooms_figure(
     """
     from matplotlib.colors import to_rgb
 
-    from . import spectral
+    from . import counting, spectral
     from .worlds import FourRooms
 
     world = FourRooms() if world is None else world
@@ -168,7 +162,7 @@ def fourrooms_figure(
         sym_ctx = np.where(tot > 0, table.argmax(axis=1), -1)
         share = np.where(tot > 0, table.max(axis=1) / np.maximum(tot, 1), 0.0)
         obs = code
-    counts = _symbol_counts(obs, n)
+    counts = counting.symbol_counts(obs, n).toarray()
     freq = counts.sum(axis=1) + counts.sum(axis=0)
     rows = counts.sum(axis=1, keepdims=True)
     trans = np.divide(counts, rows, out=np.zeros_like(counts), where=rows > 0)
