@@ -161,7 +161,7 @@ def test_fit_paper_settings(tmp_path):
 
 
 def test_figures_are_deterministic(tmp_path):
-    from context_discovery import plots
+    from context_discovery.reproduction import figures as plots
 
     traj = cd.simulate(cd.FourRooms(), 5_000, seed=1, observation="position")
     a = plots.fourrooms_figure(traj, tmp_path / "a.png")

@@ -9,14 +9,13 @@ import pytest
 gym = pytest.importorskip("gymnasium")
 
 import context_discovery as cd  # noqa: E402
-from context_discovery import envs  # noqa: E402
-from context_discovery.envs import (  # noqa: E402
+from context_discovery.worlds import envs, neighborhood_codes  # noqa: E402
+from context_discovery.worlds.envs import (  # noqa: E402
     FourRoomsEnv,
     GridWorldEnv,
     RoomsEnv,
     collect_observations,
 )
-from context_discovery.worlds import neighborhood_codes  # noqa: E402
 
 UP, DOWN, LEFT, RIGHT = 0, 1, 2, 3
 

@@ -7,7 +7,7 @@ import json
 import pytest
 
 from context_discovery import experiments
-from context_discovery.hierarchy import HierarchicalTransitionModel
+from context_discovery.learning.hierarchy import HierarchicalTransitionModel
 
 
 def _roundtrip(result: dict) -> dict:

@@ -11,7 +11,7 @@ from sklearn.exceptions import NotFittedError
 
 import context_discovery as cd
 from context_discovery import metrics
-from context_discovery.hierarchy import (
+from context_discovery.learning.hierarchy import (
     DEFAULT_SCHEDULE,
     PAPER_SCHEDULE,
     HierarchicalTransitionModel,

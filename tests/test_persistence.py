@@ -11,7 +11,7 @@ import pytest
 
 import context_discovery as cd
 from context_discovery import persistence
-from context_discovery.hierarchy import HierarchicalTransitionModel
+from context_discovery.learning.hierarchy import HierarchicalTransitionModel
 
 SCHEDULE = (12, 8, 2)
 

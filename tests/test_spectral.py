@@ -10,7 +10,7 @@ from sklearn.metrics import adjusted_rand_score
 
 import context_discovery as cd
 from context_discovery import spectral
-from context_discovery.experiments import fourrooms_full
+from context_discovery.reproduction.experiments import fourrooms_full
 
 
 def two_cliques(n: int = 6, bridge: float = 0.05) -> np.ndarray:

@@ -6,25 +6,30 @@ observation sequences with a hierarchical transition model (Hemion 2016).
 >>> traj.observations.shape
 (1000,)
 
-The submodules (``worlds``, ``simulation``, ``counting``, ``reference``,
-``spectral``, ``hierarchy``, ``metrics``, ``experiments``, ``plots``, ``cli``,
-``envs``) are reachable as attributes; the heavier ones are imported on first
-use.
+The package has three parts:
+
+* :mod:`context_discovery.learning`: the library (counting, spectral,
+  hierarchy, metrics, persistence);
+* :mod:`context_discovery.worlds`: grids, the rooms world, the simulation,
+  the pure-Python reference and the Gymnasium environments;
+* :mod:`context_discovery.reproduction`: the paper's experiments, figures and
+  the ``reproduce`` runner;
+
+plus :mod:`context_discovery.errors` (the exception classes) and
+:mod:`context_discovery.cli` (the command line). The library's modules are
+reachable from here too (``cd.counting``, ``cd.spectral``, ``cd.metrics``,
+``cd.hierarchy``, ``cd.persistence``), as are ``cd.simulation``,
+``cd.reference`` and ``cd.experiments``; those that pull in scikit-learn or
+matplotlib load on first use, so ``import context_discovery`` stays fast.
 """
 
-from __future__ import annotations
+from importlib import import_module as _import_module
+from typing import Any as _Any
 
-import importlib
-from typing import TYPE_CHECKING, Any
-
-from . import counting, simulation, worlds
+from . import errors, worlds
 from ._native import __version__
-from .simulation import Trajectory, simulate
-from .worlds import FourRooms, GridWorld, RoomsWorld
-
-if TYPE_CHECKING:
-    from . import experiments, hierarchy, metrics, plots, reference, spectral
-    from .hierarchy import HierarchicalTransitionModel
+from .learning import counting
+from .worlds import FourRooms, GridWorld, RoomsWorld, Trajectory, simulate, simulation
 
 __all__ = [
     "__version__",
@@ -34,30 +39,41 @@ __all__ = [
     "FourRooms",
     "RoomsWorld",
     "HierarchicalTransitionModel",
-    "counting",
-    "simulation",
+    "errors",
     "worlds",
-    "reference",
+    "learning",
+    "reproduction",
+    "counting",
     "spectral",
     "hierarchy",
     "metrics",
+    "persistence",
+    "simulation",
+    "reference",
     "experiments",
-    "plots",
 ]
 
-_LAZY_MODULES = {"reference", "spectral", "hierarchy", "metrics", "experiments", "plots", "cli",
-                 "envs", "persistence"}
+#: Names loaded on first use -> the module that holds them.
+_LAZY: dict[str, str] = {
+    "learning": ".learning",
+    "reproduction": ".reproduction",
+    "spectral": ".learning.spectral",
+    "hierarchy": ".learning.hierarchy",
+    "metrics": ".learning.metrics",
+    "persistence": ".learning.persistence",
+    "reference": ".worlds.reference",
+    "experiments": ".reproduction.experiments",
+    "cli": ".cli",
+}
 
 
-def __getattr__(name: str) -> Any:
-    # Submodules that pull in scikit-learn or matplotlib load on first use, so
-    # `import context_discovery` stays fast.
-    if name in _LAZY_MODULES:
-        return importlib.import_module(f".{name}", __name__)
+def __getattr__(name: str) -> _Any:
+    if name in _LAZY:
+        return _import_module(_LAZY[name], __name__)
     if name == "HierarchicalTransitionModel":
-        return importlib.import_module(".hierarchy", __name__).HierarchicalTransitionModel
+        return _import_module(".learning.hierarchy", __name__).HierarchicalTransitionModel
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def __dir__() -> list[str]:
-    return sorted(set(globals()) | _LAZY_MODULES | {"HierarchicalTransitionModel"})
+    return sorted(set(__all__) | {"cli"})

@@ -37,7 +37,7 @@ from typing import Any, NoReturn
 
 import numpy as np
 
-from .persistence import write_json
+from .files import write_json
 
 __all__ = ["main", "build_parser", "EXPERIMENTS"]
 
@@ -194,7 +194,7 @@ def _environment() -> dict[str, Any]:
 
 # ------------------------------------------------------------ loading inputs
 def _load_trajectory(path: str) -> Any:
-    from .simulation import Trajectory
+    from .worlds.simulation import Trajectory
 
     p = Path(path)
     if p.is_dir():
@@ -203,7 +203,7 @@ def _load_trajectory(path: str) -> Any:
 
 
 def _load_model(path: str) -> Any:
-    from .persistence import load_model
+    from .learning.persistence import load_model
 
     return load_model(path)
 
@@ -230,7 +230,7 @@ def _world(name: str) -> Any:
 
 # ------------------------------------------------------------ simulate
 def cmd_simulate(args: argparse.Namespace) -> int:
-    from .simulation import simulate
+    from .worlds.simulation import simulate
 
     con = _Console(args.quiet)
     world = _world(args.world)
@@ -248,7 +248,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 # ------------------------------------------------------------ fit
 def _make_model(args: argparse.Namespace) -> Any:
-    from .hierarchy import HierarchicalTransitionModel
+    from .learning.hierarchy import HierarchicalTransitionModel
 
     if args.paper:
         model = HierarchicalTransitionModel.paper(random_state=int(args.seed % 2**32))
@@ -269,7 +269,7 @@ def _fit(model: Any, observations: Any, con: _Console, desc: str = "fit") -> Any
 
 
 def cmd_fit(args: argparse.Namespace) -> int:
-    from .persistence import save_model
+    from .learning.persistence import save_model
 
     con = _Console(args.quiet)
     traj = _load_trajectory(args.trajectory)
@@ -296,7 +296,7 @@ def evaluate_units(
     observations taken from this trajectory); many-to-one purity; ARI and NMI
     against the context; and, with a training trajectory, bits per step of
     next-observation prediction (flat vs conditioned on the level's unit)."""
-    from . import metrics
+    from .learning import metrics
 
     t0 = time.perf_counter()
     units = model.transform(traj.observations)
@@ -354,7 +354,7 @@ def _fmt(v: Any, spec: str = ".3f") -> str:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    from .persistence import read_metadata
+    from .learning.persistence import read_metadata
 
     con = _Console(args.quiet)
     model = _load_model(args.model)
@@ -393,7 +393,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 # ------------------------------------------------------------ plot
 def _test_rooms(world: Any, seed: int, n_steps: int, con: _Console) -> tuple[list, list]:
-    from .simulation import simulate
+    from .worlds.simulation import simulate
 
     rooms = [world.sample_room(t, seed=seed) for t in range(len(world.room_types))]
     walks = []
@@ -405,7 +405,7 @@ def _test_rooms(world: Any, seed: int, n_steps: int, con: _Console) -> tuple[lis
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
-    from . import plots
+    from .reproduction import figures as plots
     from .worlds import FourRooms, RoomsWorld
 
     con = _Console(args.quiet)
@@ -520,9 +520,10 @@ def _report(
 
 
 def _run_fourrooms(args: argparse.Namespace, out: Path, con: _Console) -> dict[str, Any]:
-    from . import experiments, plots
-    from .simulation import simulate
+    from .reproduction import experiments
+    from .reproduction import figures as plots
     from .worlds import FourRooms
+    from .worlds.simulation import simulate
 
     t0 = time.perf_counter()
     result = experiments.fourrooms_full(seed=args.seed, quick=args.quick)
@@ -557,7 +558,8 @@ def _run_fourrooms(args: argparse.Namespace, out: Path, con: _Console) -> dict[s
 
 
 def _run_fourrooms_partial(args: argparse.Namespace, out: Path, con: _Console) -> dict[str, Any]:
-    from . import experiments, plots
+    from .reproduction import experiments
+    from .reproduction import figures as plots
     from .worlds import FourRooms
 
     fitted: dict[str, Any] = {}
@@ -619,7 +621,8 @@ def _run_rooms(args: argparse.Namespace, out: Path, con: _Console,
     """The rooms world; ``rooms-alt`` is the same experiment with the other
     object sets (:data:`context_discovery.experiments.ALTERNATIVE_OBJECT_SETS`),
     to show the defaults are not tuned to the default shapes."""
-    from . import experiments, plots
+    from .reproduction import experiments
+    from .reproduction import figures as plots
     from .worlds import RoomsWorld
 
     seeds = [int(s) + int(args.seed) for s in experiments.TRAIN_SEEDS]

@@ -41,11 +41,12 @@ from typing import Any
 
 import numpy as np
 
-from . import counting, metrics, spectral
-from .hierarchy import HierarchicalTransitionModel
-from .persistence import to_jsonable
-from .simulation import Trajectory, simulate
-from .worlds import FourRooms, RoomsWorld
+from ..files import to_jsonable
+from ..learning import counting, metrics, spectral
+from ..learning.hierarchy import HierarchicalTransitionModel
+from ..worlds.grids import FourRooms
+from ..worlds.rooms import RoomsWorld
+from ..worlds.simulation import Trajectory, simulate
 
 __all__ = [
     "fourrooms_full",

@@ -22,14 +22,10 @@ from typing import Any
 import numpy as np
 import scipy.sparse
 
-from .simulation import (
-    Trajectory,
-    _check_start,
-    check_n_steps,
-    check_observation,
-    check_seed,
-)
-from .worlds import GridWorld, RoomsWorld
+from ..validation import check_seed
+from .grids import GridWorld
+from .rooms import RoomsWorld
+from .simulation import Trajectory, check_walk
 
 __all__ = [
     "SplitMix64",
@@ -373,10 +369,7 @@ def simulate(
         The start cell; by default a uniformly drawn free cell of a
         :class:`GridWorld`, the first corridor cell of a :class:`RoomsWorld`.
     """
-    n_steps = check_n_steps(n_steps)
-    seed = check_seed(seed)
-    observation = check_observation(observation)
-    start = _check_start(start)
+    n_steps, seed, observation, start = check_walk(n_steps, seed, observation, start)
     rng = Xoshiro256StarStar(seed)
     if isinstance(world, RoomsWorld):
         obs, pos, ctx, rooms = _walk_rooms(world, n_steps, rng, observation, start)

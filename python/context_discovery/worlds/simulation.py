@@ -15,10 +15,17 @@ from typing import IO
 
 import numpy as np
 
-from . import _native
-from .worlds import MAX_SIDE, OBSERVATION_MODELS, GridWorld, RoomsWorld, World
+from .. import _native
+from ..errors import InvalidParameterError, InvalidTypeError
+from ..files import atomic_write
+from ..validation import check_choice, check_int, check_seed, is_integer
+from .grids import MAX_SIDE, OBSERVATION_MODELS, GridWorld
+from .rooms import RoomsWorld
 
-__all__ = ["Trajectory", "simulate", "check_seed", "check_n_steps"]
+__all__ = ["Trajectory", "World", "simulate", "check_walk"]
+
+#: Anything :func:`simulate` accepts.
+World = GridWorld | RoomsWorld
 
 #: Steps per native call: long enough to amortise the call, short enough that
 #: progress updates and Ctrl-C answer within a few milliseconds.
@@ -73,8 +80,6 @@ class Trajectory:
         path = Path(path)
         if path.suffix != ".npz":
             path = path.with_suffix(path.suffix + ".npz")
-        from .persistence import atomic_write
-
         def write(fh: IO[bytes]) -> None:
             np.savez(
                 fh,
@@ -123,48 +128,31 @@ class Trajectory:
             raise ValueError(f"{path} is not a readable trajectory file ({err})") from None
 
 
-def check_seed(seed: object) -> int:
-    """Return ``seed`` as an int in ``[0, 2**64 - 1]``, or raise TypeError /
-    ValueError naming the problem."""
-    if isinstance(seed, bool) or not isinstance(seed, int | np.integer):
-        raise TypeError(f"seed must be an integer in [0, 2**64 - 1], got {type(seed).__name__}")
-    seed = int(seed)
-    if not 0 <= seed < 2**64:
-        raise ValueError(f"seed must be in [0, 2**64 - 1], got {seed}")
-    return seed
-
-
-def check_n_steps(n_steps: object) -> int:
-    """Return ``n_steps`` as a positive int, or raise TypeError / ValueError."""
-    if isinstance(n_steps, bool) or not isinstance(n_steps, int | np.integer):
-        raise TypeError(f"n_steps must be a positive integer, got {type(n_steps).__name__}")
-    if n_steps <= 0:
-        raise ValueError(f"n_steps must be positive, got {n_steps}")
-    return int(n_steps)
-
-
-def check_observation(observation: object) -> str:
-    """Return a valid observation model name, or raise ValueError."""
-    if observation not in OBSERVATION_MODELS:
-        raise ValueError(
-            f"unknown observation model {observation!r}; use one of {list(OBSERVATION_MODELS)}"
-        )
-    return str(observation)
+def check_walk(
+    n_steps: object, seed: object, observation: object, start: object
+) -> tuple[int, int, str, tuple[int, int] | None]:
+    """The arguments of a walk, checked: ``n_steps`` >= 1, a seed in
+    ``[0, 2**64 - 1]``, a known observation model and a ``(row, column)``
+    start (or None). Shared by :func:`simulate` and the reference."""
+    return (
+        check_int("n_steps", n_steps, 1),
+        check_seed(seed),
+        check_choice("observation", observation, OBSERVATION_MODELS),
+        _check_start(start),
+    )
 
 
 def _check_start(start: object) -> tuple[int, int] | None:
     if start is None:
         return None
-    try:
-        row, col = start  # type: ignore[misc]
-    except (TypeError, ValueError):
-        raise TypeError(f"start must be a (row, column) pair or None, got {start!r}") from None
-    for v in (row, col):
-        if isinstance(v, bool) or not isinstance(v, int | np.integer):
-            raise TypeError(f"start must be a pair of integers, got {start!r}")
+    if isinstance(start, str) or not isinstance(start, tuple | list | np.ndarray) \
+            or len(start) != 2 or not all(is_integer(v) for v in start):
+        raise InvalidTypeError(f"start must be a (row, column) pair of integers or None, "
+                               f"got {start!r}")
+    row, col = int(start[0]), int(start[1])
     if not (0 <= row <= MAX_SIDE and 0 <= col <= MAX_SIDE):
-        raise ValueError(f"start (row {row}, column {col}) is outside the map")
-    return (int(row), int(col))
+        raise InvalidParameterError(f"start (row {row}, column {col}) is outside the map")
+    return (row, col)
 
 
 def _name_room_types(err: ValueError, world: World) -> ValueError:
@@ -228,11 +216,9 @@ def simulate(
     The walk runs in the Rust core in chunks of about a million steps with
     the interpreter released; Ctrl-C stops it between chunks.
     """
-    n_steps = check_n_steps(n_steps)
-    seed = check_seed(seed)
-    observation = check_observation(observation)
+    n_steps, seed, observation, start = check_walk(n_steps, seed, observation, start)
     try:
-        walker = _walker(world, observation, _check_start(start), seed)
+        walker = _walker(world, observation, start, seed)
     except ValueError as err:
         raise _name_room_types(err, world) from None
     observations = np.empty(n_steps, dtype=np.uint16)

@@ -32,6 +32,10 @@ from typing import Any
 
 import numpy as np
 
+from ..files import atomic_write
+from ..learning import counting, spectral
+from ..worlds.grids import FourRooms
+
 __all__ = [
     "fourrooms_figure",
     "test_rooms_figure",
@@ -63,8 +67,6 @@ def _save(fig: Any, path: str | os.PathLike[str]) -> Path:
     path = Path(path)
     if path.suffix.lower() != ".png":
         path = path.with_suffix(path.suffix + ".png")
-    from .persistence import atomic_write
-
     atomic_write(path, lambda fh: fig.savefig(fh, format="png", dpi=_DPI,
                                               metadata={"Software": None}))
     return path
@@ -135,9 +137,6 @@ def fourrooms_figure(
     pathlib.Path
     """
     from matplotlib.colors import to_rgb
-
-    from . import counting, spectral
-    from .worlds import FourRooms
 
     world = FourRooms() if world is None else world
     obs = np.asarray(trajectory.observations, dtype=np.int64)

@@ -1,5 +1,5 @@
 """How well discovered units match the true contexts, and what they buy for
-prediction (DESIGN.md, "Measuring context discovery").
+prediction.
 
 Conventions shared by every function here:
 
@@ -19,8 +19,6 @@ from typing import Any
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
-
-from .worlds import neighborhood_codes
 
 __all__ = [
     "contingency",
@@ -124,38 +122,15 @@ def normalized_mutual_info(
 
 
 def type_specific_observations(
-    world: object, n_rooms: int = 100, seed: int = 0
+    world: Any, n_rooms: int = 100, seed: int = 0
 ) -> dict[int, np.ndarray]:
-    """The room-type-specific ``"neighborhood"`` observations of a rooms world,
-    from the world itself (not from any walk).
-
-    For each room type, ``n_rooms`` rooms are generated with
-    :meth:`RoomsWorld.sample_room` (seeds ``seed, seed + 1, ...``) and the
-    observations of all their interior free cells collected. An observation is
-    specific to a type when it occurs in that type's rooms and in no other
-    type's. With 100 rooms of 20 objects per type, every observation that the
-    objects can produce with a reasonable probability is found.
-
-    Returns
-    -------
-    dict of int to ndarray of int64
-        Room type index -> its sorted specific observations.
-    """
-    n_types = len(world.room_types)  # type: ignore[attr-defined]
-    seen: list[set[int]] = []
-    for k in range(n_types):
-        obs: set[int] = set()
-        for i in range(n_rooms):
-            room = world.sample_room(k, seed=seed + i)  # type: ignore[attr-defined]
-            codes = neighborhood_codes(room.layout)
-            interior = (~room.layout) & (room.contexts >= 0)
-            obs.update(np.unique(codes[interior]).tolist())
-        seen.append(obs)
-    out = {}
-    for k in range(n_types):
-        others = set().union(*(seen[j] for j in range(n_types) if j != k))
-        out[k] = np.array(sorted(seen[k] - others), dtype=np.int64)
-    return out
+    """The room-type-specific observations of a rooms world:
+    ``world.type_specific_observations(n_rooms, seed)`` (see
+    :meth:`context_discovery.RoomsWorld.type_specific_observations`), the
+    source :func:`informed_mask` is given in the experiments and the command
+    line."""
+    result: dict[int, np.ndarray] = world.type_specific_observations(n_rooms=n_rooms, seed=seed)
+    return result
 
 
 def specific_from_trajectory(trajectory: object) -> dict[int, np.ndarray]:

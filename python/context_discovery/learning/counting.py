@@ -18,7 +18,8 @@ from collections.abc import Sequence
 import numpy as np
 from scipy import sparse
 
-from . import _native
+from .. import _native
+from ..validation import as_int_array
 
 __all__ = [
     "transitions",
@@ -43,7 +44,7 @@ def as_sequence(
     the sequence.
     """
     if isinstance(seq, list | tuple) and seq and all(np.ndim(e) == 1 for e in seq):
-        episodes = [_integer_array(e, f"episode {i}") for i, e in enumerate(seq)]
+        episodes = [as_int_array(e, f"episode {i}") for i, e in enumerate(seq)]
         if starts is not None:
             raise ValueError("give either a list of episodes or a starts mask, not both")
         lengths = np.array([len(e) for e in episodes])
@@ -55,7 +56,7 @@ def as_sequence(
         mask = np.zeros(flat.shape[0], dtype=bool)
         mask[np.cumsum(lengths)[:-1][lengths[1:] > 0]] = True
         return np.ascontiguousarray(flat), mask
-    flat = _integer_array(seq, name)
+    flat = as_int_array(seq, name)
     if starts is not None:
         starts = np.asarray(starts)
         if starts.dtype != bool or starts.shape != flat.shape:
@@ -65,19 +66,6 @@ def as_sequence(
             )
         starts = np.ascontiguousarray(starts)
     return np.ascontiguousarray(flat), starts
-
-
-def _integer_array(values: object, name: str) -> np.ndarray:
-    arr = np.asarray(values)
-    if arr.ndim != 1:
-        raise ValueError(f"{name} must be 1-D, got shape {arr.shape}")
-    if arr.size == 0 and not np.issubdtype(arr.dtype, np.integer):
-        return arr.astype(np.int64)  # an empty list has dtype float64
-    if not np.issubdtype(arr.dtype, np.integer):
-        raise TypeError(f"{name} must hold integers, got dtype {arr.dtype}")
-    if arr.dtype.byteorder == ">":
-        arr = arr.astype(arr.dtype.newbyteorder("="))
-    return arr
 
 
 def transitions(
@@ -173,7 +161,7 @@ def transition_counts(nodes: np.ndarray, n_nodes: int) -> sparse.csr_array:
     """
     if isinstance(n_nodes, bool) or not isinstance(n_nodes, int | np.integer) or n_nodes < 0:
         raise ValueError(f"n_nodes must be a non-negative integer, got {n_nodes!r}")
-    arr = _integer_array(nodes, "nodes")
+    arr = as_int_array(nodes, "nodes")
     arr = np.ascontiguousarray(arr, dtype=np.int64)
     indptr, indices, data = _native.transition_counts(arr, int(n_nodes))
     counts = sparse.csr_array((data, indices, indptr), shape=(int(n_nodes), int(n_nodes)))

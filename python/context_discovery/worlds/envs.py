@@ -9,8 +9,8 @@ Importing this module registers
   s-room world (episodes of 10,000 steps),
 
 so that ``gymnasium.make("context_discovery/Rooms-v0")`` works after
-``import context_discovery.envs`` (or, without the import,
-``gymnasium.make("context_discovery.envs:context_discovery/Rooms-v0")``).
+``import context_discovery.worlds.envs`` (or, without the import,
+``gymnasium.make("context_discovery.worlds.envs:context_discovery/Rooms-v0")``).
 Both accept ``observation="position"`` or ``"neighborhood"`` as keyword
 arguments of ``make``, and ``max_episode_steps`` can be changed (``None``
 removes the limit: the worlds themselves never end).
@@ -46,7 +46,7 @@ Fitting the model on any environment with discrete observations
 
     import gymnasium as gym
     import context_discovery as cd
-    from context_discovery.envs import collect_observations
+    from context_discovery.worlds.envs import collect_observations
 
     env = gym.make("context_discovery/Rooms-v0")
     episodes = collect_observations(env, 1_000_000, seed=0)   # list of arrays
@@ -70,11 +70,13 @@ try:
     from gymnasium import spaces
 except ImportError as _err:  # pragma: no cover - exercised only without gymnasium
     raise ImportError(
-        "context_discovery.envs needs gymnasium: pip install \"context-discovery[gym]\""
+        "context_discovery.worlds.envs needs gymnasium: pip install \"context-discovery[gym]\""
     ) from _err
 
-from .simulation import check_observation
-from .worlds import FourRooms, GridWorld, RoomsWorld, neighborhood_codes
+from ..learning.hierarchy import HierarchicalTransitionModel
+from ..validation import check_choice
+from .grids import OBSERVATION_MODELS, FourRooms, GridWorld, neighborhood_codes
+from .rooms import RoomsWorld
 
 __all__ = [
     "GridWorldEnv",
@@ -109,7 +111,7 @@ class _GridEnvBase(gym.Env):
     CELL_PIXELS = 8
 
     def __init__(self, observation: str, render_mode: str | None) -> None:
-        self.observation = check_observation(observation)
+        self.observation = check_choice("observation", observation, OBSERVATION_MODELS)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"render_mode must be one of {self.metadata['render_modes']} or None, "
@@ -507,8 +509,6 @@ def fit_on_env(
     The fitted model.
     """
     if model is None:
-        from .hierarchy import HierarchicalTransitionModel
-
         model = HierarchicalTransitionModel()
     return model.fit(collect_observations(env, n_steps, policy=policy, seed=seed))
 
@@ -516,8 +516,8 @@ def fit_on_env(
 def _register() -> None:
     registry = gym.envs.registration.registry
     specs = (
-        ("context_discovery/FourRooms-v0", "context_discovery.envs:FourRoomsEnv", 1_000),
-        ("context_discovery/Rooms-v0", "context_discovery.envs:RoomsEnv", 10_000),
+        ("context_discovery/FourRooms-v0", "context_discovery.worlds.envs:FourRoomsEnv", 1_000),
+        ("context_discovery/Rooms-v0", "context_discovery.worlds.envs:RoomsEnv", 10_000),
     )
     for env_id, entry_point, steps in specs:
         if env_id not in registry:

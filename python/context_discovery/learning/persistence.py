@@ -33,18 +33,18 @@ lists and read back as tuples; a ``random_state`` that is a
 from __future__ import annotations
 
 import json
-import math
 import os
-import secrets
 import zipfile
-from collections.abc import Callable
 from pathlib import Path
-from typing import IO, Any
+from typing import Any
 
 import numpy as np
 
+from .._native import __version__
+from ..files import atomic_write
+
 __all__ = ["FORMAT_NAME", "FORMAT_VERSION", "MODEL_CLASSES", "save_model", "load_model",
-           "read_metadata", "atomic_write", "to_jsonable", "write_json"]
+           "read_metadata"]
 
 #: The ``format`` field of every model file.
 FORMAT_NAME = "context-discovery-model"
@@ -55,8 +55,8 @@ FORMAT_VERSION = 1
 
 #: Estimator classes a file may name: "module:qualname" -> (module, attribute).
 MODEL_CLASSES: dict[str, tuple[str, str]] = {
-    "context_discovery.hierarchy:HierarchicalTransitionModel": (
-        "context_discovery.hierarchy",
+    "context_discovery.learning.hierarchy:HierarchicalTransitionModel": (
+        "context_discovery.learning.hierarchy",
         "HierarchicalTransitionModel",
     ),
 }
@@ -65,64 +65,13 @@ _META_KEY = "__metadata__"
 _FITTED_PREFIX = "fitted/"
 
 
-def atomic_write(path: str | os.PathLike[str], write: Callable[[IO[bytes]], None]) -> Path:
-    """Write a file atomically: ``write(fh)`` fills a temporary file in the
-    target's directory, which is flushed to disk and renamed over ``path``
-    (:func:`os.replace`). On any exception, Ctrl-C included, the temporary
-    file is removed and an existing ``path`` is left untouched. The new file
-    gets the usual permissions (``0o666`` minus the umask). Missing parent
-    directories are made."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.parent / f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp"
-    try:
-        with open(tmp, "xb") as fh:
-            write(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return path
 
 
-def to_jsonable(value: Any) -> Any:
-    """A strictly JSON-compatible copy (numpy scalars/arrays converted, nan and
-    inf as None, tuples as lists, unknown objects as their repr)."""
-    if isinstance(value, dict):
-        return {str(k): to_jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [to_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return to_jsonable(value.tolist())
-    if isinstance(value, bool | np.bool_):
-        return bool(value)
-    if isinstance(value, int | np.integer):
-        return int(value)
-    if isinstance(value, float | np.floating):
-        v = float(value)
-        return v if math.isfinite(v) else None
-    if isinstance(value, complex | np.complexfloating):
-        return [to_jsonable(value.real), to_jsonable(value.imag)]
-    if value is None or isinstance(value, str):
-        return value
-    if isinstance(value, os.PathLike):
-        return os.fspath(value)
-    return repr(value)
 
 
-def write_json(path: str | os.PathLike[str], data: Any) -> Path:
-    """Write ``data`` as indented JSON, atomically (temporary file + rename)."""
-    path = Path(path)
-    text = json.dumps(to_jsonable(data), indent=2, sort_keys=False, allow_nan=False) + "\n"
-    atomic_write(path, lambda fh: fh.write(text.encode("utf-8")))
-    return path
 
 
 def _package_version() -> str:
-    from . import __version__
-
     return str(__version__)
 
 

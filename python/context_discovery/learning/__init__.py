@@ -1,0 +1,13 @@
+"""The library: everything that learns from and scores observation sequences.
+
+numpy arrays in, numpy arrays out, no worlds and no plotting. The modules are
+imported by name (``context_discovery.learning.hierarchy``) or reached from
+the package root (``cd.counting``, ``cd.HierarchicalTransitionModel``), so
+that scikit-learn loads only when it is needed.
+
+* :mod:`.counting`: sparse transition counting (Rust core);
+* :mod:`.spectral`: spectral embedding and clustering of a transition graph;
+* :mod:`.hierarchy`: :class:`HierarchicalTransitionModel`, the estimator;
+* :mod:`.metrics`: context accuracy, purity, ARI/NMI, bits per step;
+* :mod:`.persistence`: model files without pickle.
+"""

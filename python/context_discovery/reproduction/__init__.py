@@ -1,0 +1,9 @@
+"""The paper's reproduction: experiments, figures and the ``reproduce`` runner.
+
+* :mod:`.experiments`: the paper's experiments as functions;
+* :mod:`.figures`: the paper's figures, from your own runs;
+* :mod:`.reproduce`: ``context-discovery reproduce``: runs the experiments and
+  writes ``report.json`` and the figures.
+
+Imports matplotlib (through :mod:`.figures`) only when a figure is drawn.
+"""

@@ -1,0 +1,153 @@
+"""The Python-level checks: types, shapes, dtypes and integer ranges.
+
+One place for them, so every function of the package reports the same
+mistake with the same words. Value and geometry rules of worlds and
+sequences (walls all around, symbols below ``2**32``, ...) are the Rust
+core's; it raises the classes of :mod:`context_discovery.errors` itself.
+
+Each ``check_*`` returns the value in its canonical Python type, or raises
+:class:`~context_discovery.errors.InvalidTypeError` (a ``TypeError``) for a
+value of the wrong type and
+:class:`~context_discovery.errors.InvalidParameterError` (a ``ValueError``)
+for a value out of range. ``name`` is what the message calls the value.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+
+import numpy as np
+
+from .errors import InvalidParameterError, InvalidTypeError
+
+__all__ = [
+    "SEED_MAX",
+    "is_integer",
+    "check_int",
+    "check_seed",
+    "check_bool",
+    "check_choice",
+    "check_int_tuple",
+    "check_per_level",
+    "as_int_array",
+    "check_bool_mask",
+]
+
+#: The largest seed: seeds are unsigned 64-bit integers.
+SEED_MAX = 2**64 - 1
+
+
+def is_integer(value: object) -> bool:
+    """True for a Python or numpy integer that is not a bool."""
+    return isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_)
+
+
+def _range_text(low: int | None, high: int | None) -> str:
+    if low is not None and high is not None:
+        return f"an integer in [{low}, {high}]"
+    if low == 1:
+        return "a positive integer"
+    if low == 0:
+        return "a non-negative integer"
+    if low is not None:
+        return f"an integer >= {low}"
+    if high is not None:
+        return f"an integer <= {high}"
+    return "an integer"
+
+
+def check_int(name: str, value: object, low: int | None = None, high: int | None = None) -> int:
+    """``value`` as an ``int`` in ``[low, high]`` (either bound may be None)."""
+    if not is_integer(value):
+        raise InvalidTypeError(
+            f"{name} must be {_range_text(low, high)}, got {type(value).__name__} {value!r}"
+        )
+    number = int(value)  # type: ignore[call-overload]
+    if (low is not None and number < low) or (high is not None and number > high):
+        raise InvalidParameterError(f"{name} must be {_range_text(low, high)}, got {number}")
+    return number
+
+
+def check_seed(seed: object, name: str = "seed") -> int:
+    """A seed: an integer in ``[0, 2**64 - 1]``."""
+    return check_int(name, seed, 0, SEED_MAX)
+
+
+def check_bool(name: str, value: object) -> bool:
+    """A ``bool`` (or numpy bool); strings such as ``"false"`` are refused."""
+    if not isinstance(value, bool | np.bool_):
+        raise InvalidTypeError(f"{name} must be True or False, got {type(value).__name__} "
+                               f"{value!r}")
+    return bool(value)
+
+
+def check_choice(name: str, value: object, choices: Sequence[str]) -> str:
+    """One of ``choices``."""
+    if not isinstance(value, str) or value not in choices:
+        options = ", ".join(repr(c) for c in choices)
+        raise InvalidParameterError(f"{name} must be one of {options}, got {value!r}")
+    return value
+
+
+def check_int_tuple(name: str, value: object, low: int | None = 1,
+                    high: int | None = None, min_len: int = 1) -> tuple[int, ...]:
+    """A sequence of integers (not a string, not a single integer) as a tuple."""
+    if isinstance(value, str | bytes) or is_integer(value) or not isinstance(value, Iterable):
+        raise InvalidTypeError(
+            f"{name} must be a sequence of integers (one per level), got "
+            f"{type(value).__name__} {value!r}"
+        )
+    items = tuple(value)
+    if len(items) < min_len:
+        raise InvalidParameterError(f"{name} must hold at least {min_len} integer(s), got "
+                                    f"{items!r}")
+    return tuple(check_int(f"{name}[{i}]", v, low, high) for i, v in enumerate(items))
+
+
+def check_per_level(name: str, value: object, n_levels: int, low: int = 1) -> list[int | None]:
+    """One optional integer per level: None or an integer applies to every
+    level; a sequence must have one entry (integer or None) per level."""
+    if value is None or is_integer(value):
+        return [None if value is None else check_int(name, value, low)] * n_levels
+    if isinstance(value, str | bytes) or not isinstance(value, Iterable):
+        raise InvalidTypeError(f"{name} must be None, an integer or one entry per level, got "
+                               f"{type(value).__name__} {value!r}")
+    items = list(value)
+    if len(items) != n_levels:
+        raise InvalidParameterError(
+            f"{name} has {len(items)} entries, the schedule has {n_levels} levels"
+        )
+    return [None if v is None else check_int(f"{name}[{i}]", v, low) for i, v in enumerate(items)]
+
+
+def as_int_array(values: object, name: str, ndim: int = 1) -> np.ndarray:
+    """``values`` as an integer numpy array of ``ndim`` dimensions, in native
+    byte order, without a copy when it already is one. An empty list becomes
+    an empty int64 array."""
+    if isinstance(values, np.ndarray):
+        arr = values
+    else:
+        try:
+            arr = np.asarray(values)
+        except (TypeError, ValueError):  # ragged nesting
+            raise InvalidParameterError(f"{name} must be a {ndim}-D array of integers, got a "
+                                        f"ragged {type(values).__name__}") from None
+    if arr.ndim != ndim:
+        raise InvalidParameterError(f"{name} must be {ndim}-D, got shape {arr.shape}")
+    if arr.size == 0 and not np.issubdtype(arr.dtype, np.integer):
+        return arr.astype(np.int64)
+    if not np.issubdtype(arr.dtype, np.integer):
+        raise InvalidTypeError(f"{name} must hold integers, got dtype {arr.dtype}")
+    if arr.dtype.byteorder == ">":
+        arr = arr.astype(arr.dtype.newbyteorder("="))
+    return arr
+
+
+def check_bool_mask(name: str, mask: object, shape: tuple[int, ...]) -> np.ndarray:
+    """A boolean array of exactly ``shape``."""
+    arr = np.asarray(mask)
+    if arr.dtype != bool:
+        raise InvalidTypeError(f"{name} must be a bool array, got dtype {arr.dtype}")
+    if arr.shape != shape:
+        raise InvalidParameterError(f"{name} must have shape {shape}, got {arr.shape}")
+    return arr

@@ -1,0 +1,28 @@
+"""The worlds: where observation sequences with known contexts come from.
+
+* :mod:`.grids`: :class:`GridWorld` (any ASCII map) and :class:`FourRooms`;
+* :mod:`.rooms`: :class:`RoomsWorld`, the paper's y-room / s-room world;
+* :mod:`.simulation`: :func:`simulate` (the random walk, Rust core) and
+  :class:`Trajectory`;
+* :mod:`.reference`: the same walk and counting in pure Python, for
+  cross-checking;
+* :mod:`.envs`: the worlds as Gymnasium environments (needs ``gymnasium``;
+  imported on its own: ``import context_discovery.worlds.envs``).
+"""
+
+from .grids import OBSERVATION_MODELS, FourRooms, GridWorld, neighborhood_codes, parse_shape
+from .rooms import DEFAULT_OBJECT_SETS, RoomsWorld
+from .simulation import Trajectory, World, simulate
+
+__all__ = [
+    "DEFAULT_OBJECT_SETS",
+    "OBSERVATION_MODELS",
+    "FourRooms",
+    "GridWorld",
+    "RoomsWorld",
+    "Trajectory",
+    "World",
+    "neighborhood_codes",
+    "parse_shape",
+    "simulate",
+]
