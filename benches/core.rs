@@ -19,7 +19,15 @@ fn default_spec() -> RoomsSpec {
     )
     .unwrap();
     let s = Shape::from_mask(2, 3, &[false, true, true, true, true, false]).unwrap();
-    RoomsSpec::new(50, 3, vec![vec![y], vec![s]], 20, 1000).unwrap()
+    RoomsSpec::new(
+        50,
+        3,
+        vec![vec![y], vec![s]],
+        vec!["y".into(), "s".into()],
+        20,
+        1000,
+    )
+    .unwrap()
 }
 
 struct Buffers {

@@ -3,7 +3,14 @@
 //! given pair table, counts of node -> next node as CSR, and run-length
 //! encoding. Symbols are non-negative integers below 2^32 of any integer
 //! type.
+//!
+//! The bindings run these with the interpreter released, so another thread
+//! may change an input while it is read. Every routine therefore reads each
+//! input element exactly once (a snapshot, or a single pass) and derives
+//! every table index from the values it read: a changed input gives the
+//! result for some mix of old and new values, never a panic.
 
+use crate::alloc::{self, try_push};
 use crate::{core_err, Result};
 
 /// Alphabets whose pair table has at most this many entries use a dense
@@ -13,6 +20,8 @@ const DENSE_PAIRS: u64 = 1 << 22;
 /// A symbol type: any integer, checked to be in `0..2^32`.
 pub trait Symbol: Copy {
     fn index(self) -> Option<u64>;
+    /// The value, for messages.
+    fn value(self) -> i128;
 }
 
 macro_rules! symbol_impl {
@@ -21,6 +30,9 @@ macro_rules! symbol_impl {
             #[inline(always)]
             fn index(self) -> Option<u64> {
                 u32::try_from(self).ok().map(u64::from)
+            }
+            fn value(self) -> i128 {
+                i128::from(self)
             }
         }
     )*};
@@ -44,25 +56,22 @@ pub struct Csr {
     pub data: Vec<i64>,
 }
 
-/// Check every symbol and return the alphabet size `max + 1` (0 if empty).
-fn alphabet<T: Symbol>(seq: &[T]) -> Result<u64> {
-    let mut max = 0u64;
-    for (t, &x) in seq.iter().enumerate() {
-        match x.index() {
-            Some(v) => max = max.max(v + 1),
-            None => {
-                return Err(core_err!(
-                    "symbols must be integers in [0, 2**32 - 1]; element {t} is out of range"
-                ))
-            }
-        }
-    }
-    Ok(max)
+/// The symbol `x` (element `t`), checked.
+#[inline(always)]
+fn symbol<T: Symbol>(x: T, t: usize) -> Result<u64> {
+    x.index().ok_or_else(|| {
+        core_err!(
+            Sequence,
+            "symbols must be integers in [0, 2**32 - 1]; element {t} ({}) is out of range",
+            x.value()
+        )
+    })
 }
 
 fn check_starts(starts: Option<&[bool]>, n: usize) -> Result<()> {
     match starts {
         Some(s) if s.len() != n => Err(core_err!(
+            Sequence,
             "starts has {} elements, the sequence has {n}",
             s.len()
         )),
@@ -70,52 +79,94 @@ fn check_starts(starts: Option<&[bool]>, n: usize) -> Result<()> {
     }
 }
 
+/// In the snapshot of [`transitions`]: the pair starting at this step is
+/// broken by an episode start.
+const BROKEN: i64 = 1 << 40;
+/// In the snapshot: the symbol's bits.
+const SYMBOL: i64 = (1 << 32) - 1;
+
 /// The transition `seq[t] -> seq[t+1]` for each `t`; `starts[t+1]` (an
 /// episode starting there) breaks the pair.
 pub fn transitions<T: Symbol>(seq: &[T], starts: Option<&[bool]>) -> Result<Transitions> {
     check_starts(starts, seq.len())?;
-    let k = alphabet(seq)?;
     let n_pairs = seq.len().saturating_sub(1);
-    let broken = |t: usize| starts.is_some_and(|s| s[t + 1]);
-    // `alphabet` checked every symbol, so `index` cannot fail; with k <= 2^32
-    // the code a * k + b fits in a u64.
-    let sym = |x: T| x.index().unwrap_or(0);
-    let code = |t: usize| sym(seq[t]) * k + sym(seq[t + 1]);
-    let live = || (0..n_pairs).filter(|&t| !broken(t)).map(code);
-    let (unique, nodes): (Vec<u64>, Vec<i64>) = if k.saturating_mul(k) <= DENSE_PAIRS {
-        let mut table = vec![u32::MAX; (k * k) as usize];
-        for c in live() {
-            table[c as usize] = 0;
+    // Pass 1 reads each symbol once into `nodes` (the output buffer): the
+    // symbol of step t, with BROKEN where starts[t+1] breaks pair t. The
+    // last symbol has no pair of its own and is kept aside.
+    let mut nodes: Vec<i64> = alloc::vec_with_capacity(n_pairs, "the transition ids")?;
+    let (mut k, mut last) = (0u64, 0u64);
+    for (t, &x) in seq.iter().enumerate() {
+        let v = symbol(x, t)?;
+        k = k.max(v + 1);
+        if t < n_pairs {
+            nodes.push(v as i64);
+        } else {
+            last = v;
         }
-        let mut unique = Vec::new();
+    }
+    if let Some(s) = starts {
+        for (node, &new_episode) in nodes.iter_mut().zip(s.iter().skip(1)) {
+            if new_episode {
+                *node |= BROKEN;
+            }
+        }
+    }
+    // From here on only the snapshot is read. Pair t's code is
+    // sym(t) * k + sym(t + 1) < k * k <= 2^64; `nodes[t]` is overwritten with
+    // its id only after pair t - 1 read it.
+    let next = |nodes: &[i64], t: usize| match nodes.get(t + 1) {
+        Some(&e) => (e & SYMBOL) as u64,
+        None => last,
+    };
+    let code = |nodes: &[i64], t: usize| ((nodes[t] & SYMBOL) as u64) * k + next(nodes, t);
+    let broken = |e: i64| e & BROKEN != 0;
+    let unique: Vec<u64> = if k.saturating_mul(k) <= DENSE_PAIRS {
+        let mut table = alloc::vec_filled((k * k) as usize, u32::MAX, "the pair table")?;
+        for t in 0..n_pairs {
+            if !broken(nodes[t]) {
+                table[code(&nodes, t) as usize] = 0;
+            }
+        }
+        let n_unique = table.iter().filter(|&&s| s == 0).count();
+        let mut unique = alloc::vec_with_capacity(n_unique, "the unique pairs")?;
         for (c, slot) in table.iter_mut().enumerate().filter(|(_, s)| **s == 0) {
             *slot = unique.len() as u32;
             unique.push(c as u64);
         }
-        let nodes = (0..n_pairs)
-            .map(|t| {
-                if broken(t) {
-                    -1
-                } else {
-                    i64::from(table[code(t) as usize])
-                }
-            })
-            .collect();
-        (unique, nodes)
+        for t in 0..n_pairs {
+            nodes[t] = if broken(nodes[t]) {
+                -1
+            } else {
+                i64::from(table[code(&nodes, t) as usize])
+            };
+        }
+        unique
     } else {
-        let mut unique: Vec<u64> = live().collect();
+        let n_live = nodes.iter().filter(|&&e| !broken(e)).count();
+        let mut unique = alloc::vec_with_capacity(n_live, "the transition codes")?;
+        for t in 0..n_pairs {
+            if !broken(nodes[t]) {
+                unique.push(code(&nodes, t));
+            }
+        }
         unique.sort_unstable();
         unique.dedup();
-        let rank = |c: u64| unique.binary_search(&c).map_or(-1, |i| i as i64);
-        let nodes = (0..n_pairs)
-            .map(|t| if broken(t) { -1 } else { rank(code(t)) })
-            .collect();
-        (unique, nodes)
+        for t in 0..n_pairs {
+            nodes[t] = if broken(nodes[t]) {
+                -1
+            } else {
+                let c = code(&nodes, t);
+                unique.binary_search(&c).map_or(-1, |i| i as i64)
+            };
+        }
+        unique
     };
-    let pairs = unique
-        .iter()
-        .flat_map(|&c| [(c / k) as i64, (c % k) as i64])
-        .collect();
+    let mut pairs = alloc::vec_with_capacity(2 * unique.len(), "the pair table")?;
+    pairs.extend(
+        unique
+            .iter()
+            .flat_map(|&c| [(c / k) as i64, (c % k) as i64]),
+    );
     Ok(Transitions { nodes, pairs })
 }
 
@@ -125,19 +176,20 @@ pub fn transitions<T: Symbol>(seq: &[T], starts: Option<&[bool]>) -> Result<Tran
 fn pair_codes(pairs: &[i64]) -> Result<Vec<u64>> {
     if pairs.len() % 2 != 0 {
         return Err(core_err!(
+            Sequence,
             "pairs must be a flattened (m, 2) table; its length {} is odd",
             pairs.len()
         ));
     }
-    let mut codes = Vec::with_capacity(pairs.len() / 2);
+    let mut codes = alloc::vec_with_capacity(pairs.len() / 2, "the pair codes")?;
     for (i, row) in pairs.chunks_exact(2).enumerate() {
-        let (a, b) = match (u32::try_from(row[0]), u32::try_from(row[1])) {
+        let (x, y) = (row[0], row[1]);
+        let (a, b) = match (u32::try_from(x), u32::try_from(y)) {
             (Ok(a), Ok(b)) => (u64::from(a), u64::from(b)),
             _ => {
                 return Err(core_err!(
-                    "pairs must hold integers in [0, 2**32 - 1]; row {i} ({}, {}) is out of range",
-                    row[0],
-                    row[1]
+                    Sequence,
+                    "pairs must hold integers in [0, 2**32 - 1]; row {i} ({x}, {y}) is out of range"
                 ))
             }
         };
@@ -145,6 +197,7 @@ fn pair_codes(pairs: &[i64]) -> Result<Vec<u64>> {
         if let Some(&prev) = codes.last() {
             if code <= prev {
                 return Err(core_err!(
+                    Sequence,
                     "pairs must be strictly increasing in lexicographic order; row {i} \
                      ({a}, {b}) does not come after row {} ({}, {})",
                     i - 1,
@@ -158,100 +211,144 @@ fn pair_codes(pairs: &[i64]) -> Result<Vec<u64>> {
     Ok(codes)
 }
 
-/// `id(&seq[t..t + 2])` for each `t`, or -1 where `starts[t+1]` marks a new
-/// episode (`starts` has the length of `seq`).
-fn each_step<T: Copy>(seq: &[T], starts: Option<&[bool]>, id: impl Fn(&[T]) -> i64) -> Vec<i64> {
-    match starts.and_then(|s| s.get(1..)) {
-        Some(next) => seq
-            .windows(2)
-            .zip(next)
-            .map(|(w, &new)| if new { -1 } else { id(w) })
-            .collect(),
-        None => seq.windows(2).map(id).collect(),
+/// `id(seq[t], seq[t+1])` for each `t`, or -1 where `starts[t+1]` marks a
+/// new episode, reading each element once.
+fn each_step<T: Symbol>(
+    seq: &[T],
+    starts: Option<&[bool]>,
+    id: impl Fn(u64, u64) -> i64,
+) -> Result<Vec<i64>> {
+    let mut nodes = alloc::vec_with_capacity(seq.len().saturating_sub(1), "the transition ids")?;
+    let mut prev = 0u64;
+    for (t, &x) in seq.iter().enumerate() {
+        let v = symbol(x, t)?;
+        if t > 0 {
+            let new_episode = starts.and_then(|s| s.get(t).copied()).unwrap_or(false);
+            nodes.push(if new_episode { -1 } else { id(prev, v) });
+        }
+        prev = v;
     }
+    Ok(nodes)
 }
 
 /// The row of `pairs` (flattened `(m, 2)`, strictly increasing in
 /// lexicographic order, as returned by [`transitions`]) holding
 /// `(seq[t], seq[t+1])` for each `t`, or -1 when the pair is not in the table
 /// or `starts[t+1]` marks a new episode. With `pairs` from
-/// `transitions(seq, starts)` this gives back its `nodes`.
+/// `transitions(seq, starts)` this gives back its `nodes`. The pair table is
+/// checked before the sequence.
 pub fn lookup_transitions<T: Symbol>(
     seq: &[T],
     pairs: &[i64],
     starts: Option<&[bool]>,
 ) -> Result<Vec<i64>> {
     check_starts(starts, seq.len())?;
-    let k = alphabet(seq)?;
     let codes = pair_codes(pairs)?;
-    // `alphabet` checked every symbol, so `index` cannot fail.
-    let sym = |x: T| x.index().unwrap_or(0);
+    // The table's own alphabet: a symbol outside it matches no row.
+    let k = codes
+        .iter()
+        .map(|&c| (c >> 32).max(c & u64::from(u32::MAX)) + 1)
+        .max()
+        .unwrap_or(0);
     if k.saturating_mul(k) <= DENSE_PAIRS && codes.len() <= i32::MAX as usize {
-        // Rows with a symbol outside the sequence's alphabet can never match.
-        let mut table = vec![-1i32; (k * k) as usize];
+        let mut table = alloc::vec_filled((k * k) as usize, -1i32, "the pair lookup table")?;
         for (i, &c) in codes.iter().enumerate() {
-            let (a, b) = (c >> 32, c & u64::from(u32::MAX));
-            if a < k && b < k {
-                table[(a * k + b) as usize] = i as i32;
-            }
+            table[((c >> 32) * k + (c & u64::from(u32::MAX))) as usize] = i as i32;
         }
-        Ok(each_step(seq, starts, |w| {
-            i64::from(table[(sym(w[0]) * k + sym(w[1])) as usize])
-        }))
+        each_step(seq, starts, |a, b| {
+            if a < k && b < k {
+                i64::from(table[(a * k + b) as usize])
+            } else {
+                -1
+            }
+        })
     } else {
-        Ok(each_step(seq, starts, |w| {
-            let c = (sym(w[0]) << 32) | sym(w[1]);
-            codes.binary_search(&c).map_or(-1, |i| i as i64)
-        }))
+        each_step(seq, starts, |a, b| {
+            codes
+                .binary_search(&((a << 32) | b))
+                .map_or(-1, |i| i as i64)
+        })
     }
+}
+
+/// Call `pair(code)` with `a * n_nodes + b` for each `nodes[t] = a`,
+/// `nodes[t+1] = b`, both >= 0, checking every id as it is read (once).
+fn node_pairs(
+    nodes: &[i64],
+    n_nodes: usize,
+    mut pair: impl FnMut(u64) -> Result<()>,
+) -> Result<()> {
+    let m = n_nodes as u64;
+    let mut prev = -1i64;
+    for (t, &v) in nodes.iter().enumerate() {
+        if v < -1 || v >= n_nodes as i64 {
+            return Err(core_err!(
+                Sequence,
+                "node ids must be in [-1, {}] (n_nodes = {n_nodes}); element {t} is {v}",
+                n_nodes as i64 - 1
+            ));
+        }
+        if prev >= 0 && v >= 0 {
+            pair(prev as u64 * m + v as u64)?;
+        }
+        prev = v;
+    }
+    Ok(())
 }
 
 /// Counts of `nodes[t] -> nodes[t+1]` where both are >= 0 (-1 marks a gap),
 /// as an `n_nodes` x `n_nodes` CSR matrix with sorted indices.
 pub fn transition_counts(nodes: &[i64], n_nodes: usize) -> Result<Csr> {
-    if let Some(t) = nodes.iter().position(|&v| v < -1 || v >= n_nodes as i64) {
-        return Err(core_err!(
-            "node ids must be in [-1, {}] (n_nodes = {n_nodes}); element {t} is {}",
-            n_nodes as i64 - 1,
-            nodes[t]
-        ));
-    }
     if n_nodes > u32::MAX as usize {
         return Err(core_err!(
+            InvalidParameter,
             "n_nodes must be at most 2**32 - 1, got {n_nodes}"
         ));
     }
-    let mut indptr = Vec::new();
-    indptr
-        .try_reserve_exact(n_nodes + 1)
-        .map_err(|_| core_err!("cannot allocate a count matrix with {n_nodes} rows"))?;
-    indptr.resize(n_nodes + 1, 0);
     let m = n_nodes as u64;
-    let pairs = nodes.windows(2).filter(|w| w[0] >= 0 && w[1] >= 0);
+    // `(code, count)` of each nonzero entry, in row-major order.
+    let entries: Vec<(u64, i64)> =
+        if m.saturating_mul(m) <= DENSE_PAIRS && nodes.len() < u32::MAX as usize {
+            let mut table = alloc::vec_filled((m * m) as usize, 0u32, "the count table")?;
+            node_pairs(nodes, n_nodes, |c| {
+                table[c as usize] += 1;
+                Ok(())
+            })?;
+            let nnz = table.iter().filter(|&&n| n > 0).count();
+            let mut entries = alloc::vec_with_capacity(nnz, "the count matrix entries")?;
+            entries.extend(
+                table
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, &n)| n > 0)
+                    .map(|(c, &n)| (c as u64, i64::from(n))),
+            );
+            entries
+        } else {
+            let mut codes =
+                alloc::vec_with_capacity(nodes.len().saturating_sub(1), "the transition codes")?;
+            node_pairs(nodes, n_nodes, |c| {
+                try_push(&mut codes, c, "the transition codes")
+            })?;
+            codes.sort_unstable();
+            let nnz = codes.chunk_by(|a, b| a == b).count();
+            let mut entries = alloc::vec_with_capacity(nnz, "the count matrix entries")?;
+            entries.extend(
+                codes
+                    .chunk_by(|a, b| a == b)
+                    .map(|run| (run[0], run.len() as i64)),
+            );
+            entries
+        };
     let mut csr = Csr {
-        indptr: vec![0; n_nodes + 1],
-        indices: Vec::new(),
-        data: Vec::new(),
+        indptr: alloc::vec_filled(n_nodes + 1, 0i64, "the count matrix's indptr")?,
+        indices: alloc::vec_with_capacity(entries.len(), "the count matrix's indices")?,
+        data: alloc::vec_with_capacity(entries.len(), "the count matrix's data")?,
     };
-    let mut push = |code: u64, count: i64| {
+    for &(code, count) in &entries {
         csr.indptr[(code / m) as usize + 1] += 1;
         csr.indices.push((code % m) as i64);
         csr.data.push(count);
-    };
-    if m.saturating_mul(m) <= DENSE_PAIRS && nodes.len() < u32::MAX as usize {
-        let mut table = vec![0u32; (m * m) as usize];
-        for w in pairs {
-            table[(w[0] as u64 * m + w[1] as u64) as usize] += 1;
-        }
-        for (c, &count) in table.iter().enumerate().filter(|(_, &n)| n > 0) {
-            push(c as u64, i64::from(count));
-        }
-    } else {
-        let mut codes: Vec<u64> = pairs.map(|w| w[0] as u64 * m + w[1] as u64).collect();
-        codes.sort_unstable();
-        for run in codes.chunk_by(|a, b| a == b) {
-            push(run[0], run.len() as i64);
-        }
     }
     for i in 0..n_nodes {
         csr.indptr[i + 1] += csr.indptr[i];
@@ -263,16 +360,16 @@ pub fn transition_counts(nodes: &[i64], n_nodes: usize) -> Result<Csr> {
 /// also ends where `starts` marks a new episode.
 pub fn run_length<T: Symbol>(seq: &[T], starts: Option<&[bool]>) -> Result<(Vec<i64>, Vec<i64>)> {
     check_starts(starts, seq.len())?;
-    alphabet(seq)?;
-    let mut values = Vec::new();
-    let mut first = Vec::new();
+    let (mut values, mut first) = (Vec::new(), Vec::new());
+    let mut prev = None;
     for (t, &x) in seq.iter().enumerate() {
-        let v = x.index().unwrap() as i64;
-        let new_episode = starts.is_some_and(|s| s[t]);
-        if t == 0 || new_episode || values.last() != Some(&v) {
-            values.push(v);
-            first.push(t as i64);
+        let v = symbol(x, t)? as i64;
+        let new_episode = starts.and_then(|s| s.get(t).copied()).unwrap_or(false);
+        if new_episode || prev != Some(v) {
+            try_push(&mut values, v, "the run values")?;
+            try_push(&mut first, t as i64, "the run starts")?;
         }
+        prev = Some(v);
     }
     Ok((values, first))
 }
@@ -323,10 +420,12 @@ mod tests {
 
     #[test]
     fn negative_symbol_is_rejected() {
-        assert!(transitions(&[1i64, -3], None)
-            .unwrap_err()
-            .0
-            .contains("element 1"));
+        let err = transitions(&[1i64, -3], None).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "symbols must be integers in [0, 2**32 - 1]; element 1 (-3) is out of range"
+        );
+        assert!(matches!(err, crate::CoreError::Sequence(_)));
     }
 
     #[test]
@@ -432,7 +531,11 @@ mod tests {
     #[test]
     fn lookup_rejects_bad_tables() {
         let seq = [0u8, 1, 0];
-        let err = |pairs: &[i64]| lookup_transitions(&seq, pairs, None).unwrap_err().0;
+        let err = |pairs: &[i64]| {
+            lookup_transitions(&seq, pairs, None)
+                .unwrap_err()
+                .to_string()
+        };
         assert!(err(&[0, 1, 0]).contains("odd"));
         assert!(err(&[1, 0, 0, 1]).contains("row 1 (0, 1)"));
         assert!(err(&[0, 1, 0, 1]).contains("strictly increasing"));
@@ -440,11 +543,11 @@ mod tests {
         assert!(err(&[0, 1, 1 << 32, 0]).contains("row 1"));
         assert!(lookup_transitions(&seq, &[0, 1], Some(&[true]))
             .unwrap_err()
-            .0
+            .to_string()
             .contains("starts"));
         assert!(lookup_transitions(&[0i64, -1], &[0, 1], None)
             .unwrap_err()
-            .0
+            .to_string()
             .contains("element 1"));
     }
 

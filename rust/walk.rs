@@ -4,8 +4,8 @@
 
 use crate::rng::Xoshiro256StarStar;
 use crate::rooms::RoomsSpec;
-use crate::world::{CellTables, Grid, Observation, PositionIds};
-use crate::{core_err, Result};
+use crate::world::{ensure_map_fits, CellTables, Grid, Observation, PositionIds};
+use crate::{core_err, CoreError, Result};
 
 /// The rooms world's moving parts.
 #[derive(Clone, Debug)]
@@ -46,13 +46,15 @@ impl Walker {
         start: Option<(usize, usize)>,
         seed: u64,
     ) -> Result<Self> {
+        ensure_map_fits(grid.height, grid.width)?;
         let tables = CellTables::new(&grid, contexts, observation, PositionIds::FreeCellRank)?;
         let mut rng = Xoshiro256StarStar::seed_from_u64(seed);
         let pos = match start {
             Some(rc) => free_start(&grid, rc)?,
             None => {
                 let rank = rng.bounded(grid.n_free() as u32) as usize;
-                grid.free_cell(rank).expect("rank < n_free")
+                grid.free_cell(rank)
+                    .ok_or_else(|| core_err!(World, "the map has no free cell"))?
             }
         };
         Ok(Self {
@@ -74,13 +76,14 @@ impl Walker {
         start: Option<(usize, usize)>,
         seed: u64,
     ) -> Result<Self> {
+        ensure_map_fits(spec.height(), spec.width())?;
         let mut rng = Xoshiro256StarStar::seed_from_u64(seed);
-        let mut grid = spec.base_grid();
+        let mut grid = spec.base_grid()?;
         let room_type = rng.bounded(spec.object_sets.len() as u32) as usize;
         spec.furnish(&mut grid, room_type, &mut rng)?;
         let tables = CellTables::new(
             &grid,
-            spec.contexts(room_type as i8),
+            spec.contexts(room_type as i8)?,
             observation,
             PositionIds::CellIndex,
         )?;
@@ -107,7 +110,15 @@ impl Walker {
     pub fn fill(&mut self, out: Outputs<'_>) -> Result<()> {
         let n = out.observations.len();
         if out.positions.len() != 2 * n || out.context.len() != n || out.room_ids.len() != n {
-            return Err(core_err!("output buffers disagree in length"));
+            return Err(core_err!(
+                InvalidParameter,
+                "output buffers disagree in length: observations {n}, positions {} (expected \
+                 {}), context {}, room_ids {}",
+                out.positions.len(),
+                2 * n,
+                out.context.len(),
+                out.room_ids.len()
+            ));
         }
         let mut done = 0;
         while done < n {
@@ -167,7 +178,10 @@ impl Walker {
 
     /// Draw a room type and furnish a new room, updating the cell tables.
     fn new_room(&mut self) -> Result<()> {
-        let rooms = self.rooms.as_ref().expect("only the rooms world has rooms");
+        let rooms = self
+            .rooms
+            .as_ref()
+            .ok_or_else(|| CoreError::Internal("a new room in a static map".into()))?;
         let spec = &rooms.spec;
         let room_type = self.rng.bounded(spec.object_sets.len() as u32) as usize;
         spec.furnish(&mut self.grid, room_type, &mut self.rng)?;
@@ -184,7 +198,7 @@ impl Walker {
         self.room_id = self
             .room_id
             .checked_add(1)
-            .ok_or_else(|| core_err!("more than {} rooms generated", i32::MAX))?;
+            .ok_or_else(|| core_err!(InvalidParameter, "more than {} rooms generated", i32::MAX))?;
         Ok(())
     }
 
@@ -209,13 +223,17 @@ fn move_offsets(draw: u64) -> u64 {
 fn free_start(grid: &Grid, (r, c): (usize, usize)) -> Result<usize> {
     if r >= grid.height || c >= grid.width {
         return Err(core_err!(
+            World,
             "start (row {r}, column {c}) is outside the {}x{} map",
             grid.height,
             grid.width
         ));
     }
     if grid.is_occupied(r, c) {
-        return Err(core_err!("start (row {r}, column {c}) is not a free cell"));
+        return Err(core_err!(
+            World,
+            "start (row {r}, column {c}) is not a free cell"
+        ));
     }
     Ok(grid.index(r, c))
 }
@@ -246,7 +264,15 @@ mod tests {
         )
         .unwrap();
         let s = Shape::from_mask(2, 3, &[false, true, true, true, true, false]).unwrap();
-        RoomsSpec::new(size, 3, vec![vec![y], vec![s]], 3, 1000).unwrap()
+        RoomsSpec::new(
+            size as i64,
+            3,
+            vec![vec![y], vec![s]],
+            vec!["y".into(), "s".into()],
+            3,
+            1000,
+        )
+        .unwrap()
     }
 
     #[test]
@@ -297,9 +323,9 @@ mod tests {
     fn start_on_wall_is_an_error() {
         let err =
             Walker::rooms(rooms_spec(16), Observation::Position, Some((0, 0)), 1).unwrap_err();
-        assert!(err.0.contains("not a free cell"));
+        assert!(err.to_string().contains("not a free cell"));
         let err =
             Walker::rooms(rooms_spec(16), Observation::Position, Some((99, 0)), 1).unwrap_err();
-        assert!(err.0.contains("outside"));
+        assert!(err.to_string().contains("outside"));
     }
 }

@@ -1,7 +1,8 @@
 //! Occupancy maps, the two observation models and the per-cell tables the
 //! walk reads in its hot loop.
 
-use crate::{core_err, Result};
+use crate::alloc::{self, bytes_of};
+use crate::{core_err, Result, MAX_SIDE};
 
 /// What the robot observes at a cell.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -18,6 +19,7 @@ impl Observation {
             "neighborhood" => Ok(Self::Neighborhood),
             "position" => Ok(Self::Position),
             other => Err(core_err!(
+                InvalidParameter,
                 "unknown observation model {other:?}; use \"neighborhood\" or \"position\""
             )),
         }
@@ -49,39 +51,41 @@ impl Grid {
     /// A map from row-major occupancy; every border cell must be occupied, so
     /// the walk never needs bounds checks.
     pub fn new(height: usize, width: usize, occupied: Vec<bool>) -> Result<Self> {
-        if height < 3 || width < 3 {
-            return Err(core_err!(
-                "a map must be at least 3x3, got {height}x{width}"
-            ));
-        }
-        if height > i16::MAX as usize || width > i16::MAX as usize {
-            return Err(core_err!("map sides must be at most {}", i16::MAX));
-        }
-        if occupied.len() != height * width {
-            return Err(core_err!(
-                "occupancy has {} cells, expected {height}x{width}",
-                occupied.len()
-            ));
-        }
-        let grid = Self {
+        Self::validate(height, width, &occupied)?;
+        Ok(Self {
             height,
             width,
             occupied,
-        };
-        for r in 0..height {
-            for c in 0..width {
-                let on_border = r == 0 || c == 0 || r == height - 1 || c == width - 1;
-                if on_border && !grid.is_occupied(r, c) {
-                    return Err(core_err!(
-                        "the map needs walls all around: cell (row {r}, column {c}) on the border is free"
-                    ));
-                }
+        })
+    }
+
+    /// The checks of [`Grid::new`] without building a map: sides in
+    /// `3..=MAX_SIDE`, `height * width` cells, walls all around (the first
+    /// free border cell is named), at least one free cell.
+    pub fn validate(height: usize, width: usize, occupied: &[bool]) -> Result<()> {
+        check_sides(height, width)?;
+        if occupied.len() != height * width {
+            return Err(core_err!(
+                World,
+                "layout has {} cells, expected {height}x{width} = {}",
+                occupied.len(),
+                height * width
+            ));
+        }
+        for (i, &occ) in occupied.iter().enumerate() {
+            let (r, c) = (i / width, i % width);
+            let on_border = r == 0 || c == 0 || r == height - 1 || c == width - 1;
+            if on_border && !occ {
+                return Err(core_err!(
+                    World,
+                    "the map needs walls all around: cell (row {r}, column {c}) on the border is free"
+                ));
             }
         }
-        if grid.occupied.iter().all(|&o| o) {
-            return Err(core_err!("the map has no free cell"));
+        if occupied.iter().all(|&o| o) {
+            return Err(core_err!(World, "the map has no free cell"));
         }
-        Ok(grid)
+        Ok(())
     }
 
     #[inline]
@@ -132,6 +136,49 @@ impl Grid {
     }
 }
 
+/// Sides of a map: each in `3..=MAX_SIDE`.
+pub fn check_sides(height: usize, width: usize) -> Result<()> {
+    if height < 3 || width < 3 {
+        return Err(core_err!(
+            World,
+            "layout must be at least 3x3, got {height}x{width}"
+        ));
+    }
+    if height > MAX_SIDE || width > MAX_SIDE {
+        return Err(core_err!(
+            World,
+            "layout sides must be at most {MAX_SIDE}, got {height}x{width}"
+        ));
+    }
+    Ok(())
+}
+
+/// Contexts per cell (row-major, `width` columns): each in `[-1, 127]`; the
+/// first offending cell is named.
+pub fn check_contexts(width: usize, contexts: &[i8]) -> Result<()> {
+    match contexts.iter().position(|&c| c < -1) {
+        Some(i) => Err(core_err!(
+            World,
+            "contexts must lie in [-1, 127]; cell (row {}, column {}) has {}",
+            i / width.max(1),
+            i % width.max(1),
+            contexts[i]
+        )),
+        None => Ok(()),
+    }
+}
+
+/// The memory the walk's tables of an `height` x `width` map take
+/// (occupancy, contexts, the cell table), or a capacity error when it
+/// cannot be had; checked before anything is allocated.
+pub fn ensure_map_fits(height: usize, width: usize) -> Result<()> {
+    let per_cell = std::mem::size_of::<Cell>() + 2;
+    alloc::ensure_available(
+        bytes_of(height, width) * per_cell as u128,
+        &format!("the tables of a {height}x{width} map ({per_cell} bytes per cell)"),
+    )
+}
+
 /// Everything the walk reads at one cell, packed into 16 bytes so the hot
 /// loop's dependent chain (cell -> draw -> next cell) touches one cache line.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -173,6 +220,7 @@ impl CellTables {
     pub fn new(grid: &Grid, contexts: Vec<i8>, obs: Observation, ids: PositionIds) -> Result<Self> {
         if contexts.len() != grid.occupied.len() {
             return Err(core_err!(
+                World,
                 "contexts have {} cells, the map has {}",
                 contexts.len(),
                 grid.occupied.len()
@@ -185,11 +233,13 @@ impl CellTables {
             };
             if n_ids > u16::MAX as usize + 1 {
                 return Err(core_err!(
+                    World,
                     "\"position\" observations are uint16: this map needs {n_ids} ids (at most 65536)"
                 ));
             }
         }
-        let mut cells = vec![Cell::default(); grid.occupied.len()];
+        let what = format!("the cell table of a {}x{} map", grid.height, grid.width);
+        let mut cells = alloc::vec_filled(grid.occupied.len(), Cell::default(), &what)?;
         for (i, cell) in cells.iter_mut().enumerate() {
             cell.row = (i / grid.width) as i16;
             cell.col = (i % grid.width) as i16;
@@ -289,7 +339,8 @@ mod tests {
     fn free_border_cell_is_rejected() {
         let occ = vec![true, false, true, true, false, true, true, true, true];
         let err = Grid::new(3, 3, occ).unwrap_err();
-        assert!(err.0.contains("border"), "{err}");
+        assert!(err.to_string().contains("(row 0, column 1)"), "{err}");
+        assert!(matches!(err, crate::CoreError::World(_)));
     }
 
     #[test]
