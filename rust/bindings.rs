@@ -1,21 +1,32 @@
 //! The Python face of the core: thin wrappers that convert numpy arrays to
-//! slices, release the interpreter around long work and turn [`CoreError`]
-//! into `ValueError`. No algorithm lives here.
+//! slices, release the interpreter around long work (catching any panic) and
+//! map each [`CoreError`] variant onto one class of
+//! `context_discovery.errors`. No algorithm lives here.
 
-use numpy::ndarray::Array2;
+use std::borrow::Cow;
+
+use numpy::ndarray::{Array2, Dimension, Ix1, Ix2};
 use numpy::{
-    IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, PyReadwriteArray1,
-    PyReadwriteArray2, PyUntypedArrayMethods,
+    Element, IntoPyArray, PyArray1, PyArray2, PyReadonlyArray, PyReadonlyArray1, PyReadonlyArray2,
+    PyReadwriteArray, PyReadwriteArray1, PyReadwriteArray2, PyUntypedArray, PyUntypedArrayMethods,
 };
-use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
+use pyo3::types::PyAnyMethods;
 
 use crate::counting::{self, Symbol};
+use crate::labels::{self, CsrIndex};
 use crate::rng::Xoshiro256StarStar;
 use crate::rooms::{RoomsSpec, Shape};
 use crate::walk::{Outputs, Walker};
-use crate::world::{Grid, Observation};
-use crate::CoreError;
+use crate::world::{self, Grid, Observation};
+use crate::{alloc, catch_panic, CoreError, MAX_SIDE};
+
+pyo3::import_exception!(context_discovery.errors, InvalidParameterError);
+pyo3::import_exception!(context_discovery.errors, InvalidTypeError);
+pyo3::import_exception!(context_discovery.errors, SequenceError);
+pyo3::import_exception!(context_discovery.errors, WorldError);
+pyo3::import_exception!(context_discovery.errors, CapacityError);
+pyo3::import_exception!(context_discovery.errors, InternalError);
 
 type Ids<'py> = Bound<'py, PyArray1<i64>>;
 /// `(nodes, pairs)` of [`counting::transitions`].
@@ -23,26 +34,129 @@ type NodesAndPairs<'py> = (Ids<'py>, Bound<'py, PyArray2<i64>>);
 
 impl From<CoreError> for PyErr {
     fn from(err: CoreError) -> PyErr {
-        PyValueError::new_err(err.0)
+        let msg = err.to_string();
+        match err {
+            CoreError::InvalidParameter(_) | CoreError::InputChanged(_) => {
+                InvalidParameterError::new_err(msg)
+            }
+            CoreError::Sequence(_) => SequenceError::new_err(msg),
+            CoreError::World(_) => WorldError::new_err(msg),
+            CoreError::Capacity { .. } => CapacityError::new_err(msg),
+            CoreError::Internal(_) => InternalError::new_err(msg),
+        }
     }
 }
 
-fn contiguous<T>(slice: Result<&[T], numpy::AsSliceError>) -> PyResult<&[T]> {
-    slice.map_err(|_| PyValueError::new_err("array must be C-contiguous"))
+/// Run `f` with the interpreter released; a panic becomes `InternalError`.
+fn detached<T: Send>(py: Python<'_>, f: impl FnOnce() -> crate::Result<T> + Send) -> PyResult<T> {
+    Ok(py.detach(|| catch_panic(f))?)
 }
 
-fn shapes_from_arrays(sets: Vec<Vec<PyReadonlyArray2<'_, bool>>>) -> PyResult<Vec<Vec<Shape>>> {
-    sets.iter()
-        .map(|set| {
-            set.iter()
-                .map(|a| {
-                    let [h, w] = [a.shape()[0], a.shape()[1]];
-                    let mask = a.as_array().iter().copied().collect::<Vec<bool>>();
-                    Ok(Shape::from_mask(h, w, &mask)?)
-                })
-                .collect()
-        })
-        .collect()
+/// What `obj` is, for messages: `a 2-D array of dtype int64` or `a list`.
+fn describe(obj: &Bound<'_, PyAny>) -> String {
+    match obj.cast::<PyUntypedArray>() {
+        Ok(a) => format!(
+            "a {}-D array of dtype {}",
+            a.ndim(),
+            a.dtype()
+                .str()
+                .map_or_else(|_| "?".into(), |s| s.to_string())
+        ),
+        Err(_) => format!(
+            "a {}",
+            obj.get_type()
+                .name()
+                .map_or_else(|_| "?".into(), |s| s.to_string())
+        ),
+    }
+}
+
+/// `obj` as a read-only numpy array of element `T` and dimension `D`, or an
+/// `InvalidTypeError` saying what `name` must be.
+fn array<'py, T: Element, D: Dimension>(
+    obj: &Bound<'py, PyAny>,
+    name: &str,
+    what: &str,
+) -> PyResult<PyReadonlyArray<'py, T, D>> {
+    obj.extract::<PyReadonlyArray<'py, T, D>>().map_err(|_| {
+        InvalidTypeError::new_err(format!("{name} must be {what}, got {}", describe(obj)))
+    })
+}
+
+/// `obj` as a writeable numpy array, or an `InvalidTypeError`.
+fn array_mut<'py, T: Element, D: Dimension>(
+    obj: &Bound<'py, PyAny>,
+    name: &str,
+    what: &str,
+) -> PyResult<PyReadwriteArray<'py, T, D>> {
+    obj.extract::<PyReadwriteArray<'py, T, D>>().map_err(|_| {
+        InvalidTypeError::new_err(format!(
+            "{name} must be a writeable {what}, got {}",
+            describe(obj)
+        ))
+    })
+}
+
+/// The data of a C-contiguous input sequence, or a `SequenceError`.
+fn seq_slice<'a, T: Element, D: Dimension>(
+    a: &'a PyReadonlyArray<'_, T, D>,
+    name: &str,
+) -> PyResult<&'a [T]> {
+    a.as_slice()
+        .map_err(|_| SequenceError::new_err(format!("{name} must be C-contiguous")))
+}
+
+/// The elements of a 2-D array in row-major order (copied only if needed).
+fn row_major<'a, T: Element + Clone>(a: &'a PyReadonlyArray2<'_, T>) -> Cow<'a, [T]> {
+    match a.as_slice() {
+        Ok(s) => Cow::Borrowed(s),
+        Err(_) => Cow::Owned(a.as_array().iter().cloned().collect()),
+    }
+}
+
+/// `(layout, contexts)` as bool and int8 2-D arrays of equal shape.
+fn map_arrays<'py>(
+    layout: &Bound<'py, PyAny>,
+    contexts: &Bound<'py, PyAny>,
+) -> PyResult<(
+    PyReadonlyArray2<'py, bool>,
+    PyReadonlyArray2<'py, i8>,
+    usize,
+    usize,
+)> {
+    let layout = array::<bool, Ix2>(layout, "layout", "a 2-D bool array (True = wall)")?;
+    let contexts = array::<i8, Ix2>(contexts, "contexts", "a 2-D int8 array")?;
+    let [h, w] = [layout.shape()[0], layout.shape()[1]];
+    if contexts.shape() != layout.shape() {
+        return Err(WorldError::new_err(format!(
+            "contexts must have the layout's shape ({h}, {w}), got ({}, {})",
+            contexts.shape()[0],
+            contexts.shape()[1]
+        )));
+    }
+    world::check_sides(h, w)?;
+    Ok((layout, contexts, h, w))
+}
+
+/// The object shapes: a list (per room type) of lists of 2-D bool arrays.
+fn shapes_from(object_sets: &Bound<'_, PyAny>) -> PyResult<Vec<Vec<Shape>>> {
+    let not_lists = || {
+        InvalidTypeError::new_err(format!(
+            "object_sets must be a list of lists of 2-D bool arrays, got {}",
+            describe(object_sets)
+        ))
+    };
+    let mut sets = Vec::new();
+    for (t, set) in object_sets.try_iter().map_err(|_| not_lists())?.enumerate() {
+        let mut shapes = Vec::new();
+        for (j, a) in set?.try_iter().map_err(|_| not_lists())?.enumerate() {
+            let a = array::<bool, Ix2>(&a?, &format!("object_sets[{t}][{j}]"), "a 2-D bool array")?;
+            let [h, w] = [a.shape()[0], a.shape()[1]];
+            shapes.push(Shape::from_mask(h, w, &row_major(&a))?);
+        }
+        sets.push(shapes);
+    }
+    Ok(sets)
 }
 
 /// A random walk in a world; `fill` writes the next steps into arrays.
@@ -53,79 +167,92 @@ struct PyWalker {
 
 #[pymethods]
 impl PyWalker {
-    /// A walk in a static map (`layout` True = wall, `contexts` per cell).
+    /// A walk in a static map: `layout` bool (H, W), True = wall; `contexts`
+    /// int8 (H, W) in [-1, 127]; `observation` "neighborhood" or "position";
+    /// `start` (row, column) or None for a uniformly drawn free cell.
     #[staticmethod]
     #[pyo3(signature = (layout, contexts, observation, start, seed))]
     fn grid(
-        layout: PyReadonlyArray2<'_, bool>,
-        contexts: PyReadonlyArray2<'_, i8>,
+        layout: &Bound<'_, PyAny>,
+        contexts: &Bound<'_, PyAny>,
         observation: &str,
         start: Option<(usize, usize)>,
         seed: u64,
     ) -> PyResult<Self> {
-        let [h, w] = [layout.shape()[0], layout.shape()[1]];
-        if contexts.shape() != layout.shape() {
-            return Err(PyValueError::new_err(
-                "contexts must have the layout's shape",
-            ));
-        }
-        let grid = Grid::new(h, w, layout.as_array().iter().copied().collect())?;
-        let ctx = contexts.as_array().iter().copied().collect();
         let obs = Observation::parse(observation)?;
+        let (layout, contexts, h, w) = map_arrays(layout, contexts)?;
+        world::ensure_map_fits(h, w)?;
+        let mut occupied = alloc::vec_with_capacity(h * w, "the map's occupancy")?;
+        occupied.extend_from_slice(&row_major(&layout));
+        let mut ctx = alloc::vec_with_capacity(h * w, "the map's contexts")?;
+        ctx.extend_from_slice(&row_major(&contexts));
+        world::check_contexts(w, &ctx)?;
+        let grid = Grid::new(h, w, occupied)?;
         Ok(Self {
             inner: Walker::grid(grid, ctx, obs, start, seed)?,
         })
     }
 
-    /// A walk in the rooms world.
+    /// A walk in the rooms world (see `validate_rooms` for the parameters);
+    /// the default start is the first corridor cell.
     #[staticmethod]
     #[allow(clippy::too_many_arguments)]
-    #[pyo3(signature = (size, corridor_length, object_sets, n_objects, max_attempts, observation, start, seed))]
+    #[pyo3(signature = (size, corridor_length, object_sets, type_names, n_objects, max_attempts, observation, start, seed))]
     fn rooms(
-        size: usize,
-        corridor_length: usize,
-        object_sets: Vec<Vec<PyReadonlyArray2<'_, bool>>>,
-        n_objects: usize,
-        max_attempts: usize,
+        size: i64,
+        corridor_length: i64,
+        object_sets: &Bound<'_, PyAny>,
+        type_names: Vec<String>,
+        n_objects: i64,
+        max_attempts: i64,
         observation: &str,
         start: Option<(usize, usize)>,
         seed: u64,
     ) -> PyResult<Self> {
-        let sets = shapes_from_arrays(object_sets)?;
-        let spec = RoomsSpec::new(size, corridor_length, sets, n_objects, max_attempts)?;
+        let sets = shapes_from(object_sets)?;
+        let spec = RoomsSpec::new(
+            size,
+            corridor_length,
+            sets,
+            type_names,
+            n_objects,
+            max_attempts,
+        )?;
         let obs = Observation::parse(observation)?;
         Ok(Self {
             inner: Walker::rooms(spec, obs, start, seed)?,
         })
     }
 
-    /// Walk `len(observations)` steps into the given C-contiguous arrays
-    /// (`positions` of shape (n, 2)), with the interpreter released.
+    /// Walk `len(observations)` steps into the given writeable C-contiguous
+    /// arrays (observations uint16 (n,), positions int16 (n, 2), context
+    /// int8 (n,), room_ids int32 (n,)), with the interpreter released.
     fn fill(
         &mut self,
         py: Python<'_>,
-        mut observations: PyReadwriteArray1<'_, u16>,
-        mut positions: PyReadwriteArray2<'_, i16>,
-        mut context: PyReadwriteArray1<'_, i8>,
-        mut room_ids: PyReadwriteArray1<'_, i32>,
+        observations: &Bound<'_, PyAny>,
+        positions: &Bound<'_, PyAny>,
+        context: &Bound<'_, PyAny>,
+        room_ids: &Bound<'_, PyAny>,
     ) -> PyResult<()> {
+        let mut o: PyReadwriteArray1<'_, u16> =
+            array_mut::<u16, Ix1>(observations, "observations", "1-D uint16 array")?;
+        let mut p: PyReadwriteArray2<'_, i16> =
+            array_mut::<i16, Ix2>(positions, "positions", "2-D int16 array")?;
+        let mut c: PyReadwriteArray1<'_, i8> =
+            array_mut::<i8, Ix1>(context, "context", "1-D int8 array")?;
+        let mut r: PyReadwriteArray1<'_, i32> =
+            array_mut::<i32, Ix1>(room_ids, "room_ids", "1-D int32 array")?;
+        let contiguous =
+            |name: &str| InvalidParameterError::new_err(format!("{name} must be C-contiguous"));
         let out = Outputs {
-            observations: observations
-                .as_slice_mut()
-                .map_err(|_| PyValueError::new_err("observations must be C-contiguous"))?,
-            positions: positions
-                .as_slice_mut()
-                .map_err(|_| PyValueError::new_err("positions must be C-contiguous"))?,
-            context: context
-                .as_slice_mut()
-                .map_err(|_| PyValueError::new_err("context must be C-contiguous"))?,
-            room_ids: room_ids
-                .as_slice_mut()
-                .map_err(|_| PyValueError::new_err("room_ids must be C-contiguous"))?,
+            observations: o.as_slice_mut().map_err(|_| contiguous("observations"))?,
+            positions: p.as_slice_mut().map_err(|_| contiguous("positions"))?,
+            context: c.as_slice_mut().map_err(|_| contiguous("context"))?,
+            room_ids: r.as_slice_mut().map_err(|_| contiguous("room_ids"))?,
         };
         let walker = &mut self.inner;
-        py.detach(|| walker.fill(out))?;
-        Ok(())
+        detached(py, || walker.fill(out))
     }
 
     /// The current cell (row, column).
@@ -134,66 +261,118 @@ impl PyWalker {
     }
 }
 
+/// Check a static map as `Walker.grid` does, without walking: bool layout
+/// and int8 contexts of one shape, sides in [3, MAX_SIDE], walls all around
+/// (the first free border cell is named), a free cell, contexts in [-1, 127].
+#[pyfunction]
+fn validate_grid(layout: &Bound<'_, PyAny>, contexts: &Bound<'_, PyAny>) -> PyResult<()> {
+    let (layout, contexts, h, w) = map_arrays(layout, contexts)?;
+    Grid::validate(h, w, &row_major(&layout))?;
+    world::check_contexts(w, &row_major(&contexts))?;
+    Ok(())
+}
+
+/// Check the rooms world's parameters as `Walker.rooms` does: size in
+/// [7, MAX_SIDE - 64], corridor_length in [1, 64], n_objects in
+/// [0, 1000000], max_attempts in [1, 10000000], 1 to 127 room types (one name
+/// each), each with a shape, every shape keeping a free cell to every wall.
+#[pyfunction]
+#[pyo3(signature = (size, corridor_length, object_sets, type_names, n_objects, max_attempts))]
+fn validate_rooms(
+    size: i64,
+    corridor_length: i64,
+    object_sets: &Bound<'_, PyAny>,
+    type_names: Vec<String>,
+    n_objects: i64,
+    max_attempts: i64,
+) -> PyResult<()> {
+    let sets = shapes_from(object_sets)?;
+    RoomsSpec::new(
+        size,
+        corridor_length,
+        sets,
+        type_names,
+        n_objects,
+        max_attempts,
+    )?;
+    Ok(())
+}
+
 /// One room of `room_type` furnished with a generator seeded by `seed` (no
 /// room-type draw): the whole map's occupancy, bool (H, W).
 #[pyfunction]
 #[allow(clippy::too_many_arguments)]
-#[pyo3(signature = (size, corridor_length, object_sets, n_objects, max_attempts, room_type, seed))]
+#[pyo3(signature = (size, corridor_length, object_sets, type_names, n_objects, max_attempts, room_type, seed))]
 fn generate_room<'py>(
     py: Python<'py>,
-    size: usize,
-    corridor_length: usize,
-    object_sets: Vec<Vec<PyReadonlyArray2<'py, bool>>>,
-    n_objects: usize,
-    max_attempts: usize,
+    size: i64,
+    corridor_length: i64,
+    object_sets: &Bound<'py, PyAny>,
+    type_names: Vec<String>,
+    n_objects: i64,
+    max_attempts: i64,
     room_type: usize,
     seed: u64,
 ) -> PyResult<Bound<'py, PyArray2<bool>>> {
-    let sets = shapes_from_arrays(object_sets)?;
-    let spec = RoomsSpec::new(size, corridor_length, sets, n_objects, max_attempts)?;
-    let occupied = spec.sample_room(room_type, seed)?;
+    let sets = shapes_from(object_sets)?;
+    let spec = RoomsSpec::new(
+        size,
+        corridor_length,
+        sets,
+        type_names,
+        n_objects,
+        max_attempts,
+    )?;
+    let occupied = detached(py, || spec.sample_room(room_type, seed))?;
     let grid = Array2::from_shape_vec((spec.height(), spec.width()), occupied)
-        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        .map_err(|e| InternalError::new_err(e.to_string()))?;
     Ok(grid.into_pyarray(py))
 }
 
 /// The first `n` outputs of xoshiro256** seeded with `seed` (golden tests).
 #[pyfunction]
-fn rng_first_values(py: Python<'_>, seed: u64, n: usize) -> Bound<'_, PyArray1<u64>> {
+fn rng_first_values(py: Python<'_>, seed: u64, n: usize) -> PyResult<Bound<'_, PyArray1<u64>>> {
     let mut rng = Xoshiro256StarStar::seed_from_u64(seed);
-    (0..n)
-        .map(|_| rng.next_u64())
-        .collect::<Vec<_>>()
-        .into_pyarray(py)
+    let mut values = alloc::vec_with_capacity(n, "the generator's values")?;
+    values.extend((0..n).map(|_| rng.next_u64()));
+    Ok(values.into_pyarray(py))
 }
 
 /// Run `$body` with `$slice` bound to the 1-D integer array's data, whatever
-/// its integer dtype; anything else is a TypeError.
+/// its integer dtype; anything else is an `InvalidTypeError`.
 macro_rules! with_int_slice {
-    ($array:expr, $slice:ident => $body:expr) => {{
+    ($array:expr, $name:expr, $slice:ident => $body:expr) => {{
         let array = $array;
-        with_int_slice!(@try array, $slice, $body, u8, u16, u32, u64, i8, i16, i32, i64)
+        with_int_slice!(@try array, $name, $slice, $body, u8, u16, u32, u64, i8, i16, i32, i64)
     }};
-    (@try $array:ident, $slice:ident, $body:expr, $($t:ty),*) => {{
+    (@try $array:ident, $name:expr, $slice:ident, $body:expr, $($t:ty),*) => {{
         $(
             if let Ok(a) = $array.extract::<PyReadonlyArray1<'_, $t>>() {
-                let $slice: &[$t] = contiguous(a.as_slice())?;
+                let $slice: &[$t] = seq_slice(&a, $name)?;
                 return $body;
             }
         )*
-        Err(PyTypeError::new_err(
-            "expected a 1-D C-contiguous array of an integer dtype",
-        ))
+        Err(InvalidTypeError::new_err(format!(
+            "{} must be a 1-D array of an integer dtype, got {}",
+            $name,
+            describe($array)
+        )))
     }};
+}
+
+fn starts_array<'py>(
+    starts: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Option<PyReadonlyArray1<'py, bool>>> {
+    starts
+        .filter(|s| !s.is_none())
+        .map(|s| array::<bool, Ix1>(s, "starts", "a 1-D bool array or None"))
+        .transpose()
 }
 
 fn starts_slice<'a>(
     starts: &'a Option<PyReadonlyArray1<'_, bool>>,
 ) -> PyResult<Option<&'a [bool]>> {
-    starts
-        .as_ref()
-        .map(|s| contiguous(s.as_slice()))
-        .transpose()
+    starts.as_ref().map(|s| seq_slice(s, "starts")).transpose()
 }
 
 fn transitions_of<'py, T: Symbol + Send + Sync>(
@@ -201,57 +380,67 @@ fn transitions_of<'py, T: Symbol + Send + Sync>(
     seq: &[T],
     starts: Option<&[bool]>,
 ) -> PyResult<NodesAndPairs<'py>> {
-    let t = py.detach(|| counting::transitions(seq, starts))?;
+    let t = detached(py, || counting::transitions(seq, starts))?;
     let m = t.pairs.len() / 2;
     let pairs = Array2::from_shape_vec((m, 2), t.pairs)
-        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        .map_err(|e| InternalError::new_err(e.to_string()))?;
     Ok((t.nodes.into_pyarray(py), pairs.into_pyarray(py)))
 }
 
-/// `(nodes, pairs)`: the transition id of each step and the unique pairs.
+/// `(nodes, pairs)`: the transition id of each step (-1 where `starts[t+1]`
+/// begins an episode) and the unique pairs (m, 2), sorted.
 #[pyfunction]
 #[pyo3(signature = (seq, starts=None))]
 fn transitions<'py>(
     py: Python<'py>,
     seq: &Bound<'py, PyAny>,
-    starts: Option<PyReadonlyArray1<'py, bool>>,
+    starts: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<NodesAndPairs<'py>> {
+    let starts = starts_array(starts)?;
     let starts = starts_slice(&starts)?;
-    with_int_slice!(seq, s => transitions_of(py, s, starts))
+    with_int_slice!(seq, "seq", s => transitions_of(py, s, starts))
 }
 
-/// The row of `pairs` (m, 2) holding each step's transition, or -1.
+/// The row of `pairs` (m, 2), int64, strictly increasing, holding each
+/// step's transition, or -1.
 #[pyfunction]
 #[pyo3(signature = (seq, pairs, starts=None))]
 fn lookup_transitions<'py>(
     py: Python<'py>,
     seq: &Bound<'py, PyAny>,
-    pairs: PyReadonlyArray2<'py, i64>,
-    starts: Option<PyReadonlyArray1<'py, bool>>,
+    pairs: &Bound<'py, PyAny>,
+    starts: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Ids<'py>> {
+    let pairs = array::<i64, Ix2>(pairs, "pairs", "a 2-D int64 array of shape (m, 2)")?;
     if pairs.shape()[1] != 2 {
-        return Err(PyValueError::new_err(format!(
-            "pairs must have shape (m, 2), got {:?}",
-            pairs.shape()
+        return Err(SequenceError::new_err(format!(
+            "pairs must have shape (m, 2), got ({}, {})",
+            pairs.shape()[0],
+            pairs.shape()[1]
         )));
     }
-    let pairs = contiguous(pairs.as_slice())?;
+    let pairs = seq_slice(&pairs, "pairs")?;
+    let starts = starts_array(starts)?;
     let starts = starts_slice(&starts)?;
-    with_int_slice!(seq, s => {
-        let nodes = py.detach(|| counting::lookup_transitions(s, pairs, starts))?;
+    with_int_slice!(seq, "seq", s => {
+        let nodes = detached(py, || counting::lookup_transitions(s, pairs, starts))?;
         Ok(nodes.into_pyarray(py))
     })
 }
 
-/// `(indptr, indices, data)` of the node -> next node count matrix.
+/// `(indptr, indices, data)` of the node -> next node count matrix, int64.
 #[pyfunction]
 fn transition_counts<'py>(
     py: Python<'py>,
-    nodes: PyReadonlyArray1<'py, i64>,
-    n_nodes: usize,
+    nodes: &Bound<'py, PyAny>,
+    n_nodes: i64,
 ) -> PyResult<(Ids<'py>, Ids<'py>, Ids<'py>)> {
-    let nodes = contiguous(nodes.as_slice())?;
-    let csr = py.detach(|| counting::transition_counts(nodes, n_nodes))?;
+    let nodes = array::<i64, Ix1>(nodes, "nodes", "a 1-D int64 array")?;
+    let nodes = seq_slice(&nodes, "nodes")?;
+    let n_nodes = usize::try_from(n_nodes).map_err(|_| {
+        InvalidParameterError::new_err(format!("n_nodes must be at least 0, got {n_nodes}"))
+    })?;
+    let csr = detached(py, || counting::transition_counts(nodes, n_nodes))?;
     Ok((
         csr.indptr.into_pyarray(py),
         csr.indices.into_pyarray(py),
@@ -259,30 +448,95 @@ fn transition_counts<'py>(
     ))
 }
 
-/// `(values, starts)` of the maximal runs.
+/// `(values, starts)` of the maximal runs, int64.
 #[pyfunction]
 #[pyo3(signature = (seq, starts=None))]
 fn run_length<'py>(
     py: Python<'py>,
     seq: &Bound<'py, PyAny>,
-    starts: Option<PyReadonlyArray1<'py, bool>>,
+    starts: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<(Ids<'py>, Ids<'py>)> {
+    let starts = starts_array(starts)?;
     let starts = starts_slice(&starts)?;
-    with_int_slice!(seq, s => {
-        let (values, first) = py.detach(|| counting::run_length(s, starts))?;
+    with_int_slice!(seq, "seq", s => {
+        let (values, first) = detached(py, || counting::run_length(s, starts))?;
         Ok((values.into_pyarray(py), first.into_pyarray(py)))
     })
+}
+
+/// A CSR index array: int32 (scipy's default) or int64.
+enum IndexArray<'py> {
+    I32(PyReadonlyArray1<'py, i32>),
+    I64(PyReadonlyArray1<'py, i64>),
+}
+
+fn index_array<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<IndexArray<'py>> {
+    if let Ok(a) = obj.extract::<PyReadonlyArray1<'py, i32>>() {
+        return Ok(IndexArray::I32(a));
+    }
+    array::<i64, Ix1>(obj, name, "a 1-D int32 or int64 array").map(IndexArray::I64)
+}
+
+fn labels_of<'py, P: CsrIndex + Sync, I: CsrIndex + Sync>(
+    py: Python<'py>,
+    indptr: &[P],
+    indices: &[I],
+    data: &[f64],
+    labels: &[i64],
+) -> PyResult<Ids<'py>> {
+    let out = detached(py, || {
+        labels::propagate_labels(indptr, indices, data, labels)
+    })?;
+    Ok(out.into_pyarray(py))
+}
+
+/// Labels for the unlabelled (-1) nodes of the symmetric CSR matrix
+/// `C + C^T` (`indptr`, `indices` int32 or int64, `data` float64, n x n with
+/// n = len(labels)): layer-synchronous BFS, each node taking the label of
+/// its strongest neighbour labelled in an earlier round (ties: smallest
+/// label); nodes never reached get the most common label (0 if none).
+#[pyfunction]
+fn propagate_labels<'py>(
+    py: Python<'py>,
+    indptr: &Bound<'py, PyAny>,
+    indices: &Bound<'py, PyAny>,
+    data: &Bound<'py, PyAny>,
+    labels: &Bound<'py, PyAny>,
+) -> PyResult<Ids<'py>> {
+    let indptr = index_array(indptr, "indptr")?;
+    let indices = index_array(indices, "indices")?;
+    let data = array::<f64, Ix1>(data, "data", "a 1-D float64 array")?;
+    let labels = array::<i64, Ix1>(labels, "labels", "a 1-D int64 array")?;
+    let (d, l) = (seq_slice(&data, "data")?, seq_slice(&labels, "labels")?);
+    match (&indptr, &indices) {
+        (IndexArray::I32(p), IndexArray::I32(i)) => {
+            labels_of(py, seq_slice(p, "indptr")?, seq_slice(i, "indices")?, d, l)
+        }
+        (IndexArray::I32(p), IndexArray::I64(i)) => {
+            labels_of(py, seq_slice(p, "indptr")?, seq_slice(i, "indices")?, d, l)
+        }
+        (IndexArray::I64(p), IndexArray::I32(i)) => {
+            labels_of(py, seq_slice(p, "indptr")?, seq_slice(i, "indices")?, d, l)
+        }
+        (IndexArray::I64(p), IndexArray::I64(i)) => {
+            labels_of(py, seq_slice(p, "indptr")?, seq_slice(i, "indices")?, d, l)
+        }
+    }
 }
 
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyWalker>()?;
+    m.add_function(wrap_pyfunction!(validate_grid, m)?)?;
+    m.add_function(wrap_pyfunction!(validate_rooms, m)?)?;
     m.add_function(wrap_pyfunction!(generate_room, m)?)?;
     m.add_function(wrap_pyfunction!(rng_first_values, m)?)?;
     m.add_function(wrap_pyfunction!(transitions, m)?)?;
     m.add_function(wrap_pyfunction!(lookup_transitions, m)?)?;
     m.add_function(wrap_pyfunction!(transition_counts, m)?)?;
     m.add_function(wrap_pyfunction!(run_length, m)?)?;
+    m.add_function(wrap_pyfunction!(propagate_labels, m)?)?;
+    m.add("MAX_SIDE", MAX_SIDE)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

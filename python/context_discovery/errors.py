@@ -22,6 +22,7 @@ class                      also a                 raised for
 ``FileFormatError``        ``ValueError``         a file that is not a trajectory or model
                                                   file of this version, or is corrupt
 ``CapacityError``          ``MemoryError``        a request larger than the memory available
+``InternalError``          ``RuntimeError``       a bug (a panic caught in the Rust core)
 =========================  =====================  ==========================================
 """
 
@@ -36,6 +37,7 @@ __all__ = [
     "FitError",
     "FileFormatError",
     "CapacityError",
+    "InternalError",
 ]
 
 
@@ -69,3 +71,7 @@ class FileFormatError(InvalidParameterError):
 
 class CapacityError(ContextDiscoveryError, MemoryError):
     """A request needs more memory than can be had; the message names it."""
+
+
+class InternalError(ContextDiscoveryError, RuntimeError):
+    """A bug in context-discovery (a panic caught in the Rust core); please report it."""
