@@ -1,12 +1,30 @@
 """Type stubs of the Rust core (``rust/bindings.rs``). Use the Python API in
 ``context_discovery.simulation`` and ``context_discovery.counting``; these are
-its building blocks."""
+its building blocks. Errors are the classes of ``context_discovery.errors``."""
+
+from typing import final
 
 import numpy as np
 import numpy.typing as npt
 
+__all__ = [
+    "MAX_SIDE",
+    "Walker",
+    "__version__",
+    "generate_room",
+    "lookup_transitions",
+    "propagate_labels",
+    "rng_first_values",
+    "run_length",
+    "transition_counts",
+    "transitions",
+    "validate_grid",
+    "validate_rooms",
+]
 __version__: str
+MAX_SIDE: int
 
+@final
 class Walker:
     """A random walk in a world; ``fill`` writes the next steps into arrays."""
 
@@ -23,6 +41,7 @@ class Walker:
         size: int,
         corridor_length: int,
         object_sets: list[list[npt.NDArray[np.bool_]]],
+        type_names: list[str],
         n_objects: int,
         max_attempts: int,
         observation: str,
@@ -38,10 +57,20 @@ class Walker:
     ) -> None: ...
     def position(self) -> tuple[int, int]: ...
 
+def validate_grid(layout: npt.NDArray[np.bool_], contexts: npt.NDArray[np.int8]) -> None: ...
+def validate_rooms(
+    size: int,
+    corridor_length: int,
+    object_sets: list[list[npt.NDArray[np.bool_]]],
+    type_names: list[str],
+    n_objects: int,
+    max_attempts: int,
+) -> None: ...
 def generate_room(
     size: int,
     corridor_length: int,
     object_sets: list[list[npt.NDArray[np.bool_]]],
+    type_names: list[str],
     n_objects: int,
     max_attempts: int,
     room_type: int,
@@ -62,3 +91,9 @@ def transition_counts(
 def run_length(
     seq: npt.NDArray[np.integer], starts: npt.NDArray[np.bool_] | None = None
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]: ...
+def propagate_labels(
+    indptr: npt.NDArray[np.int32] | npt.NDArray[np.int64],
+    indices: npt.NDArray[np.int32] | npt.NDArray[np.int64],
+    data: npt.NDArray[np.float64],
+    labels: npt.NDArray[np.int64],
+) -> npt.NDArray[np.int64]: ...
