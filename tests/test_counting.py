@@ -466,7 +466,7 @@ def test_huge_n_nodes_is_an_error_not_an_abort(call):
         "try:\n"
         f"    counting.{call}\n"
         "except (MemoryError, ValueError) as err:\n"
-        "    print(type(err).__name__)\n"
+        "    print('MemoryError' if isinstance(err, MemoryError) else 'ValueError')\n"
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           timeout=120)

@@ -175,7 +175,7 @@ def _versions() -> dict[str, str]:
     import scipy
     import sklearn
 
-    from . import __version__
+    from ._native import __version__
 
     return {
         "context-discovery": str(__version__),
@@ -746,7 +746,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 # ------------------------------------------------------------ parser
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``context-discovery`` (all subcommands)."""
-    from . import __version__
+    from ._native import __version__
 
     parser = _Parser(
         prog=PROG,

@@ -156,6 +156,7 @@ class RoomsWorld:
             self.size,
             self.corridor_length,
             [list(shapes) for shapes in self.shapes],
+            list(self.room_types),
             self.n_objects,
             self.max_attempts,
             self._type_index(room_type),

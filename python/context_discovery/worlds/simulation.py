@@ -155,21 +155,15 @@ def _check_start(start: object) -> tuple[int, int] | None:
     return (row, col)
 
 
-def _name_room_types(err: ValueError, world: World) -> ValueError:
-    """The core numbers room types; name them in its message."""
-    message = str(err)
-    if isinstance(world, RoomsWorld):
-        for i, name in enumerate(world.room_types):
-            message = message.replace(f"room of type {i} ", f"room of type {i} ({name!r}) ")
-    return ValueError(message)
-
-
-def _walker(world: World, observation: str, start: tuple[int, int] | None, seed: int):
+def _walker(
+    world: World, observation: str, start: tuple[int, int] | None, seed: int
+) -> _native.Walker:
     if isinstance(world, RoomsWorld):
         return _native.Walker.rooms(
             world.size,
             world.corridor_length,
             world.shapes,
+            list(world.room_types),
             world.n_objects,
             world.max_attempts,
             observation,
@@ -178,7 +172,7 @@ def _walker(world: World, observation: str, start: tuple[int, int] | None, seed:
         )
     if isinstance(world, GridWorld):
         return _native.Walker.grid(world.layout, world.contexts, observation, start, seed)
-    raise TypeError(
+    raise InvalidTypeError(
         f"world must be a GridWorld, FourRooms or RoomsWorld, got {type(world).__name__}"
     )
 
@@ -217,10 +211,7 @@ def simulate(
     the interpreter released; Ctrl-C stops it between chunks.
     """
     n_steps, seed, observation, start = check_walk(n_steps, seed, observation, start)
-    try:
-        walker = _walker(world, observation, start, seed)
-    except ValueError as err:
-        raise _name_room_types(err, world) from None
+    walker = _walker(world, observation, start, seed)
     observations = np.empty(n_steps, dtype=np.uint16)
     positions = np.empty((n_steps, 2), dtype=np.int16)
     context = np.empty(n_steps, dtype=np.int8)
@@ -233,10 +224,7 @@ def simulate(
     try:
         for a in range(0, n_steps, CHUNK_STEPS):
             b = min(a + CHUNK_STEPS, n_steps)
-            try:
-                walker.fill(observations[a:b], positions[a:b], context[a:b], room_ids[a:b])
-            except ValueError as err:
-                raise _name_room_types(err, world) from None
+            walker.fill(observations[a:b], positions[a:b], context[a:b], room_ids[a:b])
             if bar is not None:
                 bar.update(b - a)
     finally:
