@@ -45,11 +45,15 @@ __all__ = [
     "level_metrics_figure",
     "select_units",
     "occupancy",
+    "panel_notes",
+    "coordinate_pairs",
+    "test_room_door",
 ]
 
 #: Colours of the contexts (rooms, room types); -1 (none) is grey.
 CONTEXT_COLOURS = ("#1f77b4", "#2ca02c", "#d62728", "#9467bd", "#ff7f0e", "#8c564b")
 _NONE_COLOUR = "#7f7f7f"
+_DOOR_COLOUR = "#ff7f0e"
 _DPI = 100
 
 
@@ -76,6 +80,14 @@ def _colour(ctx: int) -> str:
     return _NONE_COLOUR if ctx < 0 else CONTEXT_COLOURS[ctx % len(CONTEXT_COLOURS)]
 
 
+def _cell_patch(cell: tuple[int, int], colour: Any) -> Any:
+    """A filled square over grid cell ``(row, column)`` of an ``imshow`` map."""
+    from matplotlib.patches import Rectangle
+
+    return Rectangle((cell[1] - 0.5, cell[0] - 0.5), 1.0, 1.0, facecolor=colour,
+                     edgecolor="none")
+
+
 def _draw_map(ax: Any, layout: np.ndarray, contexts: np.ndarray | None = None,
               title: str = "") -> None:
     """Walls dark, free cells white or tinted by their context."""
@@ -97,25 +109,94 @@ def _draw_map(ax: Any, layout: np.ndarray, contexts: np.ndarray | None = None,
 
 
 # ------------------------------------------------------------ four rooms
+def _walk_symbols(trajectory: Any, world: Any) -> tuple[np.ndarray, int, np.ndarray, np.ndarray]:
+    """The walk as symbol codes ``0..n-1`` with each symbol's room.
+
+    Returns ``(codes, n, room, share)``: states are the free cells (their room
+    from the map, ``share`` 1); observations are those seen in the walk, each
+    assigned to the room it is made in most often, ``share`` the fraction of
+    its steps in that room (0 when only seen in hallways, room -1).
+    """
+    obs = np.asarray(trajectory.observations, dtype=np.int64)
+    ctx = np.asarray(trajectory.context, dtype=np.int64)
+    contexts = np.asarray(world.contexts, dtype=np.int64)
+    if trajectory.observation == "position":
+        cells = world.free_cells
+        n = int(world.n_free)
+        return obs, n, contexts[cells[:, 0], cells[:, 1]], np.ones(n)
+    n_ctx = int(max(contexts.max(), ctx.max())) + 1
+    present = np.unique(obs)
+    n = int(present.shape[0])
+    code = np.searchsorted(present, obs)
+    table = np.bincount(code * (n_ctx + 1) + (ctx + 1), minlength=n * (n_ctx + 1))
+    table = table.reshape(n, n_ctx + 1)[:, 1:].astype(np.float64)  # drop context -1
+    tot = table.sum(axis=1)
+    room = np.where(tot > 0, table.argmax(axis=1), -1)
+    share = np.where(tot > 0, table.max(axis=1) / np.maximum(tot, 1), 0.0)
+    return code, n, room, share
+
+
+def coordinate_pairs(n_components: int, max_coordinates: int = 4) -> list[tuple[int, int]]:
+    """The pairs ``(i, j)``, ``i < j``, of the first ``max_coordinates``
+    embedding coordinates, one 2-D panel each (a single coordinate is paired
+    with itself, drawn as a strip)."""
+    k = min(int(n_components), max_coordinates)
+    if k < 2:
+        return [(0, 0)]
+    return [(i, j) for i in range(k) for j in range(i + 1, k)]
+
+
+def _eigen_label(index: int, eigenvalue: complex) -> str:
+    lam = complex(eigenvalue)
+    if np.isnan(lam.real):
+        return f"eigenvector {index + 1} (none)"
+    value = f"{lam.real:.3f}" if lam.imag == 0 else f"{lam.real:.2f}{lam.imag:+.2f}i"
+    return f"eigenvector {index + 1} (λ={value})"
+
+
+def _draw_embedding(fig: Any, spec: Any, emb: np.ndarray, eigenvalues: np.ndarray,
+                    colours: np.ndarray, sizes: float | np.ndarray) -> list[Any]:
+    """Small multiples of the embedding: one scatter per coordinate pair."""
+    pairs = coordinate_pairs(emb.shape[1])
+    ncols = min(len(pairs), 3)
+    nrows = -(-len(pairs) // ncols)
+    grid = spec.subgridspec(nrows, ncols, wspace=0.42, hspace=0.55)
+    axes = []
+    for p, (i, j) in enumerate(pairs):
+        ax = fig.add_subplot(grid[p // ncols, p % ncols])
+        y = emb[:, j] if j != i else np.zeros(emb.shape[0])
+        ax.scatter(emb[:, i], y, c=colours, s=sizes, edgecolors="k", linewidths=0.2)
+        ax.set_xlabel(_eigen_label(i, eigenvalues[i]), fontsize=7, labelpad=1)
+        if j != i:
+            ax.set_ylabel(_eigen_label(j, eigenvalues[j]), fontsize=7, labelpad=1)
+        ax.tick_params(labelsize=6, length=2, pad=1)
+        ax.locator_params(nbins=3)
+        axes.append(ax)
+    return axes
+
+
 def fourrooms_figure(
     trajectory: Any,
     path: str | os.PathLike[str],
     world: Any = None,
     n_components: int = 4,
-    variant: str = "njw",
+    variant: spectral.Variant = "njw",
     title: str | None = None,
 ) -> Path:
     """Paper Fig. 1 (``"position"`` walk) or Fig. 2 (``"neighborhood"`` walk).
 
-    Three panels: the map (free cells tinted by room, hallways grey); the
+    Three parts: the map (free cells tinted by room, hallways grey); the
     transition probability matrix ``T`` (rows: from, columns: to) of the
     states, ordered by room, or of the observations seen in the walk, ordered
     by their majority room; the spectral embedding
     (:func:`context_discovery.spectral.embed`, ``n_components`` dimensions)
-    projected onto its first three coordinates. A state is coloured by its
-    room (hallways grey); an observation by the room in which it is made most
-    often, lighter the less it belongs to that room (the share of its steps
-    in the room), with its size growing with its frequency.
+    as small multiples, one scatter per pair of its first four coordinates
+    (:func:`coordinate_pairs`; each axis names its eigenvector and
+    eigenvalue), so that clusters apart in any direction of the embedding are
+    seen apart. A state is coloured by its room (hallways grey); an
+    observation by the room in which it is made most often, lighter the less
+    it belongs to that room (the share of its steps in the room: purity),
+    with its area growing with its frequency; a caption says so.
 
     Parameters
     ----------
@@ -139,70 +220,56 @@ def fourrooms_figure(
     from matplotlib.colors import to_rgb
 
     world = FourRooms() if world is None else world
-    obs = np.asarray(trajectory.observations, dtype=np.int64)
-    ctx = np.asarray(trajectory.context, dtype=np.int64)
     full = trajectory.observation == "position"
-    layout = np.asarray(world.layout)
-    contexts = np.asarray(world.contexts, dtype=np.int64)
-    n_ctx = int(max(contexts.max(), ctx.max())) + 1
-    if full:
-        n = world.n_free
-        cells = world.free_cells
-        sym_ctx = contexts[cells[:, 0], cells[:, 1]]
-        share = np.ones(n)
-        present = np.arange(n)
-    else:
-        present = np.unique(obs)
-        n = int(present.shape[0])
-        code = np.searchsorted(present, obs)
-        table = np.bincount(code * (n_ctx + 1) + (ctx + 1), minlength=n * (n_ctx + 1))
-        table = table.reshape(n, n_ctx + 1)[:, 1:].astype(np.float64)  # drop context -1
-        tot = table.sum(axis=1)
-        sym_ctx = np.where(tot > 0, table.argmax(axis=1), -1)
-        share = np.where(tot > 0, table.max(axis=1) / np.maximum(tot, 1), 0.0)
-        obs = code
+    obs, n, room, share = _walk_symbols(trajectory, world)
     counts = counting.symbol_counts(obs, n).toarray()
     freq = counts.sum(axis=1) + counts.sum(axis=0)
     rows = counts.sum(axis=1, keepdims=True)
     trans = np.divide(counts, rows, out=np.zeros_like(counts), where=rows > 0)
-    order = np.lexsort((-freq, np.where(sym_ctx < 0, n_ctx, sym_ctx)))
-    emb = spectral.embed(counts, n_components, variant=variant)
+    n_rooms = int(room.max()) + 1
+    order = np.lexsort((-freq, np.where(room < 0, n_rooms, room)))
+    emb, eigenvalues = spectral.embed(counts, n_components, variant=variant,
+                                      return_eigenvalues=True)
 
-    fig = _figure(13.5, 4.4)
-    ax_map = fig.add_subplot(1, 3, 1)
-    _draw_map(ax_map, layout, contexts, "the world (rooms tinted, hallways grey)")
-    ax_t = fig.add_subplot(1, 3, 2)
+    fig = _figure(16.0, 5.3)
+    grid = fig.add_gridspec(1, 3, width_ratios=[1.0, 1.15, 1.8], wspace=0.2)
+    _draw_map(fig.add_subplot(grid[0, 0]), np.asarray(world.layout),
+              np.asarray(world.contexts), "the world (rooms tinted, hallways grey)")
+    ax_t = fig.add_subplot(grid[0, 1])
     im = ax_t.imshow(trans[np.ix_(order, order)], cmap="Greys", interpolation="nearest",
                      vmin=0, vmax=max(float(trans.max()), 1e-12))
     what = "states" if full else "observations"
     ax_t.set_title(f"transition probabilities T ({n} {what}, ordered by room)", fontsize=9)
-    ax_t.set_xlabel("to")
-    ax_t.set_ylabel("from")
-    fig.colorbar(im, ax=ax_t, fraction=0.046, pad=0.04)
-    ax3 = fig.add_subplot(1, 3, 3, projection="3d")
-    colours = np.array([to_rgb(_colour(int(c))) for c in sym_ctx]).reshape(-1, 3)
+    ax_t.set_xlabel(f"to ({what[:-1]} index)")
+    ax_t.set_ylabel(f"from ({what[:-1]} index)")
+    fig.colorbar(im, ax=ax_t, fraction=0.046, pad=0.04).set_label("P(to | from)", fontsize=8)
+    colours = np.array([to_rgb(_colour(int(c))) for c in room]).reshape(-1, 3)
     light = np.clip(share, 0.25, 1.0)[:, None]  # 1 for states
     colours = colours * light + (1.0 - light)
-    sizes = 14.0 if full else 8.0 + 80.0 * np.sqrt(freq / max(freq.max(), 1.0))
-    ax3.scatter(emb[:, 0], emb[:, 1], emb[:, 2] if emb.shape[1] > 2 else np.zeros(n),
-                c=colours, s=sizes, depthshade=False, edgecolors="k", linewidths=0.2)
-    ax3.set_title(f"spectral embedding ({n_components}-D '{variant}', first 3 coordinates)",
-                  fontsize=9)
-    ax3.view_init(elev=25, azim=-60)
-    for setter in (ax3.set_xticklabels, ax3.set_yticklabels, ax3.set_zticklabels):
-        setter([])
+    sizes = 12.0 if full else 8.0 + 80.0 * np.sqrt(freq / max(freq.max(), 1.0))
+    axes = _draw_embedding(fig, grid[0, 2], emb, eigenvalues, colours, sizes)
+    axes[min(1, len(axes) - 1)].set_title(
+        f"spectral embedding ({n_components}-D '{variant}'): each pair of coordinates",
+        fontsize=9)
+    caption = ("embedding colours: the room of the state; grey: hallway cells" if full else
+               "embedding colours: the room where the observation is made most often; "
+               "lighter = lower purity (share of its steps in that room); "
+               "larger marker = more frequent")
+    fig.text(0.99, 0.015, caption, ha="right", va="bottom", fontsize=8)
     if title:
         fig.suptitle(title, fontsize=11)
-    fig.subplots_adjust(left=0.02, right=0.98, bottom=0.1, top=0.86, wspace=0.25)
+    fig.subplots_adjust(left=0.02, right=0.99, bottom=0.16, top=0.86)
     return _save(fig, path)
 
 
 # ------------------------------------------------------------ rooms world
 def test_rooms_figure(
-    rooms: Sequence[Any], path: str | os.PathLike[str], names: Sequence[str] | None = None
+    rooms: Sequence[Any], path: str | os.PathLike[str], names: Sequence[str] | None = None,
+    doors: Sequence[tuple[int, int] | None] | None = None,
 ) -> Path:
     """The test rooms side by side (paper Fig. 3): walls and objects dark,
-    and the robot's 3x3 observation with its bit numbers.
+    the (walled-up) door in orange and labelled, and the robot's 3x3
+    observation with its bit numbers.
 
     Parameters
     ----------
@@ -211,14 +278,28 @@ def test_rooms_figure(
     path : str or path-like
     names : sequence of str, optional
         Panel titles; default the rooms' names.
+    doors : sequence of (row, column) or None, optional
+        Per room, its door cell; default :func:`test_room_door` of each room
+        (where :meth:`RoomsWorld.sample_room` walls it up). None: no door.
     """
+    from matplotlib.colors import to_rgb
+
     k = len(rooms)
-    fig = _figure(3.6 * k + 2.2, 3.9)
+    if doors is None:
+        doors = [test_room_door(np.asarray(r.layout).shape) for r in rooms]
+    fig = _figure(3.6 * k + 2.2, 4.2)
     grid = fig.add_gridspec(1, k + 1, width_ratios=[1.0] * k + [0.55])
     for i, room in enumerate(rooms):
         ax = fig.add_subplot(grid[0, i])
         name = names[i] if names is not None else getattr(room, "name", f"room {i}")
         _draw_map(ax, np.asarray(room.layout), None, f"test {name}")
+        door = doors[i]
+        if door is not None:
+            ax.add_patch(_cell_patch(door, to_rgb(_DOOR_COLOUR)))
+            ax.annotate("door (closed in the test room)", xy=(door[1], door[0] + 0.5),
+                        xytext=(0.5, -0.07), textcoords="axes fraction", ha="center",
+                        va="top", fontsize=8, color="#a04f00",
+                        arrowprops={"arrowstyle": "-|>", "color": "#a04f00", "lw": 1.0})
     # the observation: the 3x3 neighbourhood and its bit numbers
     ax = fig.add_subplot(grid[0, k])
     ax.imshow(np.where(np.arange(9).reshape(3, 3) == 4, 0.45, 0.06), cmap="Greys",
@@ -231,7 +312,7 @@ def test_rooms_figure(
     ax.grid(which="minor", color="k", linewidth=1)
     ax.tick_params(which="both", length=0, labelbottom=False, labelleft=False)
     ax.set_title("observation: 3x3 occupancy\n(bit set = occupied)", fontsize=9)
-    fig.subplots_adjust(left=0.02, right=0.98, bottom=0.02, top=0.88, wspace=0.08)
+    fig.subplots_adjust(left=0.02, right=0.98, bottom=0.1, top=0.9, wspace=0.08)
     return _save(fig, path)
 
 
@@ -310,6 +391,78 @@ def select_units(occ: np.ndarray, n_units: int = 2, min_share: float = 0.01) -> 
     return chosen
 
 
+def panel_notes(occ_unit: np.ndarray, level_events: int) -> list[str | None]:
+    """The note written in each panel of one unit, or None.
+
+    Parameters
+    ----------
+    occ_unit : ndarray of int, shape (n_panels, H, W)
+        The unit's occupancy (:func:`occupancy`, ``out[level][unit]``).
+    level_events : int
+        Steps of the level with any unit active, over all panels.
+
+    Returns
+    -------
+    list of (str or None), one per panel
+        A level that never fires says so in every panel, a unit that is never
+        active likewise; otherwise a panel (room) in which the unit is never
+        active says "no event in this room" (its map would be black at 0%).
+    """
+    per = np.asarray(occ_unit).reshape(np.asarray(occ_unit).shape[0], -1).sum(axis=1)
+    if level_events == 0:
+        return ["no event of this\nlevel in the walks"] * per.shape[0]
+    if per.sum() == 0:
+        return ["unit never active\nin these walks"] * per.shape[0]
+    return ["no event in\nthis room" if v == 0 else None for v in per]
+
+
+def _percent(share: float) -> str:
+    """A share as a percentage that reads 0% or 100% only when exact."""
+    if 0.0 < share < 0.005:
+        return "<1%"
+    if 0.995 < share < 1.0:
+        return ">99%"
+    return f"{share:.0%}"
+
+
+def test_room_door(shape: tuple[int, int]) -> tuple[int, int]:
+    """The walled-up door of a test room of ``shape`` (H, W): the middle of its
+    south wall, where :attr:`RoomsWorld.door <context_discovery.RoomsWorld.door>`
+    is for a room made by :meth:`RoomsWorld.sample_room`."""
+    return (int(shape[0]) - 1, int(shape[1]) // 2)
+
+
+def _heat_caption(n_panels: int, doors: bool) -> str:
+    if n_panels > 1:
+        what = ("Colour: the share of the unit's active steps spent in each cell, "
+                "P(cell, room | unit active), each walk's steps divided by its length so that "
+                "the rooms count equally;\na unit's panels share the colour bar on their right. "
+                "Title: level L, unit u, room and the share of the unit's time in that room.")
+    else:
+        what = ("Colour: the share of the unit's active steps spent in each cell, "
+                "P(cell | unit active);\ntitle: level L, unit u and the share of all steps "
+                "during which the unit is active.")
+    return what + " Light blue: walls and objects" + ("; orange: the (closed) door." if doors
+                                                      else ".")
+
+
+def _heat_panel(ax: Any, img: np.ndarray, cmap: Any, vmax: float, edge: str | None,
+                door: tuple[int, int] | None, note: str | None) -> Any:
+    im = ax.imshow(img, cmap=cmap, vmin=0.0, vmax=vmax, interpolation="nearest")
+    ax.set_xticks([])
+    ax.set_yticks([])
+    if edge is not None:
+        for spine in ax.spines.values():
+            spine.set_edgecolor(edge)
+            spine.set_linewidth(1.5)
+    if door is not None:
+        ax.plot([door[1]], [door[0]], "s", color=_DOOR_COLOUR, markersize=4.5, mew=0)
+    if note is not None:
+        ax.text(0.5, 0.5, note, color="w", ha="center", va="center", fontsize=8,
+                transform=ax.transAxes)
+    return im
+
+
 def unit_heatmaps(
     units: Sequence[np.ndarray],
     positions: Sequence[np.ndarray],
@@ -321,16 +474,19 @@ def unit_heatmaps(
     units_per_level: int = 2,
     title: str | None = None,
     n_units: Sequence[int] | None = None,
+    doors: Sequence[tuple[int, int] | None] | None = None,
 ) -> Path:
     """Heat maps of where the robot is while chosen units are active
     (paper Figs. 4-5).
 
     One row per level; per chosen unit (:func:`select_units`) one panel per
-    walk. A unit's panels share one colour scale: they show the probability
-    ``P(cell, walk | unit active)``, so a unit that means "in a y-room" lights
-    up the y-room panel and leaves the s-room panel dark. Each panel's
-    title gives the share of the unit's time spent in that walk (walks
-    weighted equally).
+    walk and a colour bar. A unit's panels share that colour scale: they show
+    the probability ``P(cell, walk | unit active)`` (each walk's steps divided
+    by its length, so walks count equally), so a unit that means "in a
+    y-room" lights up the y-room panel and leaves the s-room panel dark. Each
+    panel's title gives the share of the unit's time spent in that walk; a
+    walk in which the unit never fires says "no event in this room"
+    (:func:`panel_notes`). A caption states all this.
 
     Parameters
     ----------
@@ -339,7 +495,7 @@ def unit_heatmaps(
     positions : sequence of ndarray, shape (n_k, 2)
         Per walk, the robot's (row, column).
     layouts : sequence of ndarray of bool, shape (H, W)
-        Per walk, the map (True = occupied), drawn dark. All of one shape.
+        Per walk, the map (True = occupied), drawn light blue. All of one shape.
     path : str or path-like
     names : sequence of str, optional
         Walk names (e.g. ``["y-room", "s-room"]``).
@@ -353,61 +509,64 @@ def unit_heatmaps(
         Units per level (from the model), so that a unit never active in
         these walks is still shown (as an empty map). A level without any
         event in the walks says so in its row.
+    doors : sequence of (row, column) or None, optional
+        Per walk, a door cell to mark in orange (default none).
     """
     from matplotlib import colormaps
+    from matplotlib.ticker import PercentFormatter
 
-    shape = tuple(np.asarray(layouts[0]).shape)
+    shape = (int(np.asarray(layouts[0]).shape[0]), int(np.asarray(layouts[0]).shape[1]))
     n_panels = len(units)
     names = list(names) if names is not None else [f"walk {k}" for k in range(n_panels)]
-    occ = occupancy(units, positions, shape, n_units)  # type: ignore[arg-type]
-    n_levels = len(occ)
-    levels = list(range(n_levels)) if levels is None else [int(v) for v in levels]
+    doors = list(doors) if doors is not None else [None] * n_panels
+    occ = occupancy(units, positions, shape, n_units)
+    levels = list(range(len(occ))) if levels is None else [int(v) for v in levels]
     lengths = np.array([max(int(np.asarray(p).shape[0]), 1) for p in positions], dtype=np.float64)
     cmap = colormaps["magma"].with_extremes(bad=(0.55, 0.75, 0.95))
-    ncols = units_per_level * n_panels
-    fig = _figure(2.05 * ncols + 0.9, 2.25 * len(levels) + (0.75 if title else 0.3))
-    row_axes: list[tuple[int, Any]] = []
-    ax = None
+    # per unit: its panels, its colour bar, a gap
+    ratios = ([1.0] * n_panels + [0.07, 0.36]) * units_per_level
+    head, foot = (0.75 if title else 0.3), 0.5
+    fig = _figure(2.05 * n_panels * units_per_level + 0.5 * units_per_level + 0.5,
+                  2.25 * len(levels) + head + foot)
+    grid = fig.add_gridspec(len(levels), len(ratios), width_ratios=ratios,
+                            left=0.04, right=1.0, bottom=foot / fig.get_figheight(),
+                            top=1.0 - head / fig.get_figheight(), wspace=0.06, hspace=0.28)
     for row, li in enumerate(levels):
-        chosen = select_units(occ[li], units_per_level)
-        for j, u in enumerate(chosen):
+        level_events = int(occ[li].sum())
+        for j, u in enumerate(select_units(occ[li], units_per_level)):
             # equal weight per walk: P(cell, walk | unit) with walks normalised
             prob = occ[li][u].astype(np.float64) / lengths[:, None, None]
             total = prob.sum()
             if total > 0:
                 prob /= total
-            vmax = float(prob.max()) if total > 0 else 1.0
+            notes = panel_notes(occ[li][u], level_events)
+            col = j * (n_panels + 2)
             for k in range(n_panels):
-                ax = fig.add_subplot(len(levels), ncols, row * ncols + j * n_panels + k + 1)
+                ax = fig.add_subplot(grid[row, col + k])
                 img = np.ma.masked_array(prob[k], mask=np.asarray(layouts[k], dtype=bool))
-                ax.imshow(img, cmap=cmap, vmin=0.0, vmax=vmax, interpolation="nearest")
-                ax.set_xticks([])
-                ax.set_yticks([])
-                if n_panels > 1:
-                    share = float(prob[k].sum())
-                    ax.set_title(f"L{li} u{u} · {names[k]} {share:.0%}", fontsize=7.5)
-                else:
-                    share = float(occ[li][u].sum() / max(int(occ[li].sum()), 1))
-                    ax.set_title(f"L{li} u{u} · active {share:.0%} of steps", fontsize=7.5)
-                if contexts is not None:
-                    for sp_ in ax.spines.values():
-                        sp_.set_edgecolor(_colour(int(contexts[k])))
-                        sp_.set_linewidth(1.5)
-        if chosen and occ[li].sum() == 0:  # the level never fired in these walks
-            for a in fig.axes[-len(chosen) * n_panels:]:
-                a.text(0.5, 0.5, "no event of this\nlevel in the walk", color="w",
-                       ha="center", va="center", fontsize=8, transform=a.transAxes)
-        row_axes.append((li, ax if chosen else None))
+                edge = _colour(int(contexts[k])) if contexts is not None else None
+                im = _heat_panel(ax, img, cmap, float(prob.max()) if total > 0 else 1.0,
+                                 edge, doors[k], notes[k])
+                share = (float(prob[k].sum()) if n_panels > 1
+                         else float(occ[li][u].sum() / max(level_events, 1)))
+                where = f"{names[k]} {_percent(share)}" if n_panels > 1 else \
+                    f"active {_percent(share)} of steps"
+                ax.set_title(f"L{li} u{u} · {where}", fontsize=7.5)
+                if k == 0 and j == 0:
+                    box = ax.get_position()
+                    fig.text(0.012, (box.y0 + box.y1) / 2, f"level {li}", rotation=90,
+                             va="center", ha="center", fontsize=9)
+            cax = fig.add_subplot(grid[row, col + n_panels])
+            if total > 0:
+                bar = fig.colorbar(im, cax=cax, format=PercentFormatter(1.0))
+                bar.ax.tick_params(labelsize=6, length=2, pad=1)
+                bar.ax.set_title("% per cell", fontsize=6.5)
+            else:
+                cax.set_visible(False)
     if title:
         fig.suptitle(title, fontsize=10, y=1.0 - 0.08 / fig.get_figheight(), va="top")
-    top = 1.0 - (0.75 if title else 0.3) / fig.get_figheight()
-    fig.subplots_adjust(left=0.045, right=0.995, bottom=0.01, top=top, wspace=0.06,
-                        hspace=0.28)
-    for li, ax in row_axes:
-        if ax is not None:
-            box = ax.get_position()
-            fig.text(0.012, (box.y0 + box.y1) / 2, f"level {li}", rotation=90, va="center",
-                     ha="center", fontsize=9)
+    fig.text(0.01, 0.1 / fig.get_figheight(), _heat_caption(n_panels, any(doors)),
+             fontsize=7, va="bottom", ha="left")
     return _save(fig, path)
 
 
@@ -439,6 +598,7 @@ def test_room_heatmaps(
         units, [w.positions for w in walks], [np.asarray(r.layout) for r in rooms], path,
         names=names, contexts=ctx, levels=levels, units_per_level=units_per_level, title=title,
         n_units=[int(lv.n_clusters) for lv in model.levels_],
+        doors=[test_room_door(np.asarray(r.layout).shape) for r in rooms],
     )
 
 
@@ -511,6 +671,16 @@ def _level_series(runs: Sequence[Mapping[str, Any]], key: str, sub: str | None =
     return out
 
 
+def _levels_caption(configs: Mapping[str, Any]) -> str:
+    """Says what the lines and bands of :func:`level_metrics_figure` are."""
+    seeds = ", ".join(f"{len(cfg.get('runs', []))} for {name}" for name, cfg in configs.items())
+    return (f"Lines and markers: median over the training seeds ({seeds}); "
+            "bands and error bars: min-max over the seeds.\n"
+            "Purity: each unit mapped to its majority room type; accuracy: units matched one "
+            "to one to room types; informed steps: in-room steps from the visit's first "
+            "room-type-specific observation on.")
+
+
 def level_metrics_figure(
     result: Mapping[str, Any], path: str | os.PathLike[str], title: str | None = None
 ) -> Path:
@@ -535,7 +705,7 @@ def level_metrics_figure(
     path : str or path-like
     """
     configs = result.get("configs", {})
-    fig = _figure(11.0, 4.2)
+    fig = _figure(11.0, 4.6)
     ax_a = fig.add_subplot(1, 2, 1)
     ax_b = fig.add_subplot(1, 2, 2)
     colours = {"default": "#1f77b4", "paper": "#d62728"}
@@ -589,18 +759,20 @@ def level_metrics_figure(
     ax_a.axhline(0.5, color="k", linestyle=":", linewidth=0.8, label="chance")
     ax_a.set_ylim(0.25, 1.02)
     ax_a.set_xlabel("level")
-    ax_a.set_ylabel("room type from the active unit (held out)")
+    ax_a.set_ylabel("fraction of held-out in-room steps\nwith the room type right")
     ax_a.set_title("context: purity per level, one-to-one accuracy at the top", fontsize=9)
     ax_a.legend(fontsize=7, loc="lower right")
-    ax_a.grid(alpha=0.3)
     ax_b.set_xlabel("level")
-    ax_b.set_ylabel("bits per step (held out)")
-    ax_b.set_title("next-observation prediction", fontsize=9)
+    ax_b.set_ylabel("held-out prediction loss (bits per step)")
+    ax_b.set_title("next-observation prediction (lower is better)", fontsize=9)
     if ax_b.lines:
         ax_b.legend(fontsize=7)
-    ax_b.grid(alpha=0.3)
+    for ax in (ax_a, ax_b):
+        ax.grid(alpha=0.3)
+        ax.xaxis.get_major_locator().set_params(integer=True)
+    fig.text(0.01, 0.015, _levels_caption(configs), fontsize=7.5, ha="left", va="bottom")
     if title:
         fig.suptitle(title, fontsize=10)
-    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.12, top=0.86 if title else 0.92,
+    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.2, top=0.87 if title else 0.92,
                         wspace=0.25)
     return _save(fig, path)
