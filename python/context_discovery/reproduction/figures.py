@@ -11,9 +11,10 @@ renamed into place).
 
 * :func:`fourrooms_figure`: paper Figs. 1 and 2, the four-room map, the
   transition probability matrix of the states (``"position"`` walk) or of the
-  observations (``"neighborhood"`` walk), and the spectral embedding
-  projected to 3-D, coloured by room.
-* :func:`test_rooms_figure`: the test rooms (paper Fig. 3, one per type).
+  observations (``"neighborhood"`` walk), and the spectral embedding as
+  pairwise 2-D projections of its coordinates, coloured by room.
+* :func:`test_rooms_figure`: the test rooms (paper Fig. 3, one per type),
+  with their walled-up door.
 * :func:`unit_heatmaps`: paper Figs. 4-5, for chosen units at each level,
   where the robot is while the unit is active; one panel per test room.
 * :func:`trajectory_heatmaps`: the same for any trajectory (panels per
