@@ -9,6 +9,7 @@ import pytest
 import context_discovery as cd
 from context_discovery.learning import counting, spectral
 from context_discovery.reproduction import figures as plots
+from context_discovery.reproduction.figures import heatmaps, levels
 
 
 def _png_size(path):
@@ -45,7 +46,7 @@ def test_panel_notes_for_a_silent_level_and_a_silent_unit():
     (0.0, "0%"), (0.001, "<1%"), (0.3, "30%"), (0.999, ">99%"), (1.0, "100%"),
 ])
 def test_percent_reads_0_or_100_only_when_exact(share, text):
-    assert plots._percent(share) == text
+    assert heatmaps._percent(share) == text
 
 
 def test_coordinate_pairs_cover_every_pair_of_the_first_four():
@@ -101,7 +102,7 @@ def test_test_room_door_is_where_rooms_world_puts_it(test_rooms):
 
 def test_levels_caption_explains_lines_bands_and_seed_counts():
     configs = {"default": {"runs": [{}, {}, {}]}, "paper": {"runs": [{}]}}
-    text = plots._levels_caption(configs)
+    text = levels._levels_caption(configs)
     assert "median over the training seeds (3 for default, 1 for paper)" in text
     assert "min-max" in text
 
