@@ -203,9 +203,9 @@ def _load_trajectory(path: str) -> Any:
 
 
 def _load_model(path: str) -> Any:
-    from .learning.persistence import load_model
+    from .learning.hierarchy import HierarchicalTransitionModel
 
-    return load_model(path)
+    return HierarchicalTransitionModel.load(path)
 
 
 def _world(name: str) -> Any:
@@ -269,15 +269,13 @@ def _fit(model: Any, observations: Any, con: _Console, desc: str = "fit") -> Any
 
 
 def cmd_fit(args: argparse.Namespace) -> int:
-    from .learning.persistence import save_model
-
     con = _Console(args.quiet)
     traj = _load_trajectory(args.trajectory)
     model = _make_model(args)
     t0 = time.perf_counter()
     _fit(model, traj.observations, con)
     seconds = time.perf_counter() - t0
-    path = save_model(model, args.out)
+    path = model.save(args.out)
     events = ", ".join(str(int(v)) for v in model.n_events_)
     con.say(
         f"fitted {model.n_levels_} levels on {len(traj):,} steps in {seconds:.1f} s "
@@ -317,8 +315,8 @@ def evaluate_units(
         u = units[li]
         row: dict[str, Any] = {
             "level": li,
-            "n_units": int(model.levels_[li].n_clusters),
-            "n_nodes": int(model.levels_[li].nodes.shape[0]),
+            "n_units": int(model.levels_[li].n_units),
+            "n_nodes": int(model.levels_[li].pairs.shape[0]),
             "n_events_fit": int(model.n_events_[li]),
             "n_unit_changes": int(np.count_nonzero(np.diff(u) != 0)
                                   + (u[0] >= 0 if u.size else 0)),
@@ -372,6 +370,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         "versions": _versions(),
         **result,
     }
+    Path(args.out).mkdir(parents=True, exist_ok=True)  # atomic_write makes no directories
     path = write_json(Path(args.out) / "metrics.json", report)
     header = f"{'level':>5} {'units':>5} {'changes':>9} {'accuracy':>8} {'informed':>8} " \
              f"{'purity':>6} {'ARI':>6} {'NMI':>6}"
@@ -412,6 +411,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
     model = _load_model(args.model)
     traj = _load_trajectory(args.trajectory)
     out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)  # atomic_write makes no directories
     levels = _levels_arg(args.levels, model.n_levels_)
     written = []
     layout = FourRooms().layout if traj.world == "fourrooms" else None
@@ -601,7 +601,7 @@ def _run_fourrooms_partial(args: argparse.Namespace, out: Path, con: _Console) -
     }
     counts = {
         "unique_observations": int(result["n_observations"]),
-        "unique_transitions": int(model.levels_[0].nodes.shape[0]),
+        "unique_transitions": int(model.levels_[0].pairs.shape[0]),
         "events_per_level": events,
     }
     levels = hier.get("levels", [])

@@ -1,9 +1,11 @@
-"""Writing files safely: atomically (a temporary file renamed into place) and
-as strict JSON.
+"""Writing files safely (atomically, as strict JSON) and reading ``.npz``
+archives safely.
 
 Every file the package writes (trajectories, models, reports, figures) goes
 through :func:`atomic_write`, so an interrupted write leaves either the old
-file or no file, never a half-written one.
+file or no file, never a half-written one. Every ``.npz`` file it reads
+(models, trajectories) goes through :func:`read_npz`, which checks the
+archive's members and their declared sizes before reading any array.
 """
 
 from __future__ import annotations
@@ -11,35 +13,225 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import secrets
-from collections.abc import Callable
+import warnings
+import zipfile
+from collections.abc import Callable, Collection, Mapping
 from pathlib import Path
 from typing import IO, Any
 
 import numpy as np
 
-__all__ = ["atomic_write", "to_jsonable", "write_json"]
+from .errors import FileFormatError
+
+__all__ = ["TEMP_PREFIX", "atomic_write", "read_npz", "npz_array", "npz_int", "to_jsonable",
+           "write_json"]
+
+#: Temporary files of :func:`atomic_write` are named ``.cd-tmp-<pid>-<hex>``
+#: (short, so that any legal target name can be saved).
+TEMP_PREFIX = ".cd-tmp-"
+
+_TEMP_NAME = re.compile(re.escape(TEMP_PREFIX) + r"(\d+)-[0-9a-f]{8}")
+
+_NPZ_MAGIC = b"PK\x03\x04"
+
+
+def _alive(pid: int) -> bool:
+    """Whether process ``pid`` exists (one of another user counts as alive)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError):
+        return True
+    return True
+
+
+def _remove_leftovers(directory: Path) -> None:
+    """Remove temporary files that dead processes left in ``directory``
+    (a killed save), warning with their names."""
+    removed = []
+    for entry in os.scandir(directory):
+        match = _TEMP_NAME.fullmatch(entry.name)
+        if match is None or int(match.group(1)) == os.getpid() or _alive(int(match.group(1))):
+            continue
+        try:
+            os.unlink(entry.path)
+        except OSError:
+            continue  # removed meanwhile, or not ours to remove
+        removed.append(entry.path)
+    if removed:
+        warnings.warn(f"removed {len(removed)} temporary file(s) left by interrupted saves: "
+                      f"{', '.join(removed)}", stacklevel=3)
+
 
 def atomic_write(path: str | os.PathLike[str], write: Callable[[IO[bytes]], None]) -> Path:
     """Write a file atomically: ``write(fh)`` fills a temporary file in the
     target's directory, which is flushed to disk and renamed over ``path``
-    (:func:`os.replace`). On any exception, Ctrl-C included, the temporary
-    file is removed and an existing ``path`` is left untouched. The new file
-    gets the usual permissions (``0o666`` minus the umask). Missing parent
-    directories are made."""
+    (:func:`os.replace`).
+
+    On any exception, Ctrl-C included, the temporary file is removed and an
+    existing ``path`` is left untouched; an :class:`OSError` names ``path``,
+    never the temporary file. The new file gets the usual permissions
+    (``0o666`` minus the umask). Temporary files that killed processes left
+    in the directory are removed first (with a warning).
+
+    Raises
+    ------
+    FileNotFoundError
+        When the target's directory does not exist (it is not made).
+    """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.parent / f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp"
+    directory = path.parent
+    if not directory.is_dir():
+        raise FileNotFoundError(f"cannot write {path}: the directory {directory} does not exist")
+    _remove_leftovers(directory)
+    tmp = directory / f"{TEMP_PREFIX}{os.getpid()}-{secrets.token_hex(4)}"
     try:
         with open(tmp, "xb") as fh:
             write(fh)
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
+    except OSError as err:
+        tmp.unlink(missing_ok=True)
+        raise type(err)(err.errno, err.strerror or str(err), os.fspath(path)) from None
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
     return path
+
+
+def _member_header(zf: zipfile.ZipFile, info: zipfile.ZipInfo, where: str) -> None:
+    """Check one ``.npy`` member's header against its declared size."""
+    try:
+        with zf.open(info) as fh:
+            version = np.lib.format.read_magic(fh)
+            if version == (1, 0):
+                shape, _, dtype = np.lib.format.read_array_header_1_0(fh)
+            elif version == (2, 0):
+                shape, _, dtype = np.lib.format.read_array_header_2_0(fh)
+            else:
+                raise ValueError(f"unsupported .npy format version {version}")
+            header_size = fh.tell()
+    except (ValueError, OSError, EOFError, zipfile.BadZipFile, SyntaxError) as err:
+        raise FileFormatError(f"{where}: member {info.filename} is not a numpy array "
+                              f"({err})") from None
+    if dtype.hasobject:
+        raise FileFormatError(f"{where}: member {info.filename} holds Python objects")
+    declared = int(np.prod(shape, dtype=object)) * dtype.itemsize
+    if declared != info.file_size - header_size:
+        raise FileFormatError(
+            f"{where} is corrupt: member {info.filename} declares {declared} bytes of data, "
+            f"the archive holds {info.file_size - header_size}"
+        )
+
+
+def _check_members(where: str, infos: list[zipfile.ZipInfo], allowed: Callable[[str], bool],
+                   what: str, hints: Mapping[str, str]) -> None:
+    """Refuse a member that is not an allowed ``.npy`` array, naming it and,
+    from all member names, what the file probably is."""
+    names = [info.filename.removesuffix(".npy") for info in infos]
+    bad = [info.filename for info, name in zip(infos, names, strict=True)
+           if not info.filename.endswith(".npy") or not allowed(name)]
+    if bad:
+        hint = next((hints[n] for n in names if n in hints), None)
+        raise FileFormatError(f"{where} is not a {what}: unexpected member {bad[0]!r}"
+                              + (f" ({hint})" if hint else ""))
+
+
+def read_npz(
+    path: str | os.PathLike[str],
+    names: Collection[str] | Callable[[str], bool],
+    what: str,
+    hints: Mapping[str, str] | None = None,
+) -> dict[str, np.ndarray]:
+    """Read every array of an ``.npz`` archive, safely.
+
+    Before any array is read, the archive's members are checked: each must
+    be an ``.npy`` member whose name (without ``.npy``) is allowed by
+    ``names``, and the data size its header declares must equal the size the
+    archive declares for it; so an unknown or oversized member, or a header
+    declaring a huge array in a tiny file, is refused without being read.
+    Nothing is unpickled.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file.
+    names : collection of str, or callable(str) -> bool
+        The array names allowed in the file.
+    what : str
+        What the file should be (``"model file"``), for the messages.
+    hints : mapping of str to str, optional
+        For a disallowed member name, what the file probably is instead
+        (``{"observations": "it looks like a trajectory"}``), added to the
+        message.
+
+    Returns
+    -------
+    dict of str to ndarray
+        Every array of the file, by name.
+
+    Raises
+    ------
+    FileNotFoundError
+        When there is no file at ``path``.
+    FileFormatError
+        When the file is not an ``.npz`` archive, holds a member that is not
+        allowed, or is truncated or corrupt.
+    """
+    path = Path(path)
+    allowed = names if callable(names) else names.__contains__
+    with open(path, "rb") as raw:
+        if raw.read(4) != _NPZ_MAGIC:
+            raise FileFormatError(f"{path} is not a {what} (not an .npz archive)")
+        try:
+            with zipfile.ZipFile(raw) as zf:
+                infos = zf.infolist()
+                _check_members(os.fspath(path), infos, allowed, what, hints or {})
+                for info in infos:
+                    _member_header(zf, info, os.fspath(path))
+                out = {}
+                for info in infos:
+                    with zf.open(info) as fh:
+                        out[info.filename.removesuffix(".npy")] = np.lib.format.read_array(
+                            fh, allow_pickle=False
+                        )
+                return out
+        except (zipfile.BadZipFile, OSError, EOFError, ValueError) as err:
+            if isinstance(err, FileFormatError):
+                raise
+            raise FileFormatError(f"{path} is not a readable {what}: truncated or corrupt "
+                                  f"({err})") from None
+
+
+def npz_array(arrays: Mapping[str, np.ndarray], name: str, where: str, kinds: str,
+          shape: tuple[int | None, ...]) -> np.ndarray:
+    """``arrays[name]``, checked: its dtype kind is one of ``kinds``
+    (numpy kind letters, e.g. ``"iu"``) and its shape matches ``shape``
+    (None matches any length). ``where`` prefixes the messages."""
+    if name not in arrays:
+        raise FileFormatError(f"{where}: the array {name} is missing")
+    arr = arrays[name]
+    if arr.dtype.kind not in kinds:
+        raise FileFormatError(f"{where}: {name} has dtype {arr.dtype}, expected kind {kinds!r}")
+    if arr.ndim != len(shape) or any(s is not None and s != a for s, a in zip(shape, arr.shape)):
+        want = tuple("*" if s is None else s for s in shape)
+        raise FileFormatError(f"{where}: {name} has shape {arr.shape}, expected {want}")
+    return arr
+
+
+def npz_int(arrays: Mapping[str, np.ndarray], name: str, where: str,
+               low: int, high: int | None = None) -> int:
+    """A 0-d integer array of ``arrays`` in ``[low, high]``, as an int."""
+    value = int(npz_array(arrays, name, where, "iu", ()))
+    if value < low or (high is not None and value > high):
+        bounds = f"[{low}, {high}]" if high is not None else f">= {low}"
+        raise FileFormatError(f"{where}: {name} is {value}, expected {bounds}")
+    return value
+
 
 def to_jsonable(value: Any) -> Any:
     """A strictly JSON-compatible copy (numpy scalars/arrays converted, nan and
@@ -64,6 +256,7 @@ def to_jsonable(value: Any) -> Any:
     if isinstance(value, os.PathLike):
         return os.fspath(value)
     return repr(value)
+
 
 def write_json(path: str | os.PathLike[str], data: Any) -> Path:
     """Write ``data`` as indented JSON, atomically (temporary file + rename)."""

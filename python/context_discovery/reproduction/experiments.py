@@ -203,7 +203,7 @@ def fourrooms_partial(
     levels = []
     for li in range(model.n_levels_):
         levels.append({
-            "n_units": int(model.levels_[li].n_clusters),
+            "n_units": int(model.levels_[li].n_units),
             "ari": metrics.adjusted_rand(units[li], ctx),
             "nmi": metrics.normalized_mutual_info(units[li], ctx),
             "purity": metrics.context_purity(units[li], ctx),
@@ -267,8 +267,8 @@ def evaluate_rooms(
     score = metrics.score_or_none
     for li in range(model.n_levels_):
         row: dict[str, Any] = {
-            "n_units": int(model.levels_[li].n_clusters),
-            "n_nodes": int(model.levels_[li].nodes.shape[0]),
+            "n_units": int(model.levels_[li].n_units),
+            "n_nodes": int(model.levels_[li].pairs.shape[0]),
             "n_events": int(model.n_events_[li]),
             "accuracy_informed": score(metrics.context_accuracy, units[li], ctx, informed),
             "accuracy_inroom": score(metrics.context_accuracy, units[li], ctx, inroom),
@@ -287,7 +287,7 @@ def evaluate_rooms(
         levels.append(row)
     timing["score"] = _tick() - t
     tr_obs = train.observations.astype(np.int64)
-    nodes0 = model.levels_[0].nodes
+    nodes0 = model.levels_[0].pairs
     return {
         "train_seed": int(train_seed),
         "test_seed": int(test_seed),

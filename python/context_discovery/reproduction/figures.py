@@ -252,7 +252,7 @@ def occupancy(
     shape : (H, W)
         Map shape (all panels share it).
     n_units : sequence of int, optional
-        Units per level (e.g. ``[lv.n_clusters for lv in model.levels_]``);
+        Units per level (e.g. ``[lv.n_units for lv in model.levels_]``);
         default: the largest unit seen + 1.
 
     Returns
@@ -438,7 +438,7 @@ def test_room_heatmaps(
     return unit_heatmaps(
         units, [w.positions for w in walks], [np.asarray(r.layout) for r in rooms], path,
         names=names, contexts=ctx, levels=levels, units_per_level=units_per_level, title=title,
-        n_units=[int(lv.n_clusters) for lv in model.levels_],
+        n_units=[int(lv.n_units) for lv in model.levels_],
     )
 
 
@@ -463,7 +463,7 @@ def trajectory_heatmaps(
     pos = np.asarray(trajectory.positions, dtype=np.int64)
     ctx = np.asarray(trajectory.context, dtype=np.int64)
     units = model.transform(trajectory.observations)
-    n_units = [int(lv.n_clusters) for lv in model.levels_]
+    n_units = [int(lv.n_units) for lv in model.levels_]
     if layout is None:
         h, w = int(pos[:, 0].max()) + 2, int(pos[:, 1].max()) + 2
         layout = np.ones((h, w), dtype=bool)

@@ -16,8 +16,8 @@ from typing import IO
 import numpy as np
 
 from .. import _native
-from ..errors import InvalidParameterError, InvalidTypeError
-from ..files import atomic_write
+from ..errors import FileFormatError, InvalidParameterError, InvalidTypeError
+from ..files import atomic_write, npz_array, npz_int, read_npz
 from ..validation import check_choice, check_int, check_seed, is_integer
 from .grids import MAX_SIDE, OBSERVATION_MODELS, GridWorld
 from .rooms import RoomsWorld
@@ -31,7 +31,10 @@ World = GridWorld | RoomsWorld
 #: progress updates and Ctrl-C answer within a few milliseconds.
 CHUNK_STEPS = 1 << 20
 
+#: Trajectory files: the format version, and the arrays such a file holds.
 _TRAJECTORY_FORMAT = 1
+_TRAJECTORY_MEMBERS = ("format_version", "observations", "positions", "context", "room_ids",
+                       "observation", "seed", "world")
 
 
 @dataclass(frozen=True, eq=False)
@@ -98,34 +101,52 @@ class Trajectory:
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> Trajectory:
-        """Read a trajectory written by :meth:`save`."""
+        """Read a trajectory written by :meth:`save`.
+
+        The file must hold exactly the arrays :meth:`save` writes:
+        ``format_version`` (a 0-d integer, 1), ``observations``,
+        ``context``, ``room_ids`` (1-D, of one length ``n``) and
+        ``positions`` (shape (n, 2)), each of any integer dtype (``save``
+        writes uint16, int8, int32 and int16; observations must be
+        non-negative), ``seed`` (a 0-d integer) and ``observation`` and
+        ``world`` (0-d strings). Nothing large is read before the file's
+        members are checked (:func:`context_discovery.files.read_npz`).
+
+        Raises
+        ------
+        FileNotFoundError
+            When there is no file.
+        FileFormatError
+            When the file is not a trajectory file of this format version,
+            or is truncated or corrupt.
+        """
         path = Path(path)
         if not path.is_file():
             raise FileNotFoundError(f"no trajectory file at {path}")
-        try:
-            with np.load(path, allow_pickle=False) as data:
-                version = int(data["format_version"])
-                if version != _TRAJECTORY_FORMAT:
-                    raise ValueError(
-                        f"{path} is a trajectory of format version {version}; this version of "
-                        f"context-discovery reads version {_TRAJECTORY_FORMAT}"
-                    )
-                return cls(
-                    observations=data["observations"],
-                    positions=data["positions"],
-                    context=data["context"],
-                    room_ids=data["room_ids"],
-                    observation=str(data["observation"]),
-                    seed=int(data["seed"]),
-                    world=str(data["world"]),
-                )
-        except (KeyError, OSError, EOFError) as err:
-            raise ValueError(f"{path} is not a trajectory file written by context-discovery "
-                             f"({err})") from None
-        except ValueError as err:
-            if "format version" in str(err):
-                raise
-            raise ValueError(f"{path} is not a readable trajectory file ({err})") from None
+        hints = {"__metadata__": "it looks like a model: load it with "
+                                 "HierarchicalTransitionModel.load"}
+        data = read_npz(path, _TRAJECTORY_MEMBERS, "trajectory file", hints)
+        where = os.fspath(path)
+        version = npz_int(data, "format_version", where, 0)
+        if version != _TRAJECTORY_FORMAT:
+            raise FileFormatError(f"{where} is a trajectory of format version {version}; this "
+                                  f"version of context-discovery reads version "
+                                  f"{_TRAJECTORY_FORMAT}")
+        obs = npz_array(data, "observations", where, "iu", (None,))
+        n = obs.shape[0]
+        if n and obs.min() < 0:
+            raise FileFormatError(f"{where}: observations must be non-negative, got {obs.min()}")
+        texts = {name: str(npz_array(data, name, where, "U", ())) for name in ("observation",
+                                                                                "world")}
+        return cls(
+            observations=obs,
+            positions=npz_array(data, "positions", where, "iu", (n, 2)),
+            context=npz_array(data, "context", where, "iu", (n,)),
+            room_ids=npz_array(data, "room_ids", where, "iu", (n,)),
+            observation=texts["observation"],
+            seed=npz_int(data, "seed", where, 0),
+            world=texts["world"],
+        )
 
 
 def check_walk(
