@@ -11,6 +11,7 @@ from sklearn.exceptions import NotFittedError
 
 import context_discovery as cd
 from context_discovery import metrics
+from context_discovery.errors import FitError
 from context_discovery.learning.hierarchy import (
     DEFAULT_SCHEDULE,
     PAPER_SCHEDULE,
@@ -55,12 +56,11 @@ def test_sklearn_conventions(walk: np.ndarray) -> None:
     assert m.n_levels_ == 3 == len(m.levels_)
     assert m.n_events_.shape == (3,)
     for lv in m.levels_:
-        assert lv.nodes.ndim == 2 and lv.nodes.shape[1] == 2
-        assert lv.labels.shape == (lv.nodes.shape[0],)
-        assert lv.counts.shape == (lv.nodes.shape[0],) * 2
-        assert lv.embedding.shape[0] == lv.nodes.shape[0]
-        assert lv.labels.min() == 0 and lv.labels.max() == lv.n_clusters - 1
-        assert lv["labels"] is lv.labels  # dict-style access
+        assert lv.pairs.ndim == 2 and lv.pairs.shape[1] == 2
+        assert lv.units.shape == (lv.pairs.shape[0],)
+        assert lv.counts.shape == (lv.pairs.shape[0],) * 2
+        assert lv.embedding.shape[0] == lv.pairs.shape[0]
+        assert lv.units.min() == 0 and lv.units.max() == lv.n_units - 1
 
 
 def test_transform_shape_and_time_semantics(walk: np.ndarray) -> None:
@@ -70,18 +70,18 @@ def test_transform_shape_and_time_semantics(walk: np.ndarray) -> None:
     assert np.all(u[:, 0] == -1)  # no transition seen at step 0
     assert np.all(u[0, 1:] >= 0)  # level 0: a node at every later step
     for li, lv in enumerate(m.levels_):
-        assert u[li].max() < lv.n_clusters
+        assert u[li].max() < lv.n_units
         first = np.argmax(u[li] >= 0)
         assert np.all(u[li, :first] == -1) and np.all(u[li, first:] >= 0)
     # causal: the units of a prefix are the prefix of the units
     np.testing.assert_array_equal(m.transform(walk[:5000]), u[:, :5000])
     # level 0 is the cluster of the node x_{t-1} -> x_t
     lv = m.levels_[0]
-    code = lv.nodes[:, 0] * 1000 + lv.nodes[:, 1]
+    code = lv.pairs[:, 0] * 1000 + lv.pairs[:, 1]
     t = 123
     x = walk.astype(np.int64)
     node = np.flatnonzero(code == x[t - 1] * 1000 + x[t])[0]
-    assert u[0, t] == lv.labels[node]
+    assert u[0, t] == lv.units[node]
 
 
 def test_unseen_transitions_keep_last_unit(walk: np.ndarray) -> None:
@@ -107,7 +107,7 @@ def test_determinism(walk: np.ndarray) -> None:
     a = HierarchicalTransitionModel(**SMALL, random_state=7).fit(walk)
     b = HierarchicalTransitionModel(**SMALL, random_state=7).fit(walk)
     for la, lb in zip(a.levels_, b.levels_, strict=True):
-        np.testing.assert_array_equal(la.labels, lb.labels)
+        np.testing.assert_array_equal(la.units, lb.units)
         np.testing.assert_array_equal(la.embedding, lb.embedding)
     np.testing.assert_array_equal(a.transform(walk), b.transform(walk))
 
@@ -128,12 +128,12 @@ def test_bad_inputs(bad: np.ndarray, err: type[Exception]) -> None:
 
 
 def test_schedule_longer_than_data_supports() -> None:
-    # one cluster at level 0: level 1 is a single collapsed event
-    x = np.array([0, 1, 2] * 50)
-    with pytest.raises(ValueError, match="supports only 1 level"):
-        HierarchicalTransitionModel(n_clusters=(1, 2), min_count=0).fit(x)
+    # a single-node level 0 (the walk stays put): level 1 is one collapsed event
+    x = np.zeros(150, dtype=np.int64)
+    with pytest.raises(FitError, match="supports only 1 level"):
+        HierarchicalTransitionModel(n_clusters=(2, 2), min_count=0).fit(x)
     # without collapsing, the same data supports it
-    m = HierarchicalTransitionModel(n_clusters=(1, 2), min_count=0, collapse_repeats=False)
+    m = HierarchicalTransitionModel(n_clusters=(2, 2), min_count=0, collapse_repeats=False)
     assert m.fit(x).n_levels_ == 2
 
 
@@ -160,9 +160,9 @@ def test_fitted_arrays_round_trip(walk: np.ndarray) -> None:
     m = HierarchicalTransitionModel(**SMALL).fit(walk)
     arrays = m._fitted_arrays()
     assert all(isinstance(v, np.ndarray) for v in arrays.values())
-    assert "level2/nodes" in arrays and "level0/counts/indptr" in arrays
+    assert "level2/pairs" in arrays and "level0/counts/indptr" in arrays
     r = HierarchicalTransitionModel(**SMALL)
-    r._restore_fitted({k: v.copy() for k, v in arrays.items()})
+    r._restore_fitted({k: v.copy() for k, v in arrays.items()}, "test")
     np.testing.assert_array_equal(r.transform(walk), m.transform(walk))
     assert r.levels_[1].counts.shape == m.levels_[1].counts.shape
     np.testing.assert_array_equal(r.restart_scores_, m.restart_scores_)
@@ -173,7 +173,8 @@ def test_progress_callback(walk: np.ndarray) -> None:
     ticks: list[tuple[int, int]] = []
     m = HierarchicalTransitionModel(**SMALL, n_restarts=2)
     m.fit(walk, progress=lambda i, n: ticks.append((i, n)))
-    assert ticks == [(i, 6) for i in range(1, 7)]
+    # once before the first level (a long first level shows something) and after each
+    assert ticks == [(i, 6) for i in range(0, 7)]
 
 
 def test_restarts_keep_the_cleanest_top_level(walk: np.ndarray) -> None:
@@ -181,7 +182,7 @@ def test_restarts_keep_the_cleanest_top_level(walk: np.ndarray) -> None:
     assert m.restart_scores_.shape == (3,)
     assert m.best_restart_ == int(np.argmin(m.restart_scores_))
     top = m.levels_[-1]
-    assert normalized_cut(top.counts, top.labels) == pytest.approx(m.restart_scores_.min())
+    assert normalized_cut(top.counts, top.units) == pytest.approx(m.restart_scores_.min())
     # the first restart alone is what n_restarts=1 fits
     one = HierarchicalTransitionModel(**SMALL, n_restarts=1).fit(walk)
     assert one.restart_scores_[0] == pytest.approx(m.restart_scores_[0])

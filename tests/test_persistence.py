@@ -11,7 +11,12 @@ import pytest
 
 import context_discovery as cd
 from context_discovery import persistence
-from context_discovery.learning.hierarchy import HierarchicalTransitionModel
+from context_discovery.errors import FileFormatError
+from context_discovery.learning.hierarchy import (
+    MODEL_FORMAT,
+    MODEL_FORMAT_VERSION,
+    HierarchicalTransitionModel,
+)
 
 SCHEDULE = (12, 8, 2)
 
@@ -31,7 +36,7 @@ def model(walks: tuple[np.ndarray, np.ndarray]) -> HierarchicalTransitionModel:
 
 @pytest.fixture()
 def saved(model: HierarchicalTransitionModel, tmp_path: Path) -> Path:
-    return persistence.save_model(model, tmp_path / "model.npz")
+    return model.save(tmp_path / "model.npz")
 
 
 def test_round_trip_transform_identical(model, walks, saved):
@@ -45,8 +50,8 @@ def test_round_trip_transform_identical(model, walks, saved):
     np.testing.assert_array_equal(loaded.n_events_, model.n_events_)
     assert loaded.n_observations_ == model.n_observations_
     for a, b in zip(loaded.levels_, model.levels_, strict=True):
-        np.testing.assert_array_equal(a.nodes, b.nodes)
-        np.testing.assert_array_equal(a.labels, b.labels)
+        np.testing.assert_array_equal(a.pairs, b.pairs)
+        np.testing.assert_array_equal(a.units, b.units)
         np.testing.assert_array_equal(a.embedding, b.embedding)
         assert (a.counts != b.counts).nnz == 0
 
@@ -64,8 +69,8 @@ def test_method_save_and_paper_params(walks, tmp_path):
 
 def test_metadata(saved):
     meta = persistence.read_metadata(saved)
-    assert meta["format"] == persistence.FORMAT_NAME
-    assert meta["format_version"] == persistence.FORMAT_VERSION
+    assert meta["format"] == MODEL_FORMAT
+    assert meta["format_version"] == MODEL_FORMAT_VERSION
     assert meta["package_version"] == cd.__version__
     assert meta["params"]["n_clusters"] == list(SCHEDULE)
     with np.load(saved, allow_pickle=False) as data:  # no pickle needed anywhere
@@ -74,7 +79,7 @@ def test_metadata(saved):
 
 def test_missing_file(tmp_path):
     with pytest.raises(FileNotFoundError):
-        persistence.load_model(tmp_path / "nope.npz")
+        HierarchicalTransitionModel.load(tmp_path / "nope.npz")
 
 
 @pytest.mark.parametrize("keep", [0, 10, 0.5, -30])
@@ -87,7 +92,7 @@ def test_truncated_file(saved, tmp_path, keep):
     bad = tmp_path / "truncated.npz"
     bad.write_bytes(data[:n])
     with pytest.raises(ValueError, match="model"):
-        persistence.load_model(bad)
+        HierarchicalTransitionModel.load(bad)
 
 
 def test_corrupt_bytes(saved, tmp_path):
@@ -97,7 +102,7 @@ def test_corrupt_bytes(saved, tmp_path):
     bad = tmp_path / "corrupt.npz"
     bad.write_bytes(bytes(data))
     with pytest.raises(ValueError):
-        persistence.load_model(bad)
+        HierarchicalTransitionModel.load(bad)
 
 
 def _rewrite_metadata(src: Path, dst: Path, change) -> None:
@@ -111,25 +116,25 @@ def _rewrite_metadata(src: Path, dst: Path, change) -> None:
 
 def test_other_format_version(saved, tmp_path):
     bad = tmp_path / "future.npz"
-    _rewrite_metadata(saved, bad, lambda m: m.update(format_version=persistence.FORMAT_VERSION + 1))
+    _rewrite_metadata(saved, bad, lambda m: m.update(format_version=MODEL_FORMAT_VERSION + 1))
     with pytest.raises(ValueError, match="format version"):
-        persistence.load_model(bad)
+        HierarchicalTransitionModel.load(bad)
 
 
 def test_unknown_class_is_refused(saved, tmp_path):
     bad = tmp_path / "evil.npz"
     _rewrite_metadata(saved, bad, lambda m: m.update({"class": "os:system"}))
-    with pytest.raises(ValueError, match="unknown model class"):
-        persistence.load_model(bad)
+    with pytest.raises(FileFormatError, match="holds a 'os:system', not a Hier"):
+        HierarchicalTransitionModel.load(bad)
 
 
 def test_missing_array(saved, tmp_path):
     with np.load(saved, allow_pickle=False) as data:
-        arrays = {name: data[name] for name in data.files if not name.endswith("level1/labels")}
+        arrays = {name: data[name] for name in data.files if not name.endswith("level1/units")}
     bad = tmp_path / "incomplete.npz"
     np.savez(bad, **arrays)
     with pytest.raises(ValueError, match="incomplete"):
-        persistence.load_model(bad)
+        HierarchicalTransitionModel.load(bad)
 
 
 @pytest.mark.parametrize("kind", ["trajectory", "other_npz", "text", "empty", "zip"])
@@ -147,14 +152,14 @@ def test_not_a_model(tmp_path, kind):
         with zipfile.ZipFile(path, "w") as zf:
             zf.writestr("readme.txt", "a zip, not an npz")
     with pytest.raises(ValueError, match="model"):
-        persistence.load_model(path)
+        HierarchicalTransitionModel.load(path)
 
 
 def test_unfitted_model_cannot_be_saved(tmp_path):
     from sklearn.exceptions import NotFittedError
 
     with pytest.raises(NotFittedError):
-        persistence.save_model(HierarchicalTransitionModel(), tmp_path / "m.npz")
+        HierarchicalTransitionModel().save(tmp_path / "m.npz")
     assert not list(tmp_path.iterdir())
 
 
@@ -167,12 +172,12 @@ def test_interrupted_save_keeps_old_file(model, saved, tmp_path, monkeypatch):
 
     monkeypatch.setattr(persistence.np, "savez_compressed", boom)
     with pytest.raises(KeyboardInterrupt):
-        persistence.save_model(model, saved)
+        model.save(saved)
     assert saved.read_bytes() == before  # the old model is intact
     assert sorted(p.name for p in tmp_path.iterdir()) == ["model.npz"]  # no temp file left
-    persistence.load_model(saved)
+    HierarchicalTransitionModel.load(saved)
 
     with pytest.raises(KeyboardInterrupt):
-        persistence.save_model(model, tmp_path / "new.npz")
+        model.save(tmp_path / "new.npz")
     assert not (tmp_path / "new.npz").exists()  # no half-written new file
     assert sorted(p.name for p in tmp_path.iterdir()) == ["model.npz"]
