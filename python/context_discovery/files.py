@@ -217,7 +217,9 @@ def npz_array(arrays: Mapping[str, np.ndarray], name: str, where: str, kinds: st
     arr = arrays[name]
     if arr.dtype.kind not in kinds:
         raise FileFormatError(f"{where}: {name} has dtype {arr.dtype}, expected kind {kinds!r}")
-    if arr.ndim != len(shape) or any(s is not None and s != a for s, a in zip(shape, arr.shape)):
+    if arr.ndim != len(shape) or any(
+        s is not None and s != a for s, a in zip(shape, arr.shape, strict=True)
+    ):
         want = tuple("*" if s is None else s for s in shape)
         raise FileFormatError(f"{where}: {name} has shape {arr.shape}, expected {want}")
     return arr
@@ -262,5 +264,8 @@ def write_json(path: str | os.PathLike[str], data: Any) -> Path:
     """Write ``data`` as indented JSON, atomically (temporary file + rename)."""
     path = Path(path)
     text = json.dumps(to_jsonable(data), indent=2, sort_keys=False, allow_nan=False) + "\n"
-    atomic_write(path, lambda fh: fh.write(text.encode("utf-8")))
+    def write(fh: IO[bytes]) -> None:
+        fh.write(text.encode("utf-8"))
+
+    atomic_write(path, write)
     return path

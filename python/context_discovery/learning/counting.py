@@ -19,7 +19,8 @@ import numpy as np
 from scipy import sparse
 
 from .. import _native
-from ..validation import as_int_array
+from ..errors import SequenceError
+from ..validation import as_int_array, check_int
 
 __all__ = [
     "transitions",
@@ -31,6 +32,9 @@ __all__ = [
 ]
 
 SequenceLike = np.ndarray | Sequence[np.ndarray] | Sequence[int]
+
+#: The most nodes a count matrix may have (the Rust core's index limit).
+_MAX_NODES = 2**32 - 1
 
 
 def as_sequence(
@@ -159,9 +163,12 @@ def transition_counts(nodes: np.ndarray, n_nodes: int) -> sparse.csr_array:
     scipy.sparse.csr_array of int64, shape (n_nodes, n_nodes)
         Canonical: sorted indices, no explicit zeros.
     """
-    if isinstance(n_nodes, bool) or not isinstance(n_nodes, int | np.integer) or n_nodes < 0:
-        raise ValueError(f"n_nodes must be a non-negative integer, got {n_nodes!r}")
+    n_nodes = check_int("n_nodes", n_nodes, 0, _MAX_NODES)
     arr = as_int_array(nodes, "nodes")
+    if arr.dtype.kind == "u" and arr.size and int(arr.max()) >= n_nodes:
+        # checked here: the int64 copy below would wrap ids above 2**63 negative
+        raise SequenceError(f"node ids must be in [-1, {n_nodes - 1}] (n_nodes = {n_nodes}), "
+                            f"got {int(arr.max())}")
     arr = np.ascontiguousarray(arr, dtype=np.int64)
     indptr, indices, data = _native.transition_counts(arr, int(n_nodes))
     counts = sparse.csr_array((data, indices, indptr), shape=(int(n_nodes), int(n_nodes)))
@@ -197,5 +204,9 @@ def symbol_counts(seq: SequenceLike, n_symbols: int | None = None) -> sparse.csr
     """
     nodes, pairs = transitions(seq)
     occ = np.bincount(nodes[nodes >= 0], minlength=pairs.shape[0]).astype(np.float64)
-    n = int(np.max(as_sequence(seq)[0], initial=-1)) + 1 if n_symbols is None else int(n_symbols)
+    if n_symbols is None:
+        flat = as_sequence(seq)[0]
+        n = int(flat.max()) + 1 if flat.size else 0
+    else:
+        n = check_int("n_symbols", n_symbols, 0)
     return sparse.csr_array((occ, (pairs[:, 0], pairs[:, 1])), shape=(n, n))

@@ -68,7 +68,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from sklearn.base import BaseEstimator
@@ -86,7 +86,7 @@ from ..validation import (
     check_per_level,
     is_integer,
 )
-from . import counting, persistence
+from . import counting, persistence, spectral
 from .levels import (
     Level,
     LevelData,
@@ -357,10 +357,12 @@ class HierarchicalTransitionModel(BaseEstimator):
 
     def _settings(self, k: int, n_components: int | None, min_count: int,
                   seed: int) -> LevelSettings:
+        # embedding and clustering were checked by check_params
         return LevelSettings(
-            n_clusters=k, n_components=n_components, embedding=self.embedding,
-            clustering=self.clustering, weighting=self.weighting, min_count=min_count,
-            n_init=int(self.n_init), seed=seed,
+            n_clusters=k, n_components=n_components,
+            embedding=cast(spectral.Variant, self.embedding),
+            clustering=cast(spectral.Method, self.clustering), weighting=self.weighting,
+            min_count=min_count, n_init=int(self.n_init), seed=seed,
         )
 
     def _fit_levels(
@@ -378,9 +380,6 @@ class HierarchicalTransitionModel(BaseEstimator):
         levels: list[Level] = []
         data, stream = data0, stream0
         for li, k in enumerate(sched):
-            if li > 0:
-                data = level_data(seq.symbols, seq.starts, seq.durations)
-                stream = node_stream(data.nodes, seq, collapse)
             if data.n_events < 1:
                 raise FitError(
                     f"level {li} has 0 events and {data.pairs.shape[0]} distinct "
@@ -394,7 +393,10 @@ class HierarchicalTransitionModel(BaseEstimator):
             # BLAS/OpenMP threads only add overhead and contention
             with threadpool_limits(limits=1):
                 levels.append(fit_level(data, settings))
-            seq = next_sequence(stream, levels[-1].units, collapse)
+            if li + 1 < len(sched):
+                seq = next_sequence(stream, levels[-1].units, collapse)
+                data = level_data(seq.symbols, seq.starts, seq.durations)
+                stream = node_stream(data.nodes, seq, collapse)
             tick(li + 1)
         return levels
 
@@ -534,7 +536,9 @@ class HierarchicalTransitionModel(BaseEstimator):
         params = meta.get("params")
         if not isinstance(params, dict) or set(params) != set(cls._get_param_names()):
             raise FileFormatError(f"{where}: the model parameters are missing or unknown")
-        model = cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in params.items()})
+        kwargs: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v
+                                  for k, v in params.items()}
+        model = cls(**kwargs)
         try:
             model.check_params()
         except (InvalidParameterError, InvalidTypeError) as err:

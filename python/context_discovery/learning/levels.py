@@ -211,8 +211,8 @@ class LevelSettings:
 
     n_clusters: int
     n_components: int | None
-    embedding: str
-    clustering: str
+    embedding: spectral.Variant
+    clustering: spectral.Method
     weighting: str
     min_count: int
     n_init: int

@@ -20,9 +20,13 @@ from typing import Any
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from ..errors import InvalidParameterError
+from ..validation import as_int_array, check_bool_mask
+
 __all__ = [
     "contingency",
     "context_accuracy",
+    "coverage",
     "context_purity",
     "adjusted_rand",
     "normalized_mutual_info",
@@ -71,6 +75,10 @@ def context_accuracy(
 ) -> float:
     """Time-weighted accuracy under the best one-to-one unit -> context map.
 
+    Steps whose unit is -1 (no unit yet) are left out, as are steps whose
+    context is -1: report :func:`coverage` beside every accuracy, so that a
+    level that covers few steps is not mistaken for an accurate one.
+
     Units and contexts are matched by the Hungarian algorithm to maximise the
     number of steps whose unit maps to the true context; steps in an
     unmatched unit (more units than contexts) count as wrong. With two top
@@ -90,6 +98,33 @@ def context_accuracy(
     table = contingency(units, context, mask)
     rows, cols = linear_sum_assignment(table, maximize=True)
     return float(table[rows, cols].sum() / table.sum())
+
+
+def coverage(units: np.ndarray, mask: np.ndarray | None = None) -> float:
+    """The share of scored steps that have a unit (unit not -1).
+
+    Parameters
+    ----------
+    units : array_like of int, shape (n,)
+    mask : ndarray of bool, shape (n,), optional
+        The scored steps (all when None).
+
+    Returns
+    -------
+    float in [0, 1]
+
+    Raises
+    ------
+    ValueError
+        When no step is scored.
+    """
+    u = as_int_array(units, "units")
+    scored = np.ones(u.shape, dtype=bool) if mask is None else check_bool_mask("mask", mask,
+                                                                               u.shape)
+    n = int(np.count_nonzero(scored))
+    if n == 0:
+        raise InvalidParameterError("no step to score: mask is False everywhere")
+    return float(np.count_nonzero(u[scored] >= 0) / n)
 
 
 def context_purity(

@@ -55,7 +55,7 @@ labels.
 from __future__ import annotations
 
 import warnings
-from typing import Literal
+from typing import Literal, overload
 
 import numpy as np
 import scipy.linalg
@@ -210,6 +210,30 @@ def _paper_columns(
     if not cols:
         return np.zeros((vecs.shape[0], 0)), np.zeros(0, dtype=complex)
     return np.column_stack(cols), np.asarray(lams, dtype=complex)
+
+
+@overload
+def embed(
+    counts: object,
+    n_components: int,
+    variant: Variant = ...,
+    *,
+    normalize_rows: bool = ...,
+    return_eigenvalues: Literal[False] = ...,
+    random_state: object = ...,
+) -> np.ndarray: ...
+
+
+@overload
+def embed(
+    counts: object,
+    n_components: int,
+    variant: Variant = ...,
+    *,
+    normalize_rows: bool = ...,
+    return_eigenvalues: Literal[True],
+    random_state: object = ...,
+) -> tuple[np.ndarray, np.ndarray]: ...
 
 
 def embed(
