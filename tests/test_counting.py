@@ -364,7 +364,7 @@ def test_episodes_and_starts_together_rejected(impl):
 
 
 @IMPLS
-@pytest.mark.parametrize("n_nodes", [-1, 2.0, None])
+@pytest.mark.parametrize("n_nodes", [-1])  # wrong types: tests/test_bad_inputs_learning.py
 def test_bad_n_nodes_rejected(impl, n_nodes):
     with pytest.raises(ValueError, match="n_nodes"):
         impl.transition_counts(np.array([0, 1]), n_nodes)
@@ -466,7 +466,7 @@ def test_huge_n_nodes_is_an_error_not_an_abort(call):
         "try:\n"
         f"    counting.{call}\n"
         "except (MemoryError, ValueError) as err:\n"
-        "    print(type(err).__name__)\n"
+        "    print('MemoryError' if isinstance(err, MemoryError) else 'ValueError')\n"
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           timeout=120)
