@@ -71,12 +71,19 @@ from pathlib import Path
 from typing import Any, cast
 
 import numpy as np
+import scipy.sparse as sp
 from sklearn.base import BaseEstimator
 from sklearn.exceptions import NotFittedError
 from sklearn.utils import Tags, TransformerTags, check_random_state
 from threadpoolctl import threadpool_limits
 
-from ..errors import FileFormatError, FitError, InvalidParameterError, InvalidTypeError
+from ..errors import (
+    FileFormatError,
+    FitError,
+    InvalidParameterError,
+    InvalidTypeError,
+    SequenceError,
+)
 from ..files import npz_array, npz_int, to_jsonable
 from ..validation import (
     check_bool,
@@ -136,11 +143,12 @@ _RANDOM_STATE_MAX = 2**32 - 1
 def _as_input(observations: object) -> LevelSequence:
     """Validate observations (array or list of episodes) as level 0's
     sequence: int64 symbols, one step each."""
+    if sp.issparse(observations):
+        raise InvalidTypeError("observations must be a dense sequence of integer symbols, got "
+                               f"a sparse {type(observations).__name__}")
     seq, starts = counting.as_sequence(observations, name="observations")  # type: ignore[arg-type]
     if seq.size and seq.min() < 0:
-        raise InvalidParameterError(
-            f"observations must be non-negative integers, got {seq.min()}"
-        )
+        raise SequenceError(f"observations must be non-negative integers, got {seq.min()}")
     seq = seq.astype(np.int64, copy=False)
     starts = np.zeros(seq.shape[0], dtype=bool) if starts is None else starts.copy()
     if seq.size:

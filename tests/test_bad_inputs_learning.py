@@ -1,0 +1,98 @@
+"""Bad inputs of the library (counting, metrics, the estimator): each raises
+the documented error class with a message naming the argument and value."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import pytest
+
+from context_discovery import counting, metrics
+from context_discovery.errors import (
+    FitError,
+    InvalidParameterError,
+    InvalidTypeError,
+    SequenceError,
+)
+from context_discovery.learning.hierarchy import HierarchicalTransitionModel as H
+
+X = np.tile(np.arange(6), 50)
+
+
+def _fit(**params: object) -> Callable[[], object]:
+    return lambda: H(**params).fit(X)  # type: ignore[arg-type]
+
+
+BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
+    ("n_clusters string", _fit(n_clusters="30,2"), InvalidTypeError,
+     r"n_clusters must be a sequence of integers .*'30,2'"),
+    ("n_clusters int", _fit(n_clusters=5), InvalidTypeError, r"n_clusters must be a sequence"),
+    ("n_clusters empty", _fit(n_clusters=()), InvalidParameterError, r"at least 1"),
+    ("n_clusters zero", _fit(n_clusters=(3, 0)), InvalidParameterError, r"n_clusters\[1\]"),
+    ("n_clusters float", _fit(n_clusters=(3.0, 2)), InvalidTypeError, r"n_clusters\[0\]"),
+    ("one cluster before the last", _fit(n_clusters=(1, 2)), InvalidParameterError,
+     r"n_clusters\[0\] must be >= 2 .*collapses everything above it"),
+    ("collapse_repeats string", _fit(collapse_repeats="false"), InvalidTypeError,
+     r"collapse_repeats must be True or False, got str 'false'"),
+    ("collapse_repeats int", _fit(collapse_repeats=0), InvalidTypeError, r"collapse_repeats"),
+    ("n_components short", _fit(n_clusters=(3, 2), n_components=(3,)), InvalidParameterError,
+     r"n_components has 1 entries"),
+    ("n_components zero", _fit(n_components=0), InvalidParameterError, r"n_components"),
+    ("embedding unknown", _fit(embedding="pca"), InvalidParameterError, r"embedding .*'pca'"),
+    ("clustering unknown", _fit(clustering="dbscan"), InvalidParameterError, r"clustering"),
+    ("weighting unknown", _fit(weighting="magic"), InvalidParameterError, r"weighting"),
+    ("min_count negative", _fit(min_count=-1), InvalidParameterError, r"min_count .* -1"),
+    ("min_count float", _fit(min_count=5.0), InvalidTypeError, r"min_count"),
+    ("n_init zero", _fit(n_init=0), InvalidParameterError, r"n_init"),
+    ("n_restarts zero", _fit(n_restarts=0), InvalidParameterError, r"n_restarts"),
+    ("n_restarts bool", _fit(n_restarts=True), InvalidTypeError, r"n_restarts"),
+    ("random_state negative", _fit(random_state=-1), InvalidParameterError, r"random_state"),
+    ("random_state string", _fit(random_state="0"), InvalidTypeError, r"random_state"),
+    ("check_params without data", lambda: H(weighting="x").check_params(),
+     InvalidParameterError, r"weighting"),
+    ("negative observations", lambda: H().fit(np.array([0, -3, 1])), SequenceError,
+     r"observations must be non-negative integers, got -3"),
+    ("one observation", lambda: H().fit(np.array([4])), FitError, r"at least 2 observations"),
+    ("float observations", lambda: H().fit(np.array([0.5, 1.0])), InvalidTypeError, r"dtype"),
+    ("schedule too long", lambda: H(n_clusters=(2, 2), min_count=0).fit(np.zeros(50, int)),
+     FitError, r"supports only 1 level"),
+    ("symbol_counts n_symbols float",
+     lambda: counting.symbol_counts(np.array([0, 1]), 2.0), InvalidTypeError, r"n_symbols"),
+    ("transition_counts n_nodes 2**64",
+     lambda: counting.transition_counts(np.array([0, 1]), 2**64), InvalidParameterError,
+     r"n_nodes .* got 18446744073709551616"),
+    ("transition_counts n_nodes float",
+     lambda: counting.transition_counts(np.array([0, 1]), 2.0), InvalidTypeError, r"n_nodes"),
+    ("transition_counts n_nodes None",
+     lambda: counting.transition_counts(np.array([0, 1]), None), InvalidTypeError, r"n_nodes"),
+    ("transition_counts uint64 above 2**63",
+     lambda: counting.transition_counts(np.array([0, 2**63 + 5], dtype=np.uint64), 3),
+     SequenceError, r"got 9223372036854775813"),
+    ("coverage no scored step", lambda: metrics.coverage(np.array([0, 1]), np.zeros(2, bool)),
+     InvalidParameterError, r"no step to score"),
+    ("coverage mask of ints", lambda: metrics.coverage(np.array([0, 1]), np.array([1, 0])),
+     InvalidTypeError, r"mask must be a bool array"),
+    ("coverage float units", lambda: metrics.coverage(np.array([0.5])), InvalidTypeError,
+     r"units must hold integers"),
+]
+
+
+@pytest.mark.parametrize(("call", "error", "match"), [row[1:] for row in BAD_INPUTS],
+                         ids=[row[0] for row in BAD_INPUTS])
+def test_bad_input(call: Callable[[], object], error: type[BaseException], match: str) -> None:
+    with pytest.raises(error, match=match):
+        call()
+
+
+def test_symbol_counts_of_unsigned_symbols() -> None:
+    """Used to raise OverflowError (``np.max(..., initial=-1)`` on uint64)."""
+    counts = counting.symbol_counts(np.array([1, 2, 1], dtype=np.uint64))
+    assert counts.shape == (3, 3) and counts[1, 2] == 1 and counts[2, 1] == 1
+
+
+def test_coverage_is_the_share_of_steps_with_a_unit() -> None:
+    units = np.array([-1, -1, 0, 1, 1, 0])
+    assert metrics.coverage(units) == pytest.approx(4 / 6)
+    mask = np.array([True, False, False, True, True, True])
+    assert metrics.coverage(units, mask) == pytest.approx(3 / 4)
