@@ -166,7 +166,7 @@ def test_sample_room_is_a_closed_gridworld():
 @pytest.mark.parametrize(
     ("text", "match"),
     [
-        ("#####\n#.x.#\n#####", "unknown character"),
+        ("#####\n#.?.#\n#####", "unknown character"),
         ("#####\n#..#\n#####", "equal length"),
         ("###\n###\n###", "no free cell"),
         ("#####\n#...#\n#....\n#####", "walls all around"),
@@ -312,13 +312,14 @@ def test_not_a_world(simulate):
 
 @SIMULATORS
 def test_object_set_that_cannot_be_placed(simulate):
-    world = RoomsWorld(size=8, n_objects=50)
+    # Two y objects pass the area bound but have only 2x2 corners to go in.
+    world = RoomsWorld(size=8, n_objects=2)
     with pytest.raises(ValueError, match="could not place object"):
         simulate(world, 100)
 
 
 def test_sample_room_that_cannot_be_placed():
-    world = RoomsWorld(size=8, n_objects=50, max_attempts=100)
+    world = RoomsWorld(size=8, n_objects=2, max_attempts=100)
     with pytest.raises(ValueError, match="could not place object"):
         world.sample_room(0)
     with pytest.raises(ValueError, match="could not place object"):

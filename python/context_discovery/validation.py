@@ -31,6 +31,8 @@ __all__ = [
     "check_per_level",
     "as_int_array",
     "check_bool_mask",
+    "as_bool_array",
+    "check_array_range",
 ]
 
 #: The largest seed: seeds are unsigned 64-bit integers.
@@ -151,3 +153,30 @@ def check_bool_mask(name: str, mask: object, shape: tuple[int, ...]) -> np.ndarr
     if arr.shape != shape:
         raise InvalidParameterError(f"{name} must have shape {shape}, got {arr.shape}")
     return arr
+
+
+def as_bool_array(values: object, name: str, ndim: int) -> np.ndarray:
+    """``values`` as a ``bool`` numpy array of ``ndim`` dimensions (integers
+    0/1 are not accepted: the dtype must be bool)."""
+    try:
+        arr = np.asarray(values)
+    except (TypeError, ValueError):  # ragged nesting
+        raise InvalidParameterError(f"{name} must be a {ndim}-D bool array, got a ragged "
+                                    f"{type(values).__name__}") from None
+    if arr.dtype != bool:
+        raise InvalidTypeError(f"{name} must be a bool array, got dtype {arr.dtype}")
+    if arr.ndim != ndim:
+        raise InvalidParameterError(f"{name} must be {ndim}-D, got shape {arr.shape}")
+    return arr
+
+
+def check_array_range(name: str, array: np.ndarray, low: int, high: int) -> None:
+    """Every element of the integer ``array`` in ``[low, high]``; the message
+    names the first one that is not (index and value)."""
+    bad = (array < low) | (array > high)
+    if bad.any():
+        index = tuple(int(i) for i in np.argwhere(bad)[0])
+        raise InvalidParameterError(
+            f"{name} must hold integers in [{low}, {high}], got {array[index]} at index "
+            f"{index if len(index) > 1 else index[0]}"
+        )

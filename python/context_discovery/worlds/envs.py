@@ -73,10 +73,12 @@ except ImportError as _err:  # pragma: no cover - exercised only without gymnasi
         "context_discovery.worlds.envs needs gymnasium: pip install \"context-discovery[gym]\""
     ) from _err
 
+from ..errors import InvalidParameterError, InvalidTypeError, WorldError
 from ..learning.hierarchy import HierarchicalTransitionModel
-from ..validation import check_choice
+from ..validation import check_bool, check_choice, check_int, check_seed
 from .grids import OBSERVATION_MODELS, FourRooms, GridWorld, neighborhood_codes
 from .rooms import RoomsWorld
+from .simulation import check_start
 
 __all__ = [
     "GridWorldEnv",
@@ -112,11 +114,8 @@ class _GridEnvBase(gym.Env):
 
     def __init__(self, observation: str, render_mode: str | None) -> None:
         self.observation = check_choice("observation", observation, OBSERVATION_MODELS)
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
-                f"render_mode must be one of {self.metadata['render_modes']} or None, "
-                f"got {render_mode!r}"
-            )
+        if render_mode is not None:
+            check_choice("render_mode", render_mode, self.metadata["render_modes"])
         self.render_mode = render_mode
         self.action_space = spaces.Discrete(4)
         self._layout: np.ndarray = np.zeros((3, 3), dtype=bool)
@@ -165,7 +164,9 @@ class _GridEnvBase(gym.Env):
         observation, reward (0.0), terminated (False), truncated (False), info
         """
         if not self.action_space.contains(action):
-            raise ValueError(f"invalid action {action!r}: use 0 up, 1 down, 2 left, 3 right")
+            raise InvalidParameterError(
+                f"action must be 0 (up), 1 (down), 2 (left) or 3 (right), got {action!r}"
+            )
         dr, dc = ACTIONS[int(action)]
         r, c = self._pos
         nr, nc = r + dr, c + dc
@@ -217,7 +218,7 @@ class GridWorldEnv(_GridEnvBase):
         render_mode: str | None = None,
     ) -> None:
         if not isinstance(world, GridWorld):
-            raise TypeError(f"world must be a GridWorld, got {type(world).__name__}")
+            raise InvalidTypeError(f"world must be a GridWorld, got {type(world).__name__}")
         super().__init__(observation, render_mode)
         self.world = world
         self._free = world.free_cells
@@ -227,17 +228,17 @@ class GridWorldEnv(_GridEnvBase):
         n = 512 if self.observation == "neighborhood" else int(self._free.shape[0])
         self.observation_space = spaces.Discrete(n)
         self._set_layout(np.asarray(world.layout), np.asarray(world.contexts))
-        self._pos = tuple(int(v) for v in self._free[0])  # type: ignore[assignment]
+        self._pos = (int(self._free[0, 0]), int(self._free[0, 1]))
 
     def _check_start(self, start: object) -> tuple[int, int]:
-        try:
-            r, c = (int(v) for v in start)  # type: ignore[union-attr]
-        except (TypeError, ValueError):
-            raise TypeError(f"start must be a (row, column) pair, got {start!r}") from None
+        cell = check_start(start)
+        if cell is None:
+            raise InvalidTypeError("start must be a (row, column) pair of integers, got None")
+        r, c = cell
         h, w = self.world.shape
         if not (0 <= r < h and 0 <= c < w) or self.world.layout[r, c]:
-            raise ValueError(f"start (row {r}, column {c}) is not a free cell of the map")
-        return (r, c)
+            raise WorldError(f"start (row {r}, column {c}) is not a free cell of the map")
+        return cell
 
     def _position_id(self, r: int, c: int) -> int:
         return int(self._rank[r, c])
@@ -298,7 +299,7 @@ class RoomsEnv(_GridEnvBase):
         if world is None:
             world = RoomsWorld()
         if not isinstance(world, RoomsWorld):
-            raise TypeError(f"world must be a RoomsWorld, got {type(world).__name__}")
+            raise InvalidTypeError(f"world must be a RoomsWorld, got {type(world).__name__}")
         super().__init__(observation, render_mode)
         self.world = world
         h, w = world.shape
@@ -369,19 +370,23 @@ def _encoder(space: spaces.Space) -> Callable[[Any], int]:
     if isinstance(space, spaces.MultiBinary):
         n = int(np.prod(space.shape))
         if n > 62:
-            raise ValueError(f"MultiBinary({space.shape}) has too many bits to encode ({n} > 62)")
-        weights = (1 << np.arange(n, dtype=np.int64))
+            raise InvalidParameterError(
+                f"MultiBinary({space.shape}) has too many bits to encode ({n} > 62)"
+            )
+        weights = 1 << np.arange(n, dtype=np.int64)
         return lambda obs: int(np.asarray(obs, dtype=np.int64).ravel() @ weights)
     if isinstance(space, spaces.MultiDiscrete):
         nvec = np.asarray(space.nvec, dtype=np.int64).ravel()
-        start = np.asarray(getattr(space, "start", np.zeros_like(nvec)), dtype=np.int64).ravel()
+        offsets = np.asarray(getattr(space, "start", np.zeros_like(nvec)), dtype=np.int64).ravel()
         if float(np.prod(nvec.astype(np.float64))) >= 2**62:
-            raise ValueError(f"MultiDiscrete({space.nvec}) has too many values to encode")
+            raise InvalidParameterError(
+                f"MultiDiscrete({space.nvec}) has too many values to encode"
+            )
         return lambda obs: int(
-            np.ravel_multi_index(tuple(np.asarray(obs, dtype=np.int64).ravel() - start),
+            np.ravel_multi_index(tuple(np.asarray(obs, dtype=np.int64).ravel() - offsets),
                                  tuple(nvec))
         )
-    raise TypeError(
+    raise InvalidTypeError(
         f"observations must be discrete (Discrete, MultiBinary or MultiDiscrete), got "
         f"{type(space).__name__}; discretise them first, e.g. with a wrapper"
     )
@@ -428,8 +433,12 @@ def collect_observations(
     infos : list of dict of str to ndarray
         Only with ``return_infos``.
     """
-    if isinstance(n_steps, bool) or not isinstance(n_steps, int | np.integer) or n_steps < 1:
-        raise ValueError(f"n_steps must be a positive integer, got {n_steps!r}")
+    n_steps = check_int("n_steps", n_steps, 1)
+    seed = check_seed(seed)
+    if policy is not None and not callable(policy):
+        raise InvalidTypeError(f"policy must be a callable (observation, info) -> action or "
+                               f"None, got {type(policy).__name__}")
+    return_infos = check_bool("return_infos", return_infos)
     encode = _encoder(env.observation_space)
     if policy is None:
         policy = valid_move_policy(np.random.default_rng(seed), env.action_space)

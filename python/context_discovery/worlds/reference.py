@@ -22,7 +22,8 @@ from typing import Any
 import numpy as np
 import scipy.sparse
 
-from ..validation import check_seed
+from ..errors import InvalidParameterError, InvalidTypeError, SequenceError, WorldError
+from ..validation import as_int_array, check_seed
 from .grids import GridWorld
 from .rooms import RoomsWorld
 from .simulation import Trajectory, check_walk
@@ -103,7 +104,7 @@ class Xoshiro256StarStar:
         multiply-shift without rejection, ``((next() >> 32) * n) >> 32``, for
         ``1 <= n <= 2**32``."""
         if not 1 <= n <= 1 << 32:
-            raise ValueError(f"bounded(n) needs 1 <= n <= 2**32, got {n}")
+            raise InvalidParameterError(f"bounded(n) needs 1 <= n <= 2**32, got {n}")
         return ((self.next() >> 32) * n) >> 32
 
 
@@ -159,9 +160,9 @@ def _free_start(occupied: Grid, r: int, c: int) -> tuple[int, int]:
     """Check that a given start ``(r, c)`` is a free cell of the map."""
     height, width = len(occupied), len(occupied[0])
     if not (0 <= r < height and 0 <= c < width):
-        raise ValueError(f"start (row {r}, column {c}) is outside the {height}x{width} map")
+        raise WorldError(f"start (row {r}, column {c}) is outside the {height}x{width} map")
     if occupied[r][c]:
-        raise ValueError(f"start (row {r}, column {c}) is not a free cell")
+        raise WorldError(f"start (row {r}, column {c}) is not a free cell")
     return r, c
 
 
@@ -202,7 +203,7 @@ def _place_objects(
                     objects[r0 + dr][c0 + dc] = True
                 break
         else:
-            raise ValueError(
+            raise WorldError(
                 f"could not place object {i + 1} of {world.n_objects} in a room of type "
                 f"{room_type} ({world.room_types[room_type]!r}) after {world.max_attempts} "
                 f"attempts: the object set does not fit in a room of size {world.size} (use "
@@ -247,8 +248,8 @@ def generate_room(world: RoomsWorld, room_type: int | str, seed: int) -> np.ndar
     ``size`` rows of this map, with the door walled up).
     """
     if not isinstance(world, RoomsWorld):
-        raise TypeError(f"world must be a RoomsWorld, got {type(world).__name__}")
-    type_index = world._type_index(room_type)
+        raise InvalidTypeError(f"world must be a RoomsWorld, got {type(world).__name__}")
+    type_index = world.type_index(room_type)
     rng = Xoshiro256StarStar(check_seed(seed))
     objects = _place_objects(world, type_index, rng, _parsed_shapes(world))
     return np.array(_room_map(world.base_layout().tolist(), objects), dtype=bool)
@@ -261,7 +262,7 @@ def generate_room(world: RoomsWorld, room_type: int | str, seed: int) -> np.ndar
 
 def _check_position_ids(n_ids: int) -> None:
     if n_ids > 1 << 16:
-        raise ValueError(
+        raise WorldError(
             f'the "position" observation needs {n_ids} ids, more than fit in uint16 (65536)'
         )
 
@@ -376,7 +377,7 @@ def simulate(
     elif isinstance(world, GridWorld):
         obs, pos, ctx, rooms = _walk_grid(world, n_steps, rng, observation, start)
     else:
-        raise TypeError(
+        raise InvalidTypeError(
             f"world must be a GridWorld, FourRooms or RoomsWorld, got {type(world).__name__}"
         )
     return Trajectory(
@@ -397,15 +398,10 @@ def simulate(
 
 def _as_int_list(values: Any, what: str) -> list[int]:
     """A 1-D integer array as a list of Python ints in ``[0, 2**32 - 1]``."""
-    array = np.asarray(values)
-    if array.ndim != 1:
-        raise ValueError(f"{what} must be 1-D, got shape {array.shape}")
-    if array.size and not np.issubdtype(array.dtype, np.integer):
-        raise TypeError(f"{what} must hold integers, got dtype {array.dtype}")
-    ints = [int(v) for v in array.tolist()]
+    ints = [int(v) for v in as_int_array(values, what).tolist()]
     for t, v in enumerate(ints):
         if not 0 <= v <= _MAX_SYMBOL:
-            raise ValueError(
+            raise SequenceError(
                 f"{what}: symbols must be integers in [0, 2**32 - 1]; element {t} is {v}"
             )
     return ints
@@ -419,7 +415,7 @@ def _sequence(seq: Any, starts: Any) -> tuple[list[int], list[bool]]:
     ``starts`` an optional bool mask of its shape."""
     if isinstance(seq, list | tuple) and seq and all(np.ndim(e) == 1 for e in seq):
         if starts is not None:
-            raise ValueError("give either a list of episodes or a starts mask, not both")
+            raise SequenceError("give either a list of episodes or a starts mask, not both")
         values: list[int] = []
         mask: list[bool] = []
         for i, episode in enumerate(seq):
@@ -432,7 +428,8 @@ def _sequence(seq: Any, starts: Any) -> tuple[list[int], list[bool]]:
         return values, [False] * len(values)
     starts_array = np.asarray(starts)
     if starts_array.dtype != bool or starts_array.shape != (len(values),):
-        raise ValueError(
+        # One class for dtype and shape, as the native counting.
+        raise SequenceError(
             f"starts must be a bool array of the sequence's shape ({len(values)},), got "
             f"{starts_array.dtype} {starts_array.shape}"
         )
@@ -469,18 +466,18 @@ def _pair_table(pairs: Any) -> list[tuple[int, int]]:
     in ``[0, 2**32 - 1]`` and strictly increasing in lexicographic order."""
     array = np.asarray(pairs)
     if array.ndim != 2 or array.shape[1] != 2:
-        raise ValueError(f"pairs must have shape (m, 2), got shape {array.shape}")
+        raise SequenceError(f"pairs must have shape (m, 2), got shape {array.shape}")
     if array.size and not np.issubdtype(array.dtype, np.integer):
-        raise TypeError(f"pairs must hold integers, got dtype {array.dtype}")
+        raise InvalidTypeError(f"pairs must hold integers, got dtype {array.dtype}")
     rows = [(int(a), int(b)) for a, b in array.tolist()]
     for i, (a, b) in enumerate(rows):
         if not (0 <= a <= _MAX_SYMBOL and 0 <= b <= _MAX_SYMBOL):
-            raise ValueError(
+            raise SequenceError(
                 f"pairs must hold integers in [0, 2**32 - 1]; row {i} ({a}, {b}) is out of "
                 "range"
             )
         if i and rows[i - 1] >= (a, b):
-            raise ValueError(
+            raise SequenceError(
                 f"pairs must be strictly increasing in lexicographic order; row {i} "
                 f"({a}, {b}) does not come after row {i - 1} {rows[i - 1]}"
             )
@@ -505,17 +502,13 @@ def transition_counts(nodes: Any, n_nodes: int) -> scipy.sparse.csr_array:
     """Counts of ``nodes[t] -> nodes[t + 1]`` for the ``t`` where both are ``>= 0``
     (-1 marks a gap): a canonical ``(n_nodes, n_nodes)`` int64 CSR array."""
     if isinstance(n_nodes, bool) or not isinstance(n_nodes, int | np.integer) or n_nodes < 0:
-        raise ValueError(f"n_nodes must be a non-negative integer, got {n_nodes!r}")
+        # A ValueError for any type, as the native counting says.
+        raise InvalidParameterError(f"n_nodes must be a non-negative integer, got {n_nodes!r}")
     n_nodes = int(n_nodes)
-    array = np.asarray(nodes)
-    if array.ndim != 1:
-        raise ValueError(f"nodes must be 1-D, got shape {array.shape}")
-    if array.size and not np.issubdtype(array.dtype, np.integer):
-        raise TypeError(f"nodes must hold integers, got dtype {array.dtype}")
-    ids = [int(v) for v in array.tolist()]
+    ids = [int(v) for v in as_int_array(nodes, "nodes").tolist()]
     for t, v in enumerate(ids):
         if not -1 <= v < n_nodes:
-            raise ValueError(
+            raise SequenceError(
                 f"node ids must be in [-1, {n_nodes - 1}] (n_nodes = {n_nodes}); "
                 f"element {t} is {v}"
             )

@@ -8,6 +8,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from .. import _native
+from ..errors import InvalidParameterError, InvalidTypeError, WorldError
 from ..validation import check_int, check_seed
 from .grids import MAX_SIDE, GridWorld, neighborhood_codes, parse_shape
 
@@ -60,40 +61,31 @@ class RoomsWorld:
         if object_sets is None:
             object_sets = DEFAULT_OBJECT_SETS
         if not isinstance(object_sets, Mapping):
-            raise TypeError(
+            raise InvalidTypeError(
                 "object_sets must be a mapping from room type name to a list of ASCII shapes, "
                 f"got {type(object_sets).__name__}"
             )
         if not 1 <= len(object_sets) <= 127:
-            raise ValueError(f"object_sets must name 1 to 127 room types, got {len(object_sets)}")
-        check_int("size", size, 7, MAX_SIDE - 64)
-        check_int("n_objects", n_objects, 0, 1_000_000)
-        check_int("corridor_length", corridor_length, 1, 64)
-        check_int("max_attempts", max_attempts, 1, 10_000_000)
-        sets: dict[str, tuple[str, ...]] = {}
-        shapes: list[list[np.ndarray]] = []
+            raise WorldError(f"object_sets must name 1 to 127 room types, got {len(object_sets)}")
+        self.size = check_int("size", size, 7, MAX_SIDE - 64)
+        self.n_objects = check_int("n_objects", n_objects, 0, 1_000_000)
+        self.corridor_length = check_int("corridor_length", corridor_length, 1, 64)
+        self.max_attempts = check_int("max_attempts", max_attempts, 1, 10_000_000)
+        self.object_sets: dict[str, tuple[str, ...]] = {}
+        self.shapes: list[list[np.ndarray]] = []
         for name, texts in object_sets.items():
-            if isinstance(texts, str):
-                texts = (texts,)
-            texts = tuple(texts)
-            if not texts:
-                raise ValueError(f"room type {name!r} has no object shape")
+            texts = _shape_texts(name, texts)
             parsed = [parse_shape(t) for t in texts]
             for text, shape in zip(texts, parsed, strict=True):
                 h, w = shape.shape
                 if size - 3 - h < 1 or size - 3 - w < 1:
-                    raise ValueError(
+                    raise WorldError(
                         f"object {text!r} of room type {name!r} ({h}x{w}) does not fit in a "
                         f"room of size {size}: objects must keep a free cell to every wall"
                     )
-            sets[str(name)] = texts
-            shapes.append(parsed)
-        self.object_sets = sets
-        self.shapes = shapes
-        self.n_objects = int(n_objects)
-        self.size = int(size)
-        self.corridor_length = int(corridor_length)
-        self.max_attempts = int(max_attempts)
+            _check_room_area(name, parsed, self.n_objects, self.size)
+            self.object_sets[name] = texts
+            self.shapes.append(parsed)
         self.name = "rooms"
 
     @property
@@ -139,7 +131,7 @@ class RoomsWorld:
         The objects are placed exactly as during a walk, with a generator seeded
         by ``seed``.
         """
-        type_index = self._type_index(room_type)
+        type_index = self.type_index(room_type)
         full = self.furnished_layout(type_index, seed)
         layout = full[: self.size].copy()
         door_r, door_c = self.door
@@ -158,7 +150,7 @@ class RoomsWorld:
             [list(shapes) for shapes in self.shapes],
             self.n_objects,
             self.max_attempts,
-            self._type_index(room_type),
+            self.type_index(room_type),
             check_seed(seed),
         )
 
@@ -197,20 +189,65 @@ class RoomsWorld:
             out[k] = np.array(sorted(own - others), dtype=np.int64)
         return out
 
-    def _type_index(self, room_type: int | str) -> int:
+    def type_index(self, room_type: int | str) -> int:
+        """The index (context value) of a room type given by name or index."""
         if isinstance(room_type, str):
             if room_type not in self.object_sets:
-                raise ValueError(
+                raise InvalidParameterError(
                     f"unknown room type {room_type!r}; this world has {list(self.object_sets)}"
                 )
             return self.room_types.index(room_type)
-        check_int("room_type", room_type, 0, len(self.object_sets) - 1)
-        return int(room_type)
+        return check_int("room_type", room_type, 0, len(self.object_sets) - 1)
 
     def __repr__(self) -> str:
         return (
             f"RoomsWorld(object_sets={self.object_sets!r}, n_objects={self.n_objects}, "
-            f"size={self.size}, corridor_length={self.corridor_length})"
+            f"size={self.size}, corridor_length={self.corridor_length}, "
+            f"max_attempts={self.max_attempts})"
         )
 
 
+def _shape_texts(name: object, texts: object) -> tuple[str, ...]:
+    """The shapes of one room type as a non-empty tuple of str (one str is one
+    shape)."""
+    if not isinstance(name, str):
+        raise InvalidTypeError(f"object_sets: room type names must be str, got "
+                               f"{type(name).__name__} {name!r}")
+    if isinstance(texts, str):
+        return (texts,)
+    if not isinstance(texts, Sequence) or not all(isinstance(t, str) for t in texts):
+        raise InvalidTypeError(f"object_sets[{name!r}] must be a list of ASCII shapes (str), "
+                               f"got {texts!r}")
+    if not texts:
+        raise WorldError(f"room type {name!r} has no object shape")
+    return tuple(texts)
+
+
+def _check_room_area(name: str, shapes: list[np.ndarray], n_objects: int, size: int) -> None:
+    """Refuse ``n_objects`` objects that cannot all fit in a room however they
+    are placed.
+
+    Objects may not touch, so the cells of each object grown by one cell to
+    the right, below and diagonally below-right are disjoint from those of
+    every other object, and they all lie in the ``(size - 3)``-square that
+    holds the placement area. Even the smallest shape then needs that much
+    room per object.
+    """
+    grown = min(_grown_area(shape) for shape in shapes)
+    if n_objects * grown > (size - 3) ** 2:
+        raise WorldError(
+            f"n_objects={n_objects} objects of room type {name!r} cannot fit in a room of size "
+            f"{size}: each needs at least {grown} of its {(size - 3) ** 2} cells (objects may "
+            "not touch); use fewer or smaller objects or a larger room"
+        )
+
+
+def _grown_area(shape: np.ndarray) -> int:
+    """Cells of ``shape`` (bool, (h, w)) grown by one cell right, down and
+    down-right."""
+    h, w = shape.shape
+    grown = np.zeros((h + 1, w + 1), dtype=bool)
+    for dr in (0, 1):
+        for dc in (0, 1):
+            grown[dr : dr + h, dc : dc + w] |= shape
+    return int(grown.sum())

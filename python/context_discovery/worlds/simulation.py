@@ -18,11 +18,12 @@ import numpy as np
 from .. import _native
 from ..errors import InvalidParameterError, InvalidTypeError
 from ..files import atomic_write
+from ..memory import check_memory
 from ..validation import check_choice, check_int, check_seed, is_integer
 from .grids import MAX_SIDE, OBSERVATION_MODELS, GridWorld
 from .rooms import RoomsWorld
 
-__all__ = ["Trajectory", "World", "simulate", "check_walk"]
+__all__ = ["Trajectory", "World", "simulate", "check_walk", "check_start", "BYTES_PER_STEP"]
 
 #: Anything :func:`simulate` accepts.
 World = GridWorld | RoomsWorld
@@ -30,6 +31,10 @@ World = GridWorld | RoomsWorld
 #: Steps per native call: long enough to amortise the call, short enough that
 #: progress updates and Ctrl-C answer within a few milliseconds.
 CHUNK_STEPS = 1 << 20
+
+#: Output bytes per step: observation (uint16), position (2 x int16), context
+#: (int8) and room id (int32).
+BYTES_PER_STEP = 2 + 4 + 1 + 4
 
 _TRAJECTORY_FORMAT = 1
 
@@ -131,25 +136,34 @@ class Trajectory:
 def check_walk(
     n_steps: object, seed: object, observation: object, start: object
 ) -> tuple[int, int, str, tuple[int, int] | None]:
-    """The arguments of a walk, checked: ``n_steps`` >= 1, a seed in
-    ``[0, 2**64 - 1]``, a known observation model and a ``(row, column)``
-    start (or None). Shared by :func:`simulate` and the reference."""
+    """The arguments of a walk, checked: ``n_steps`` >= 1 whose output fits in
+    the memory available (:class:`~context_discovery.errors.CapacityError`
+    otherwise), a seed in ``[0, 2**64 - 1]``, a known observation model and a
+    ``(row, column)`` start (or None). Shared by :func:`simulate` and the
+    reference."""
+    n_steps = check_int("n_steps", n_steps, 1)
+    check_memory("n_steps", n_steps, n_steps * BYTES_PER_STEP,
+                 f"{BYTES_PER_STEP} bytes per step")
     return (
-        check_int("n_steps", n_steps, 1),
+        n_steps,
         check_seed(seed),
         check_choice("observation", observation, OBSERVATION_MODELS),
-        _check_start(start),
+        check_start(start),
     )
 
 
-def _check_start(start: object) -> tuple[int, int] | None:
+def check_start(start: object) -> tuple[int, int] | None:
+    """A start cell: None, or a ``(row, column)`` pair of integers (a tuple,
+    list or 1-D numpy array) within the largest map. Whether the cell is free
+    is the world's to say."""
     if start is None:
         return None
-    if isinstance(start, str) or not isinstance(start, tuple | list | np.ndarray) \
-            or len(start) != 2 or not all(is_integer(v) for v in start):
+    pair = start.tolist() if isinstance(start, np.ndarray) else start
+    if not isinstance(pair, tuple | list) or len(pair) != 2 \
+            or not all(is_integer(v) for v in pair):
         raise InvalidTypeError(f"start must be a (row, column) pair of integers or None, "
                                f"got {start!r}")
-    row, col = int(start[0]), int(start[1])
+    row, col = int(pair[0]), int(pair[1])
     if not (0 <= row <= MAX_SIDE and 0 <= col <= MAX_SIDE):
         raise InvalidParameterError(f"start (row {row}, column {col}) is outside the map")
     return (row, col)
@@ -161,10 +175,12 @@ def _name_room_types(err: ValueError, world: World) -> ValueError:
     if isinstance(world, RoomsWorld):
         for i, name in enumerate(world.room_types):
             message = message.replace(f"room of type {i} ", f"room of type {i} ({name!r}) ")
-    return ValueError(message)
+    return type(err)(message)
 
 
-def _walker(world: World, observation: str, start: tuple[int, int] | None, seed: int):
+def _walker(
+    world: World, observation: str, start: tuple[int, int] | None, seed: int
+) -> _native.Walker:
     if isinstance(world, RoomsWorld):
         return _native.Walker.rooms(
             world.size,
@@ -178,7 +194,7 @@ def _walker(world: World, observation: str, start: tuple[int, int] | None, seed:
         )
     if isinstance(world, GridWorld):
         return _native.Walker.grid(world.layout, world.contexts, observation, start, seed)
-    raise TypeError(
+    raise InvalidTypeError(
         f"world must be a GridWorld, FourRooms or RoomsWorld, got {type(world).__name__}"
     )
 
@@ -211,7 +227,10 @@ def simulate(
     Returns
     -------
     Trajectory
-        Arrays of length ``n_steps``. Memory: 11 bytes per step.
+        Arrays of length ``n_steps``. Memory: 11 bytes per step; a walk whose
+        arrays would not fit in the memory available raises
+        :class:`~context_discovery.errors.CapacityError` before anything is
+        allocated.
 
     The walk runs in the Rust core in chunks of about a million steps with
     the interpreter released; Ctrl-C stops it between chunks.
