@@ -77,6 +77,29 @@ def test_gridworld_with_contexts():
     assert set(np.unique(native.context)) == {0, 1}
 
 
+# ASCII_MAP with its regions named: rooms a, b, c and d, hallways '.'.
+LABELLED_MAP = """
+##########
+#aaaa#bbb#
+#a##a#b#b#
+#a#aa#b#b#
+#a#a##...#
+#aaa#cc#d#
+###.#c##d#
+#.....#dd#
+##########
+"""
+
+
+@pytest.mark.parametrize("observation", ["neighborhood", "position"])
+def test_gridworld_with_room_letters(observation):
+    world = GridWorld.from_ascii(LABELLED_MAP)
+    assert np.array_equal(world.layout, GridWorld.from_ascii(ASCII_MAP).layout)
+    native, ref = both(world, 20_000, seed=5, observation=observation)
+    assert_same(native, ref)
+    assert set(np.unique(native.context)) == {-1, 0, 1, 2, 3}
+
+
 @pytest.mark.parametrize("observation", ["neighborhood", "position"])
 def test_rooms_world_default(observation):
     # seed 2: 7 room regenerations and both room types within 20,000 steps

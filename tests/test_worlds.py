@@ -334,3 +334,105 @@ def test_bad_room_type(room_type, error):
         world.sample_room(room_type)
     with pytest.raises(error, match="room"):
         reference.generate_room(world, room_type, 0)
+
+
+# ------------------------------------------------------------------ labelled ASCII maps
+
+LABELLED_MAP = """
+    #########
+    #bb.#aaa#
+    #bb.#aaa#
+    #...A...#
+    #########
+"""
+
+
+def test_room_letters_set_the_contexts_alphabetically():
+    world = GridWorld.from_ascii(LABELLED_MAP, name="labelled")
+    assert world.context_names == ("A", "a", "b")  # code-point order: capitals first
+    ctx = world.contexts
+    assert ctx[1, 1] == 2 and ctx[1, 5] == 1 and ctx[3, 4] == 0
+    assert ctx[1, 3] == -1 and ctx[3, 1] == -1  # '.' is in no room
+    assert np.all(ctx[world.layout] == -1)
+    assert sorted(np.unique(ctx[~world.layout]).tolist()) == [-1, 0, 1, 2]
+
+
+def test_labelled_map_round_trips_through_to_ascii():
+    world = GridWorld.from_ascii(LABELLED_MAP)
+    again = GridWorld.from_ascii(world.to_ascii())
+    assert np.array_equal(again.layout, world.layout)
+    assert np.array_equal(again.contexts, world.contexts)
+    assert again.context_names == world.context_names
+
+
+def test_plain_map_keeps_one_context():
+    world = GridWorld.from_ascii("#####\n#...#\n#####")
+    assert world.context_names == ("0",)
+    assert world.contexts[1].tolist() == [-1, 0, 0, 0, -1]
+    assert world.to_ascii() == "#####\n#...#\n#####"
+    explicit = GridWorld.from_ascii("#####\n#...#\n#####",
+                                    contexts=np.array([[0] * 5, [0, 1, 2, 2, 0], [0] * 5]))
+    assert explicit.contexts[1].tolist() == [-1, 1, 2, 2, -1]
+    assert explicit.context_names == ("0", "1", "2")
+
+
+def test_fourrooms_names_its_rooms():
+    world = FourRooms()
+    assert world.context_names == ("top-left", "top-right", "bottom-left", "bottom-right")
+    assert world.to_ascii().count(".") == world.n_free  # names are not letters: plain map
+
+
+def test_labelled_map_walk_reports_the_rooms():
+    world = GridWorld.from_ascii(LABELLED_MAP)
+    traj = cd.simulate(world, 2_000, seed=3)
+    expected = world.contexts[traj.positions[:, 0], traj.positions[:, 1]]
+    assert np.array_equal(traj.context, expected)
+    assert set(np.unique(traj.context).tolist()) == {-1, 0, 1, 2}
+
+
+def test_blank_lines_around_a_map_and_indentation_are_ignored():
+    world = GridWorld.from_ascii("\n\n   #####\n   #...#  \n   #####\n\n")
+    assert world.shape == (3, 5)
+
+
+def test_map_errors_count_lines_from_one():
+    text = "\n#####\n#...#\n#.?.#\n#####\n"
+    with pytest.raises(cd.errors.WorldError,
+                       match=r"^map: line 4 has unknown character '\?' at \(row 2, column 2\)"):
+        GridWorld.from_ascii(text)
+
+
+def test_shapes_accept_slash_as_row_separator():
+    assert np.array_equal(parse_shape("#.#/.#./.#."), parse_shape("#.#\n.#.\n.#."))
+    slash = RoomsWorld(object_sets={"y": ["#.#/.#./.#."], "s": [".##/##."]})
+    newline = RoomsWorld()
+    assert np.array_equal(slash.furnished_layout(0, 5), newline.furnished_layout(0, 5))
+    assert np.array_equal(slash.furnished_layout(1, 5), newline.furnished_layout(1, 5))
+
+
+# ------------------------------------------------------------------ round trips and starts
+
+
+def test_reprs_round_trip():
+    assert repr(eval(repr(FourRooms()))) == "FourRooms()"
+    world = RoomsWorld(object_sets={"a": ["#"], "b": ["##"]}, n_objects=3, size=12,
+                       corridor_length=2, max_attempts=77)
+    again = eval(repr(world), {"RoomsWorld": RoomsWorld})
+    assert repr(again) == repr(world)
+    assert again.max_attempts == 77
+
+
+@SIMULATORS
+def test_start_may_be_a_numpy_array(simulate):
+    a = simulate(FourRooms(), 50, seed=1, start=np.array([1, 1]))
+    b = simulate(FourRooms(), 50, seed=1, start=(1, 1))
+    assert np.array_equal(a.positions, b.positions)
+
+
+def test_room_area_bound_accepts_the_tightest_fit():
+    # 12 one-cell objects grow to 48 of the 49 cells: allowed by the bound
+    # (whether they can then be placed is the walk's to find out).
+    world = RoomsWorld(object_sets={"dot": ["#"]}, size=10, n_objects=12)
+    assert world.n_objects == 12
+    # The paper's rooms pass it with room to spare.
+    assert RoomsWorld(size=20, n_objects=20).size == 20
