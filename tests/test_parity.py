@@ -5,11 +5,12 @@ import re
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import given, reject, settings
 from hypothesis import strategies as st
 
 import context_discovery as cd
 from context_discovery import reference
+from context_discovery.errors import WorldError
 from context_discovery.worlds import FourRooms, GridWorld, RoomsWorld
 
 ASCII_MAP = """
@@ -216,9 +217,13 @@ SHAPES = st.sampled_from(["#", "##", "#\n#", "#.\n.#", ".#.\n###", "#.#\n.#.\n.#
 def rooms_worlds(draw):
     n_types = draw(st.integers(1, 3))
     sets = {f"t{i}": draw(st.lists(SHAPES, min_size=1, max_size=3)) for i in range(n_types)}
-    return RoomsWorld(object_sets=sets, n_objects=draw(st.integers(0, 4)),
-                      size=draw(st.integers(8, 16)), corridor_length=draw(st.integers(1, 4)),
-                      max_attempts=draw(st.integers(1, 50)))
+    try:
+        return RoomsWorld(object_sets=sets, n_objects=draw(st.integers(0, 4)),
+                          size=draw(st.integers(8, 16)), corridor_length=draw(st.integers(1, 4)),
+                          max_attempts=draw(st.integers(1, 50)))
+    except WorldError as err:  # more objects than any room could hold: refused when built
+        assert "cannot fit in a room" in str(err)
+        reject()
 
 
 def _failure(call):

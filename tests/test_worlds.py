@@ -151,6 +151,12 @@ def test_generated_room_objects():
         assert n == 20
 
 
+def test_sample_room_names_its_room_type():
+    room = RoomsWorld().sample_room("s", seed=1)
+    assert room.context_names == ("y", "s")
+    assert room.name == "s-room"
+
+
 def test_sample_room_is_a_closed_gridworld():
     world = RoomsWorld()
     room = world.sample_room("s", seed=3)

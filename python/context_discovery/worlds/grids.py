@@ -134,7 +134,7 @@ def neighborhood_codes(layout: np.ndarray) -> np.ndarray:
         Bit ``3 * (dr + 1) + (dc + 1)`` is set when ``(r + dr, c + dc)`` is
         occupied or outside the map (``docs/simulation.md``).
     """
-    layout = np.asarray(layout, dtype=bool)
+    layout = as_bool_array(layout, "layout", ndim=2)
     occ = np.pad(layout, 1, constant_values=True)
     h, w = layout.shape
     code = np.zeros((h, w), dtype=np.int64)

@@ -137,7 +137,8 @@ class RoomsWorld:
         door_r, door_c = self.door
         layout[door_r, door_c] = True
         ctx = self.base_contexts(type_index)[: self.size]
-        return GridWorld(layout, contexts=ctx, name=f"{self.room_types[type_index]}-room")
+        return GridWorld(layout, contexts=ctx, name=f"{self.room_types[type_index]}-room",
+                         context_names=self.room_types)
 
     def furnished_layout(self, room_type: int | str, seed: int = 0) -> np.ndarray:
         """The whole map (room, door, corridor) with a room of ``room_type``
@@ -174,6 +175,8 @@ class RoomsWorld:
             Room type index -> its sorted specific observations.
         """
         n_rooms = check_int("n_rooms", n_rooms, 1)
+        seed = check_seed(seed)
+        check_seed(seed + n_rooms - 1, name="seed + n_rooms - 1 (the last room's seed)")
         seen: list[set[int]] = []
         for k in range(len(self.room_types)):
             obs: set[int] = set()

@@ -19,7 +19,7 @@ from .. import _native
 from ..errors import InvalidParameterError, InvalidTypeError
 from ..files import atomic_write
 from ..memory import check_memory
-from ..validation import check_choice, check_int, check_seed, is_integer
+from ..validation import check_bool, check_choice, check_int, check_seed, is_integer
 from .grids import MAX_SIDE, OBSERVATION_MODELS, GridWorld
 from .rooms import RoomsWorld
 
@@ -236,6 +236,7 @@ def simulate(
     the interpreter released; Ctrl-C stops it between chunks.
     """
     n_steps, seed, observation, start = check_walk(n_steps, seed, observation, start)
+    progress = check_bool("progress", progress)
     try:
         walker = _walker(world, observation, start, seed)
     except ValueError as err:
