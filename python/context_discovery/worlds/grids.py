@@ -9,7 +9,8 @@ Conventions: a cell is ``(row, column)``, row 0 at the top. ``layout`` is a
 ``bool`` array of shape ``(H, W)``, ``True`` where the cell is occupied (a
 wall). ``contexts`` is an ``int8`` array of the same shape: the ground-truth
 context of each free cell, -1 for cells that belong to no context (hallways,
-corridors) and for walls.
+corridors) and for walls. An ASCII map can set the contexts itself with room
+letters (:meth:`GridWorld.from_ascii`).
 """
 
 from __future__ import annotations
@@ -77,7 +78,7 @@ def _check_characters(rows: list[tuple[int, str]], what: str, allowed: frozenset
     for map_row, (number, row) in enumerate(rows):
         for column, char in enumerate(row):
             if char not in allowed:
-                raise WorldError(f"{what}: line {number} has unknown character {char!r} at "
+                raise WorldError(f"{what}: line {number} has unknown character {char!r} at cell "
                                  f"(row {map_row}, column {column}); {hint}")
 
 
