@@ -404,7 +404,8 @@ def test_blank_lines_around_a_map_and_indentation_are_ignored():
 def test_map_errors_count_lines_from_one():
     text = "\n#####\n#...#\n#.?.#\n#####\n"
     with pytest.raises(cd.errors.WorldError,
-                       match=r"^map: line 4 has unknown character '\?' at cell \(row 2, column 2\)"):
+                       match=r"^map: line 4 has unknown character '\?' at cell "
+                             r"\(row 2, column 2\)"):
         GridWorld.from_ascii(text)
 
 
