@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import importlib
 from collections.abc import Callable
+from pathlib import Path
 from types import ModuleType
 
 import numpy as np
@@ -38,6 +39,10 @@ def box_env() -> object:
 BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
     # ---------------------------------------------------------------- ASCII maps
     ("map-not-str", lambda: GridWorld.from_ascii(b"###"), InvalidTypeError, "map must be a str"),
+    ("map-path", lambda: GridWorld.from_ascii(Path("map.txt")), InvalidTypeError,
+     r"got the path 'map.txt'; read it first"),
+    ("map-file-name", lambda: GridWorld.from_ascii("map.txt"), WorldError,
+     r"map has a single line, 'map.txt'.*to read a file"),
     ("map-empty", lambda: GridWorld.from_ascii(""), WorldError, "map is empty"),
     ("map-only-blank", lambda: GridWorld.from_ascii("\n  \n"), WorldError, "map is empty"),
     ("map-unknown-char", lambda: GridWorld.from_ascii("#####\n#.?.#\n#####"), WorldError,

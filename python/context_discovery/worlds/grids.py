@@ -18,6 +18,7 @@ from __future__ import annotations
 import string
 from collections.abc import Sequence
 from importlib import resources
+from pathlib import PurePath
 
 import numpy as np
 
@@ -106,7 +107,13 @@ def _parse_map(text: str) -> tuple[np.ndarray, np.ndarray | None, tuple[str, ...
     """An ASCII map as ``(layout, contexts, context_names)``: the contexts of
     its room letters (in alphabetical order), or None and ``()`` for a map of
     only ``#`` and ``.``."""
+    if isinstance(text, PurePath):
+        raise InvalidTypeError(f"map must be the text of a map, got the path {str(text)!r}; "
+                               "read it first: GridWorld.from_ascii(path.read_text())")
     rows = _ascii_rows(text, "map")
+    if len(rows) == 1:
+        raise WorldError(f"map has a single line, {rows[0][1]!r}; a map needs a wall row above "
+                         "and below (to read a file: GridWorld.from_ascii(path.read_text()))")
     _check_characters(rows, "map", ROOM_LETTERS | {WALL, FREE},
                       "use '#' for a wall, '.' for a free cell and a letter for the free "
                       "cells of a named room")
