@@ -161,6 +161,8 @@ BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
     # ---------------------------------------------------------------- simulate
     ("simulate-not-a-world", lambda: cd.simulate("fourrooms", 10), InvalidTypeError,
      "world must be a GridWorld, FourRooms or RoomsWorld, got str"),
+    ("simulate-not-a-world-before-n-steps", lambda: cd.simulate(None, 2**63),
+     InvalidTypeError, "world must be"),
     ("reference-not-a-world", lambda: reference.simulate(None, 10), InvalidTypeError,
      "world must be"),
     ("simulate-n-steps-zero", lambda: cd.simulate(FourRooms(), 0), InvalidParameterError,

@@ -370,16 +370,12 @@ def simulate(
         The start cell; by default a uniformly drawn free cell of a
         :class:`GridWorld`, the first corridor cell of a :class:`RoomsWorld`.
     """
-    n_steps, seed, observation, start = check_walk(n_steps, seed, observation, start)
+    n_steps, seed, observation, start = check_walk(world, n_steps, seed, observation, start)
     rng = Xoshiro256StarStar(seed)
     if isinstance(world, RoomsWorld):
         obs, pos, ctx, rooms = _walk_rooms(world, n_steps, rng, observation, start)
-    elif isinstance(world, GridWorld):
-        obs, pos, ctx, rooms = _walk_grid(world, n_steps, rng, observation, start)
     else:
-        raise InvalidTypeError(
-            f"world must be a GridWorld, FourRooms or RoomsWorld, got {type(world).__name__}"
-        )
+        obs, pos, ctx, rooms = _walk_grid(world, n_steps, rng, observation, start)
     return Trajectory(
         observations=np.array(obs, dtype=np.uint16),
         positions=np.array(pos, dtype=np.int16).reshape(n_steps, 2),

@@ -134,13 +134,17 @@ class Trajectory:
 
 
 def check_walk(
-    n_steps: object, seed: object, observation: object, start: object
+    world: object, n_steps: object, seed: object, observation: object, start: object
 ) -> tuple[int, int, str, tuple[int, int] | None]:
-    """The arguments of a walk, checked: ``n_steps`` >= 1 whose output fits in
+    """The arguments of a walk, checked: a world, ``n_steps`` >= 1 whose output fits in
     the memory available (:class:`~context_discovery.errors.CapacityError`
     otherwise), a seed in ``[0, 2**64 - 1]``, a known observation model and a
     ``(row, column)`` start (or None). Shared by :func:`simulate` and the
     reference."""
+    if not isinstance(world, GridWorld | RoomsWorld):
+        raise InvalidTypeError(
+            f"world must be a GridWorld, FourRooms or RoomsWorld, got {type(world).__name__}"
+        )
     n_steps = check_int("n_steps", n_steps, 1)
     check_memory("n_steps", n_steps, n_steps * BYTES_PER_STEP,
                  f"{BYTES_PER_STEP} bytes per step")
@@ -192,11 +196,7 @@ def _walker(
             start,
             seed,
         )
-    if isinstance(world, GridWorld):
-        return _native.Walker.grid(world.layout, world.contexts, observation, start, seed)
-    raise InvalidTypeError(
-        f"world must be a GridWorld, FourRooms or RoomsWorld, got {type(world).__name__}"
-    )
+    return _native.Walker.grid(world.layout, world.contexts, observation, start, seed)
 
 
 def simulate(
@@ -235,7 +235,7 @@ def simulate(
     The walk runs in the Rust core in chunks of about a million steps with
     the interpreter released; Ctrl-C stops it between chunks.
     """
-    n_steps, seed, observation, start = check_walk(n_steps, seed, observation, start)
+    n_steps, seed, observation, start = check_walk(world, n_steps, seed, observation, start)
     progress = check_bool("progress", progress)
     try:
         walker = _walker(world, observation, start, seed)
