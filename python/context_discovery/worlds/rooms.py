@@ -37,11 +37,15 @@ class RoomsWorld:
     Parameters
     ----------
     object_sets : mapping of str to sequence of str, optional
-        Room type name -> ASCII object shapes (``#`` occupied, ``.`` free).
-        Room types are numbered in the mapping's order; that number is the
-        trajectory's ``context``. Defaults to :data:`DEFAULT_OBJECT_SETS`.
+        Room type name -> ASCII object shapes (``#`` occupied, ``.`` free,
+        rows separated by newlines or ``/``: ``"#.#/.#./.#."``), a list of
+        them or one str. Room types are numbered in the mapping's order; that
+        number is the trajectory's ``context``. Defaults to
+        :data:`DEFAULT_OBJECT_SETS`.
     n_objects : int, default 20
-        Objects per room.
+        Objects per room. More than could fit in a room however they were
+        placed (``docs/simulation.md``) raise
+        :class:`~context_discovery.errors.WorldError` at once.
     size : int, default 50
         Side of a room, walls included.
     corridor_length : int, default 3
