@@ -17,7 +17,7 @@ SOURCE = Path(__file__).resolve().parents[1] / "python" / PACKAGE
 
 #: Which part may import which (a part is the first component below the
 #: package; a top-level module is a part of its own). Leaves import no part.
-LEAVES = {"errors", "validation", "files", "_native"}
+LEAVES = {"errors", "validation", "files", "memory", "_native"}
 ALLOWED: dict[str, set[str]] = {
     "learning": LEAVES,
     "worlds": LEAVES,
