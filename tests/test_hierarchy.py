@@ -220,3 +220,23 @@ def test_top_level_separates_room_types_on_a_small_world(
     bits = metrics.bits_per_step(train.observations, m.transform(train.observations)[-1],
                                  test.observations, u[-1])
     assert bits["conditioned"] < bits["flat"]
+
+
+def test_a_large_alphabet_fits_in_linear_time():
+    # Every symbol unique: level 0 is a chain of 300k rare nodes. Labelling them
+    # round by round took minutes (one sparse slice per node); the native
+    # breadth-first search takes well under a second. Run in a subprocess with
+    # a timeout so that a regression fails instead of hanging the suite.
+    import subprocess
+    import sys
+
+    code = (
+        "import numpy as np, context_discovery as cd\n"
+        "m = cd.HierarchicalTransitionModel(n_clusters=(5, 2), n_restarts=1, n_init=1)\n"
+        "m.fit(np.random.default_rng(0).permutation(300_000))\n"
+        "print(m.n_levels_)\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.strip() == "2"

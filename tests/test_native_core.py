@@ -11,6 +11,7 @@ import pytest
 import scipy.sparse as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from propagation_reference import propagate_units_reference
 
 from context_discovery import _native, errors
 from context_discovery.worlds import FourRooms, RoomsWorld
@@ -253,30 +254,6 @@ def test_inputs_changed_by_another_thread_never_panic():
 
 
 # ------------------------------------------------------------------ labels
-def reference_propagate(counts, labels):
-    """hierarchy._propagate_labels as of this commit (the reference)."""
-    sym = sp.csr_array(counts + counts.T).tocsr()
-    labels = labels.copy()
-    while True:
-        todo = np.flatnonzero(labels < 0)
-        if todo.size == 0:
-            break
-        sub = sym[todo].tocoo()
-        lab_nb = labels[sub.col]
-        ok = lab_nb >= 0
-        if not ok.any():
-            break
-        rows, vals, labs = sub.row[ok], sub.data[ok], lab_nb[ok]
-        order = np.lexsort((labs, -vals, rows))
-        rows, labs = rows[order], labs[order]
-        first = np.r_[True, rows[1:] != rows[:-1]]
-        labels[todo[rows[first]]] = labs[first]
-    if (labels < 0).any():
-        biggest = np.bincount(labels[labels >= 0]).argmax() if (labels >= 0).any() else 0
-        labels[labels < 0] = biggest
-    return labels
-
-
 def native_propagate(counts, labels):
     sym = sp.csr_array(counts + counts.T).tocsr()
     return _native.propagate_labels(
@@ -298,7 +275,7 @@ def test_propagate_labels_equals_the_reference(n, edges, labels):
     vals = [float(w) for _, _, w in edges]
     counts = sp.csr_array(sp.coo_array((vals, (rows, cols)), shape=(n, n)))
     lab = np.array(labels[:n], dtype=np.int64)
-    expected = reference_propagate(counts, lab)
+    expected = propagate_units_reference(counts, lab)
     got = native_propagate(counts, lab)
     assert got.dtype == np.int64
     assert np.array_equal(got, expected), (got, expected)

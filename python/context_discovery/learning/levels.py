@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from .. import _native
 from ..errors import FileFormatError
 from ..files import npz_array, npz_int
 from . import counting, spectral
@@ -300,26 +301,12 @@ def propagate_units(counts: sp.csr_array, units: np.ndarray) -> np.ndarray:
     ndarray of int64, shape (m,)
     """
     sym = sp.csr_array(counts + counts.T).tocsr()
-    units = units.copy()
-    while True:
-        todo = np.flatnonzero(units < 0)
-        if todo.size == 0:
-            break
-        sub = sym[todo].tocoo()
-        nb_units = units[sub.col]
-        ok = nb_units >= 0
-        if not ok.any():
-            break
-        rows, vals, labs = sub.row[ok], sub.data[ok], nb_units[ok]
-        # strongest neighbour per row: sort by (row, -weight, neighbour unit)
-        order = np.lexsort((labs, -vals, rows))
-        rows, labs = rows[order], labs[order]
-        first = np.r_[True, rows[1:] != rows[:-1]]
-        units[todo[rows[first]]] = labs[first]
-    if (units < 0).any():
-        biggest = np.bincount(units[units >= 0]).argmax() if (units >= 0).any() else 0
-        units[units < 0] = biggest
-    return units
+    sym.sort_indices()
+    # a multi-source breadth-first search in the core: O(nnz) whatever the
+    # number of rounds (a chain of rare nodes needs one round per node)
+    return _native.propagate_labels(sym.indptr, sym.indices,
+                                    np.ascontiguousarray(sym.data, dtype=np.float64),
+                                    np.ascontiguousarray(units, dtype=np.int64))
 
 
 @dataclass(frozen=True, eq=False)

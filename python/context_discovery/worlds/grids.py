@@ -22,6 +22,7 @@ from pathlib import PurePath
 
 import numpy as np
 
+from .. import _native
 from ..errors import InvalidParameterError, InvalidTypeError, WorldError
 from ..validation import as_bool_array, as_int_array, check_array_range
 
@@ -37,7 +38,7 @@ __all__ = [
 OBSERVATION_MODELS = ("neighborhood", "position")
 
 #: Largest map side the native core accepts (positions are stored as int16).
-MAX_SIDE = 32767
+MAX_SIDE: int = _native.MAX_SIDE
 
 #: A wall and a free cell of no named room in an ASCII map or shape.
 WALL, FREE = "#", "."
@@ -189,32 +190,15 @@ class GridWorld:
         context_names: Sequence[str] | None = None,
     ) -> None:
         layout = as_bool_array(layout, "layout", ndim=2)
-        height, width = layout.shape
-        if height < 3 or width < 3:
-            raise WorldError(f"layout must be at least 3x3, got {height}x{width}")
-        if height > MAX_SIDE or width > MAX_SIDE:
-            raise WorldError(f"layout sides must be at most {MAX_SIDE}, got {height}x{width}")
-        border = np.concatenate([layout[0], layout[-1], layout[:, 0], layout[:, -1]])
-        if not border.all():
-            free = np.argwhere(~layout)
-            on_border = free[
-                (free[:, 0] == 0)
-                | (free[:, 0] == height - 1)
-                | (free[:, 1] == 0)
-                | (free[:, 1] == width - 1)
-            ][0]
-            raise WorldError(
-                f"the map needs walls all around: cell (row {on_border[0]}, column "
-                f"{on_border[1]}) on the border is free"
-            )
-        if layout.all():
-            raise WorldError("the map has no free cell")
         if not isinstance(name, str):
             raise InvalidTypeError(f"name must be a str, got {type(name).__name__} {name!r}")
         ctx = np.where(layout, -1, 0 if contexts is None else _checked_contexts(contexts, layout))
+        ctx = np.ascontiguousarray(ctx, dtype=np.int8)
+        # the geometry rules (size, walls all around, a free cell) are the core's
+        _native.validate_grid(np.ascontiguousarray(layout), ctx)
         # Copies, so that freezing them below never touches the caller's arrays.
         self.layout: np.ndarray = np.array(layout, order="C")
-        self.contexts: np.ndarray = np.ascontiguousarray(ctx, dtype=np.int8)
+        self.contexts: np.ndarray = ctx
         self.name = name
         self.context_names = _checked_context_names(context_names, int(self.contexts.max()))
         self.layout.flags.writeable = False

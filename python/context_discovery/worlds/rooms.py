@@ -10,7 +10,7 @@ import numpy as np
 from .. import _native
 from ..errors import InvalidParameterError, InvalidTypeError, WorldError
 from ..validation import check_int, check_seed
-from .grids import MAX_SIDE, GridWorld, neighborhood_codes, parse_shape
+from .grids import GridWorld, neighborhood_codes, parse_shape
 
 __all__ = ["RoomsWorld", "DEFAULT_OBJECT_SETS"]
 
@@ -69,27 +69,21 @@ class RoomsWorld:
                 "object_sets must be a mapping from room type name to a list of ASCII shapes, "
                 f"got {type(object_sets).__name__}"
             )
-        if not 1 <= len(object_sets) <= 127:
-            raise WorldError(f"object_sets must name 1 to 127 room types, got {len(object_sets)}")
-        self.size = check_int("size", size, 7, MAX_SIDE - 64)
-        self.n_objects = check_int("n_objects", n_objects, 0, 1_000_000)
-        self.corridor_length = check_int("corridor_length", corridor_length, 1, 64)
-        self.max_attempts = check_int("max_attempts", max_attempts, 1, 10_000_000)
+        self.size = check_int("size", size)
+        self.n_objects = check_int("n_objects", n_objects)
+        self.corridor_length = check_int("corridor_length", corridor_length)
+        self.max_attempts = check_int("max_attempts", max_attempts)
         self.object_sets: dict[str, tuple[str, ...]] = {}
         self.shapes: list[list[np.ndarray]] = []
         for name, texts in object_sets.items():
             texts = _shape_texts(name, texts)
-            parsed = [parse_shape(t) for t in texts]
-            for text, shape in zip(texts, parsed, strict=True):
-                h, w = shape.shape
-                if size - 3 - h < 1 or size - 3 - w < 1:
-                    raise WorldError(
-                        f"object {text!r} of room type {name!r} ({h}x{w}) does not fit in a "
-                        f"room of size {size}: objects must keep a free cell to every wall"
-                    )
-            _check_room_area(name, parsed, self.n_objects, self.size)
             self.object_sets[name] = texts
-            self.shapes.append(parsed)
+            self.shapes.append([parse_shape(t) for t in texts])
+        # the value and geometry rules (ranges, objects that fit) are the core's
+        _native.validate_rooms(self.size, self.corridor_length, self.shapes,
+                               list(self.object_sets), self.n_objects, self.max_attempts)
+        for name, parsed in zip(self.object_sets, self.shapes, strict=True):
+            _check_room_area(name, parsed, self.n_objects, self.size)
         self.name = "rooms"
 
     @property
