@@ -329,6 +329,14 @@ fn generate_room<'py>(
     Ok(grid.into_pyarray(py))
 }
 
+/// The memory a single allocation may take, in bytes: the least of
+/// `MemAvailable`, the room under a cgroup v2 limit and the environment
+/// variable `CONTEXT_DISCOVERY_MEMORY_LIMIT`; None when none is known.
+#[pyfunction]
+fn memory_limit() -> Option<u128> {
+    crate::alloc::memory_limit()
+}
+
 /// The first `n` outputs of xoshiro256** seeded with `seed` (golden tests).
 #[pyfunction]
 fn rng_first_values(py: Python<'_>, seed: u64, n: usize) -> PyResult<Bound<'_, PyArray1<u64>>> {
@@ -531,6 +539,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(validate_rooms, m)?)?;
     m.add_function(wrap_pyfunction!(generate_room, m)?)?;
     m.add_function(wrap_pyfunction!(rng_first_values, m)?)?;
+    m.add_function(wrap_pyfunction!(memory_limit, m)?)?;
     m.add_function(wrap_pyfunction!(transitions, m)?)?;
     m.add_function(wrap_pyfunction!(lookup_transitions, m)?)?;
     m.add_function(wrap_pyfunction!(transition_counts, m)?)?;

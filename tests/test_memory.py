@@ -1,6 +1,5 @@
 """The memory probe and the up-front check of requests larger than memory."""
 
-import os
 import sys
 
 import pytest
@@ -16,26 +15,19 @@ def test_available_memory_is_positive():
         assert available is not None and available > 0
 
 
-def test_available_memory_reads_meminfo(tmp_path, monkeypatch):
-    meminfo = tmp_path / "meminfo"
-    meminfo.write_text("MemTotal:       24683612 kB\nMemAvailable:    1000 kB\n")
-    monkeypatch.setattr(memory, "_MEMINFO", str(meminfo))
-    assert memory.available_memory() == 1000 * 1024
+def test_the_environment_can_lower_the_limit(monkeypatch):
+    # one probe for Python and the core: the variable lowers both
+    monkeypatch.setenv("CONTEXT_DISCOVERY_MEMORY_LIMIT", "123456")
+    assert memory.available_memory() == 123456
+    with pytest.raises(CapacityError, match="n_steps=100000 needs 1.1 MB"):
+        cd.simulate(cd.FourRooms(), 100_000)
 
 
-def test_available_memory_falls_back_to_physical_pages(tmp_path, monkeypatch):
-    monkeypatch.setattr(memory, "_MEMINFO", str(tmp_path / "missing"))
-    monkeypatch.setattr(os, "sysconf", {"SC_PHYS_PAGES": 10, "SC_PAGE_SIZE": 4096}.__getitem__)
-    assert memory.available_memory() == 40960
-
-
-def test_available_memory_unknown(tmp_path, monkeypatch):
-    def no_sysconf(name):
-        raise ValueError(name)
-
-    monkeypatch.setattr(memory, "_MEMINFO", str(tmp_path / "missing"))
-    monkeypatch.setattr(os, "sysconf", no_sysconf)
-    assert memory.available_memory() is None
+def test_the_environment_cannot_raise_the_limit(monkeypatch):
+    monkeypatch.setenv("CONTEXT_DISCOVERY_MEMORY_LIMIT", str(2**80))
+    available = memory.available_memory()
+    if sys.platform.startswith("linux"):
+        assert available is not None and available < 2**80
 
 
 def test_without_a_probe_only_impossible_sizes_are_refused(monkeypatch):

@@ -13,6 +13,7 @@ __all__ = [
     "__version__",
     "generate_room",
     "lookup_transitions",
+    "memory_limit",
     "propagate_labels",
     "rng_first_values",
     "run_length",
@@ -77,6 +78,7 @@ def generate_room(
     seed: int,
 ) -> npt.NDArray[np.bool_]: ...
 def rng_first_values(seed: int, n: int) -> npt.NDArray[np.uint64]: ...
+def memory_limit() -> int | None: ...
 def transitions(
     seq: npt.NDArray[np.integer], starts: npt.NDArray[np.bool_] | None = None
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]: ...

@@ -1,6 +1,6 @@
 """How much memory a request may take, checked before it is allocated.
 
-A leaf module (it imports only :mod:`context_discovery.errors`): anything
+A leaf module (it imports only the core and :mod:`context_discovery.errors`): anything
 that allocates an amount the user chooses (a walk of ``n_steps`` steps, ...)
 calls :func:`check_memory` first, so that a request larger than the machine
 raises :class:`~context_discovery.errors.CapacityError` naming the argument
@@ -9,35 +9,25 @@ instead of swapping until the kernel kills the process.
 
 from __future__ import annotations
 
-import os
 import sys
 
+from . import _native
 from .errors import CapacityError
 
 __all__ = ["available_memory", "check_memory", "format_bytes"]
-
-_MEMINFO = "/proc/meminfo"
 
 
 def available_memory() -> int | None:
     """Bytes of memory a new allocation can have, or None when unknown.
 
-    Linux: ``MemAvailable`` of ``/proc/meminfo`` (free memory plus the caches
-    the kernel can drop). Elsewhere: the physical memory
-    (``os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")``), an upper
-    bound. None when neither can be read.
+    The Rust core's probe, so that Python and the core refuse the same
+    requests: the least of ``MemAvailable`` in ``/proc/meminfo`` (free memory
+    plus the caches the kernel can drop), the room left under a cgroup v2
+    memory limit, and the environment variable
+    ``CONTEXT_DISCOVERY_MEMORY_LIMIT`` (bytes; it can only lower the limit).
+    None where none of them is known (not Linux, no variable set).
     """
-    try:
-        with open(_MEMINFO, encoding="ascii") as fh:
-            for line in fh:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024  # the value is in kB
-    except (OSError, ValueError, IndexError):
-        pass
-    try:
-        return int(os.sysconf("SC_PHYS_PAGES")) * int(os.sysconf("SC_PAGE_SIZE"))
-    except (AttributeError, OSError, ValueError):  # no sysconf (Windows) or no such name
-        return None
+    return _native.memory_limit()
 
 
 def format_bytes(n_bytes: int) -> str:
