@@ -262,7 +262,8 @@ def test_start_on_an_object(simulate):
     world = RoomsWorld()
     rng = reference.Xoshiro256StarStar(0)
     room_type = rng.bounded(len(world.room_types))
-    objects = reference._place_objects(world, room_type, rng, reference._parsed_shapes(world))
+    walk = reference.walk
+    objects = walk._place_objects(world, room_type, rng, walk._parsed_shapes(world))
     r, c = np.argwhere(np.array(objects))[0]
     with pytest.raises(ValueError, match="start.*not a free cell"):
         simulate(world, 10, seed=0, start=(int(r), int(c)))
