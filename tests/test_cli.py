@@ -220,7 +220,8 @@ def test_error_corrupt_or_swapped_model(tmp_path, capsys):
     bad = tmp_path / "m.npz"
     bad.write_bytes(b"PK\x03\x04 this is not a model")
     assert "not a readable model file" in _error(["evaluate", str(bad), str(tr)], capsys)
-    assert "looks like a trajectory" in _error(["evaluate", str(tr), str(tr)], capsys)
+    assert ("is a trajectory, not a model: the order is context-discovery evaluate MODEL.npz "
+            "TRAJECTORY.npz") in _error(["evaluate", str(tr), str(tr)], capsys)
 
 
 def test_error_too_little_data(tmp_path, capsys):

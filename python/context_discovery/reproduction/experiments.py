@@ -1,4 +1,5 @@
-"""The paper's experiments, as functions returning JSON-serialisable dicts.
+"""The paper's experiments, as functions returning typed results (each with
+``to_json()``, the layout of ``report.json``'s ``metrics``).
 
 * :func:`fourrooms_full`: four rooms, fully observable (paper Fig. 1):
   spectral clustering of the 104 states, adjusted Rand index against the rooms.
@@ -10,8 +11,9 @@
   held-out walks of other seeds.
 
 Every function takes ``quick=True`` for a run of a few seconds (small walks),
-used by ``context-discovery reproduce --quick`` and the tests. Timings of each
-stage are in the result (seconds, wall clock).
+used by ``context-discovery reproduce --quick`` and the tests. The wall time
+of each stage is in the result (:class:`StageSeconds`). Every level is scored
+by :func:`context_discovery.learning.evaluation.evaluate_levels`.
 
 Seeds. The reported rooms-world numbers use training seeds 11..15 and test
 seeds 1011..1015; the defaults of :class:`HierarchicalTransitionModel` were
@@ -36,13 +38,15 @@ Regenerate: ``rooms()``, ``rooms(object_sets=ALTERNATIVE_OBJECT_SETS)``,
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
 
 from ..files import to_jsonable
 from ..learning import counting, metrics, spectral
+from ..learning.evaluation import LevelScores, evaluate_levels
 from ..learning.hierarchy import HierarchicalTransitionModel
 from ..worlds.grids import FourRooms
 from ..worlds.rooms import RoomsWorld
@@ -53,11 +57,19 @@ __all__ = [
     "fourrooms_partial",
     "rooms",
     "evaluate_rooms",
+    "ablation",
+    "StageSeconds",
+    "ClusteringScore",
+    "FourRoomsFullResult",
+    "FlatScore",
+    "FourRoomsPartialResult",
+    "RoomsRun",
+    "RoomsConfig",
+    "RoomsResult",
     "ALTERNATIVE_OBJECT_SETS",
     "TRAIN_SEEDS",
     "VALIDATION_SEEDS",
     "ABLATIONS",
-    "ablation",
 ]
 
 #: Training seeds of the reported rooms-world runs (test seed = seed + 1000).
@@ -94,15 +106,94 @@ ALTERNATIVE_OBJECT_SETS: dict[str, tuple[str, ...]] = {
 }
 
 
-def _tick() -> float:
-    return time.perf_counter()
+@dataclass
+class StageSeconds:
+    """Wall time (seconds) of each stage of an experiment, summed over runs:
+    walking, finding the type-specific observations, flat spectral
+    embedding and clustering, fitting the hierarchy, transforming the test
+    walks, scoring."""
+
+    simulate: float = 0.0
+    specific: float = 0.0
+    cluster: float = 0.0
+    fit: float = 0.0
+    transform: float = 0.0
+    score: float = 0.0
+
+    def __add__(self, other: StageSeconds) -> StageSeconds:
+        return StageSeconds(**{f.name: getattr(self, f.name) + getattr(other, f.name)
+                               for f in fields(self)})
+
+    def to_json(self) -> dict[str, float]:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+def _total(parts: Iterable[StageSeconds]) -> StageSeconds:
+    return sum(parts, StageSeconds())
 
 
 # --------------------------------------------------------------- four rooms
+@dataclass(frozen=True)
+class ClusteringScore:
+    """One embedding/clustering variant of :func:`fourrooms_full`: ARI per
+    state and per step against the rooms, and its embedding + clustering time."""
+
+    ari_states: float
+    ari_steps: float
+    seconds: float
+
+    def to_json(self) -> dict[str, float]:
+        return {"ari_states": self.ari_states, "ari_steps": self.ari_steps,
+                "seconds": self.seconds}
+
+
+@dataclass(frozen=True)
+class FourRoomsFullResult:
+    """:func:`fourrooms_full`'s result. ``trajectory`` (the walk) and the
+    counts of its unique observations and transitions are not in
+    :meth:`to_json`."""
+
+    seed: int
+    n_steps: int
+    n_states: int
+    n_components: int
+    n_clusters: int
+    variants: dict[str, ClusteringScore]
+    seconds: StageSeconds
+    n_observations: int
+    n_transitions: int
+    trajectory: Trajectory = field(repr=False)
+
+    @property
+    def default(self) -> float:
+        """The ARI per state of the default variant (NJW embedding, k-means)."""
+        return self.variants["njw/kmeans"].ari_states
+
+    def stage_seconds(self) -> StageSeconds:
+        return self.seconds + StageSeconds(cluster=sum(v.seconds for v in self.variants.values()))
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "experiment": "fourrooms_full", "seed": self.seed, "n_steps": self.n_steps,
+            "n_states": self.n_states, "n_components": self.n_components,
+            "n_clusters": self.n_clusters, "default": self.default,
+            "variants": {k: v.to_json() for k, v in self.variants.items()},
+            "seconds": self.seconds.to_json(), "paper": PAPER_FOURROOMS_FULL,
+        }
+
+
+PAPER_FOURROOMS_FULL = "four dense clusters, one per room (Fig. 1; no number given)"
+PAPER_FOURROOMS_PARTIAL = "flat: rooms not recognisable (Fig. 2; no number given)"
+PAPER_ROOMS: dict[str, Any] = {
+    "n_observations": 46, "n_transitions": 376,
+    "top_level": "two units: y-room and s-room (Fig. 5; no number given)",
+}
+
+
 def fourrooms_full(
     seed: int = 0, n_steps: int = 200_000, n_components: int = 4, n_clusters: int = 4,
     quick: bool = False,
-) -> dict[str, Any]:
+) -> FourRoomsFullResult:
     """Four rooms, fully observable: cluster the states spectrally.
 
     The walk's ``"position"`` observations (one per free cell) give the state
@@ -115,45 +206,101 @@ def fourrooms_full(
     if quick:
         n_steps = min(n_steps, 50_000)
     world = FourRooms()
-    t0 = _tick()
+    t0 = time.perf_counter()
     traj = simulate(world, n_steps, seed=seed, observation="position")
-    t_sim = _tick() - t0
-    n_states = world.n_free
-    counts = counting.symbol_counts(traj.observations.astype(np.int64), n_states)
+    t_sim = time.perf_counter() - t0
+    obs = traj.observations.astype(np.int64)
+    counts = counting.symbol_counts(obs, world.n_free)
     cells = world.free_cells
     truth = world.contexts[cells[:, 0], cells[:, 1]].astype(np.int64)
-    results: dict[str, Any] = {}
+    variants: dict[str, ClusteringScore] = {}
     for variant in ("njw", "paper"):
         for method in ("kmeans", "agglomerative"):
-            t1 = _tick()
+            t1 = time.perf_counter()
             emb = spectral.embed(counts, n_components, variant=variant)
+            assert isinstance(emb, np.ndarray)  # no eigenvalues asked for
             lab = spectral.cluster(emb, n_clusters, method=method, random_state=seed)
-            el = _tick() - t1
-            per_step = lab[traj.observations.astype(np.int64)]
-            results[f"{variant}/{method}"] = {
-                "ari_states": metrics.adjusted_rand(lab, truth),
-                "ari_steps": metrics.adjusted_rand(per_step, traj.context.astype(np.int64)),
-                "seconds": el,
-            }
-    return {
-        "experiment": "fourrooms_full",
-        "seed": seed,
-        "n_steps": n_steps,
-        "n_states": n_states,
-        "n_components": n_components,
-        "n_clusters": n_clusters,
-        "default": results["njw/kmeans"]["ari_states"],
-        "variants": results,
-        "seconds": {"simulate": t_sim},
-        "paper": "four dense clusters, one per room (Fig. 1; no number given)",
-    }
+            seconds = time.perf_counter() - t1
+            variants[f"{variant}/{method}"] = ClusteringScore(
+                metrics.adjusted_rand(lab, truth),
+                metrics.adjusted_rand(lab[obs], traj.context.astype(np.int64)), seconds,
+            )
+    return FourRoomsFullResult(
+        seed=seed, n_steps=n_steps, n_states=world.n_free, n_components=n_components,
+        n_clusters=n_clusters, variants=variants, seconds=StageSeconds(simulate=t_sim),
+        n_observations=int(np.unique(obs).shape[0]),
+        n_transitions=int(counting.transitions(obs)[1].shape[0]), trajectory=traj,
+    )
+
+
+@dataclass(frozen=True)
+class FlatScore:
+    """Flat spectral clustering of the observations: ARI and one-to-one
+    accuracy against the rooms on the held-out walk."""
+
+    ari: float
+    accuracy: float
+
+    def to_json(self) -> dict[str, float]:
+        return {"ari": self.ari, "accuracy": self.accuracy}
+
+
+@dataclass(frozen=True)
+class FourRoomsPartialResult:
+    """:func:`fourrooms_partial`'s result. The fitted ``model`` and both walks
+    (``train``, ``test``) are kept for figures and are not in :meth:`to_json`."""
+
+    seed: int
+    test_seed: int
+    n_steps: int
+    n_observations: int
+    flat: dict[str, FlatScore]
+    n_clusters: tuple[int, ...]
+    params: dict[str, Any]
+    levels: list[LevelScores]
+    seconds: StageSeconds
+    model: HierarchicalTransitionModel = field(repr=False)
+    train: Trajectory = field(repr=False)
+    test: Trajectory = field(repr=False)
+
+    def stage_seconds(self) -> StageSeconds:
+        return self.seconds
+
+    def to_json(self) -> dict[str, Any]:
+        levels = [{"n_units": lv.size.n_units, "ari": lv.ari, "nmi": lv.nmi,
+                   "purity": lv.purity, "accuracy": lv.accuracy} for lv in self.levels]
+        return {
+            "experiment": "fourrooms_partial", "seed": self.seed, "test_seed": self.test_seed,
+            "n_steps": self.n_steps, "n_observations": self.n_observations,
+            "flat": {k: v.to_json() for k, v in self.flat.items()},
+            "hierarchy": {"n_clusters": list(self.n_clusters), "params": self.params,
+                          "levels": levels},
+            "seconds": self.seconds.to_json(), "paper": PAPER_FOURROOMS_PARTIAL,
+        }
+
+
+def _flat_clustering(train: Trajectory, test: Trajectory, seed: int) -> dict[str, FlatScore]:
+    """Cluster the 512 possible 3x3 observations by their transition graph
+    (4 dimensions, 4 clusters) and score each test step's cluster."""
+    counts = counting.symbol_counts(train.observations.astype(np.int64), 512)
+    present = np.asarray(counts.sum(axis=1)).ravel() + np.asarray(counts.sum(axis=0)).ravel()
+    idx = np.flatnonzero(present > 0)
+    context = test.context.astype(np.int64)
+    flat = {}
+    for variant in ("njw", "paper"):
+        emb = spectral.embed(counts, 4, variant=variant)
+        lab = np.full(512, -1, dtype=np.int64)
+        lab[idx] = spectral.cluster(emb[idx], 4, method="kmeans", random_state=seed)
+        per_step = lab[test.observations.astype(np.int64)]
+        flat[variant] = FlatScore(metrics.adjusted_rand(per_step, context),
+                                  metrics.context_accuracy(per_step, context))
+    return flat
 
 
 def fourrooms_partial(
     seed: int = 0, n_steps: int = 1_000_000, test_seed: int | None = None,
     n_clusters: Sequence[int] = (30, 30, 30, 4), quick: bool = False,
-    on_fit: Callable[[HierarchicalTransitionModel, Trajectory, Trajectory], None] | None = None,
-) -> dict[str, Any]:
+) -> FourRoomsPartialResult:
     """Four rooms, partially observable (3x3 neighbourhood observations).
 
     1. Flat: cluster the observations spectrally (4 dimensions, 4 clusters) by
@@ -167,66 +314,81 @@ def fourrooms_partial(
        then 4) was chosen on walks of seeds 50 and 51 among 2-9 levels: the
        rooms are small (5x5), so fewer levels are needed than in the rooms
        world (top ARI 0.72 against 0.43 with 6 levels and 0.17 with 8).
-
-    ``on_fit(model, train, test)``, if given, receives the fitted hierarchy and
-    both walks (e.g. to draw figures without simulating and fitting again).
     """
     if quick:
         n_steps = min(n_steps, 100_000)
     test_seed = seed + 1000 if test_seed is None else test_seed
     world = FourRooms()
-    t0 = _tick()
+    t0 = time.perf_counter()
     train = simulate(world, n_steps, seed=seed)
     test = simulate(world, n_steps, seed=test_seed)
-    t_sim = _tick() - t0
+    t_sim = time.perf_counter() - t0
+    flat = _flat_clustering(train, test, seed)
     obs = train.observations.astype(np.int64)
-    counts = counting.symbol_counts(obs, 512)
-    flat: dict[str, Any] = {}
-    for variant in ("njw", "paper"):
-        emb = spectral.embed(counts, 4, variant=variant)
-        present = np.asarray(counts.sum(axis=1)).ravel() + np.asarray(counts.sum(axis=0)).ravel()
-        lab = np.full(512, -1, dtype=np.int64)
-        idx = np.flatnonzero(present > 0)
-        lab[idx] = spectral.cluster(emb[idx], 4, method="kmeans", random_state=seed)
-        per_step = lab[test.observations.astype(np.int64)]
-        flat[variant] = {
-            "ari": metrics.adjusted_rand(per_step, test.context.astype(np.int64)),
-            "accuracy": metrics.context_accuracy(per_step, test.context.astype(np.int64)),
-        }
-    t1 = _tick()
+    t1 = time.perf_counter()
     model = HierarchicalTransitionModel(n_clusters=tuple(n_clusters)).fit(obs)
-    t_fit = _tick() - t1
-    units = model.transform(test.observations)
-    if on_fit is not None:
-        on_fit(model, train, test)
-    ctx = test.context.astype(np.int64)
-    levels = []
-    for li in range(model.n_levels_):
-        levels.append({
-            "n_units": int(model.levels_[li].n_clusters),
-            "ari": metrics.adjusted_rand(units[li], ctx),
-            "nmi": metrics.normalized_mutual_info(units[li], ctx),
-            "purity": metrics.context_purity(units[li], ctx),
-            "accuracy": metrics.context_accuracy(units[li], ctx),
-        })
-    return {
-        "experiment": "fourrooms_partial",
-        "seed": seed,
-        "test_seed": test_seed,
-        "n_steps": n_steps,
-        "n_observations": int(np.unique(obs).shape[0]),
-        "flat": flat,
-        "hierarchy": {
-            "n_clusters": list(map(int, n_clusters)),
-            "params": {k: to_jsonable(v) for k, v in model.get_params().items()},
-            "levels": levels,
-        },
-        "seconds": {"simulate": t_sim, "fit": t_fit},
-        "paper": "flat: rooms not recognisable (Fig. 2; no number given)",
-    }
+    t_fit = time.perf_counter() - t1
+    scored = evaluate_levels(model, test.observations, test.context)
+    return FourRoomsPartialResult(
+        seed=seed, test_seed=test_seed, n_steps=n_steps,
+        n_observations=int(np.unique(obs).shape[0]), flat=flat,
+        n_clusters=tuple(int(k) for k in n_clusters), params=_params(model),
+        levels=scored.levels, model=model, train=train, test=test,
+        seconds=StageSeconds(simulate=t_sim, fit=t_fit, transform=scored.seconds_transform,
+                             score=scored.seconds_score),
+    )
+
+
+def _params(model: HierarchicalTransitionModel) -> dict[str, Any]:
+    return {k: to_jsonable(v) for k, v in model.get_params().items()}
 
 
 # --------------------------------------------------------------- rooms world
+@dataclass(frozen=True)
+class RoomsRun:
+    """One model trained on one walk and scored on a held-out walk
+    (:func:`evaluate_rooms`)."""
+
+    train_seed: int
+    test_seed: int
+    n_steps: int
+    test_steps: int
+    n_observations: int
+    n_transitions: int
+    n_rooms_train: int
+    informed_fraction: float
+    levels: list[LevelScores]
+    seconds: StageSeconds
+    params: dict[str, Any]
+
+    @property
+    def top(self) -> LevelScores:
+        return self.levels[-1]
+
+    def to_json(self) -> dict[str, Any]:
+        levels = []
+        for lv in self.levels:
+            row: dict[str, Any] = {"n_units": lv.size.n_units, "n_nodes": lv.size.n_nodes,
+                   "n_events": lv.size.n_events, "accuracy_informed": lv.accuracy_informed,
+                   "accuracy_inroom": lv.accuracy, "purity_informed": lv.purity_informed,
+                   "coverage_informed": lv.coverage_informed,
+                   "accuracy_informed_strict": lv.accuracy_informed_strict}
+            if lv.bits is not None:
+                row["bits"] = lv.bits
+            levels.append(row)
+        return {
+            "train_seed": self.train_seed, "test_seed": self.test_seed,
+            "n_steps": self.n_steps, "test_steps": self.test_steps,
+            "n_observations": self.n_observations, "n_transitions": self.n_transitions,
+            "n_rooms_train": self.n_rooms_train, "informed_fraction": self.informed_fraction,
+            "top_accuracy_informed": self.top.accuracy_informed,
+            "top_accuracy_inroom": self.top.accuracy,
+            "top_coverage_informed": self.top.coverage_informed,
+            "top_accuracy_informed_strict": self.top.accuracy_informed_strict,
+            "levels": levels, "seconds": self.seconds.to_json(), "params": self.params,
+        }
+
+
 def evaluate_rooms(
     model: HierarchicalTransitionModel,
     world: RoomsWorld,
@@ -236,74 +398,35 @@ def evaluate_rooms(
     test_steps: int,
     specific: Mapping[int, np.ndarray] | None = None,
     bits: bool = True,
-) -> dict[str, Any]:
+) -> RoomsRun:
     """Train ``model`` on a walk of ``train_seed`` and score it on a walk of
     ``test_seed``: per level, one-to-one context accuracy on informed in-room
     steps and on all in-room steps, purity, bits per step (flat vs
     conditioned), events, and the stage timings."""
-    timing: dict[str, float] = {}
-    t = _tick()
+    t0 = time.perf_counter()
     train = simulate(world, n_steps, seed=train_seed)
     test = simulate(world, test_steps, seed=test_seed)
-    timing["simulate"] = _tick() - t
+    t_sim = time.perf_counter() - t0
     if specific is None:
         specific = metrics.type_specific_observations(world)
-    t = _tick()
+    t1 = time.perf_counter()
     model.fit(train.observations)
-    timing["fit"] = _tick() - t
-    t = _tick()
-    units = model.transform(test.observations)
-    timing["transform"] = _tick() - t
-    train_units = model.transform(train.observations) if bits else None
-    ctx = test.context.astype(np.int64)
-    inroom = ctx >= 0
+    t_fit = time.perf_counter() - t1
     informed = metrics.informed_mask(test, specific)
-    levels = []
-    t = _tick()
-    level_bits = (
-        metrics.bits_per_level(train.observations, train_units, test.observations, units)
-        if train_units is not None else None
+    scored = evaluate_levels(model, test.observations, test.context, informed,
+                             train.observations if bits else None, ari_nmi=False)
+    in_room = int(np.count_nonzero(test.context >= 0))
+    return RoomsRun(
+        train_seed=int(train_seed), test_seed=int(test_seed), n_steps=int(n_steps),
+        test_steps=int(test_steps),
+        n_observations=int(np.unique(train.observations).shape[0]),
+        n_transitions=scored.levels[0].size.n_nodes,
+        n_rooms_train=int(train.room_ids.max()) + 1,
+        informed_fraction=float(informed.sum() / max(in_room, 1)), levels=scored.levels,
+        seconds=StageSeconds(simulate=t_sim, fit=t_fit, transform=scored.seconds_transform,
+                             score=scored.seconds_score),
+        params=_params(model),
     )
-    score = metrics.score_or_none
-    for li in range(model.n_levels_):
-        row: dict[str, Any] = {
-            "n_units": int(model.levels_[li].n_clusters),
-            "n_nodes": int(model.levels_[li].nodes.shape[0]),
-            "n_events": int(model.n_events_[li]),
-            "accuracy_informed": score(metrics.context_accuracy, units[li], ctx, informed),
-            "accuracy_inroom": score(metrics.context_accuracy, units[li], ctx, inroom),
-            "purity_informed": score(metrics.context_purity, units[li], ctx, informed),
-            # share of informed steps that have a unit at this level at all
-            # (the rest is left out of the accuracies)
-            "coverage_informed": float((units[li][informed] >= 0).mean())
-            if informed.any() else 0.0,
-        }
-        # the same accuracy with steps that have no unit yet counted as wrong
-        row["accuracy_informed_strict"] = (row["accuracy_informed"] or 0.0) * row[
-            "coverage_informed"
-        ]
-        if level_bits is not None:
-            row["bits"] = level_bits[li]
-        levels.append(row)
-    timing["score"] = _tick() - t
-    tr_obs = train.observations.astype(np.int64)
-    nodes0 = model.levels_[0].nodes
-    return {
-        "train_seed": int(train_seed),
-        "test_seed": int(test_seed),
-        "n_steps": int(n_steps),
-        "test_steps": int(test_steps),
-        "n_observations": int(np.unique(tr_obs).shape[0]),
-        "n_transitions": int(nodes0.shape[0]),
-        "n_rooms_train": int(train.room_ids.max()) + 1,
-        "informed_fraction": float(informed.sum() / max(int(inroom.sum()), 1)),
-        "top_accuracy_informed": levels[-1]["accuracy_informed"],
-        "top_accuracy_inroom": levels[-1]["accuracy_inroom"],
-        "top_coverage_informed": levels[-1]["coverage_informed"],
-        "top_accuracy_informed_strict": levels[-1]["accuracy_informed_strict"],
-        "levels": levels,
-        "seconds": timing,
-    }
 
 
 def _summary(values: Sequence[float | None]) -> dict[str, float | None]:
@@ -311,6 +434,62 @@ def _summary(values: Sequence[float | None]) -> dict[str, float | None]:
     if arr.size == 0:
         return {"median": None, "min": None, "max": None}
     return {"median": float(np.median(arr)), "min": float(arr.min()), "max": float(arr.max())}
+
+
+@dataclass(frozen=True)
+class RoomsConfig:
+    """The runs of one model configuration over the training seeds."""
+
+    runs: list[RoomsRun]
+    bits: bool
+
+    def summary(self) -> dict[str, Any]:
+        """Median / min / max over the runs of the top-level scores, bits
+        per step and fit time."""
+        tops = [r.top for r in self.runs]
+        out: dict[str, Any] = {
+            "top_accuracy_informed": _summary([t.accuracy_informed for t in tops]),
+            "top_accuracy_inroom": _summary([t.accuracy for t in tops]),
+            "top_accuracy_informed_strict": _summary([t.accuracy_informed_strict for t in tops]),
+            "top_coverage_informed": _summary([t.coverage_informed for t in tops]),
+            "fit_seconds": _summary([r.seconds.fit for r in self.runs]),
+            "n_levels": len(self.runs[0].levels),
+        }
+        if self.bits:
+            for key in ("flat", "conditioned"):
+                out[f"top_bits_{key}"] = _summary([(t.bits or {}).get(key) for t in tops])
+        return out
+
+    def to_json(self) -> dict[str, Any]:
+        return {"summary": self.summary(), "runs": [r.to_json() for r in self.runs]}
+
+
+@dataclass(frozen=True)
+class RoomsResult:
+    """:func:`rooms`' result: the world's object sets, the walks, and per
+    configuration name its :class:`RoomsConfig`."""
+
+    object_sets: dict[str, list[str]]
+    n_steps: int
+    test_steps: int
+    seeds: list[int]
+    test_seeds: list[int]
+    n_specific_observations: dict[int, int]
+    seconds_specific: float
+    configs: dict[str, RoomsConfig]
+
+    def stage_seconds(self) -> StageSeconds:
+        runs = (r.seconds for cfg in self.configs.values() for r in cfg.runs)
+        return _total(runs) + StageSeconds(specific=self.seconds_specific)
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "experiment": "rooms", "object_sets": self.object_sets, "n_steps": self.n_steps,
+            "test_steps": self.test_steps, "seeds": self.seeds, "test_seeds": self.test_seeds,
+            "n_specific_observations": self.n_specific_observations,
+            "seconds_specific": self.seconds_specific, "paper": PAPER_ROOMS,
+            "configs": {name: cfg.to_json() for name, cfg in self.configs.items()},
+        }
 
 
 def rooms(
@@ -324,7 +503,7 @@ def rooms(
     quick: bool = False,
     progress: Callable[[str], None] | None = None,
     on_fit: Callable[[str, int, HierarchicalTransitionModel], None] | None = None,
-) -> dict[str, Any]:
+) -> RoomsResult:
     """The rooms-world experiment: each configuration trained on a walk of
     every seed and scored on a held-out walk of ``seed + test_seed_offset``.
 
@@ -353,70 +532,41 @@ def rooms(
 
     Returns
     -------
-    dict
-        Per configuration: the per-seed results (:func:`evaluate_rooms`) and
-        the median / min / max over seeds of the top-level accuracies, the
-        top-level bits per step and the fit time.
+    RoomsResult
+        Per configuration the per-seed runs (:func:`evaluate_rooms`) and their
+        summary (median / min / max over seeds); ``to_json()`` for the report.
     """
     if quick:
         n_steps, test_steps, seeds = min(n_steps, 500_000), min(test_steps, 200_000), seeds[:2]
     world = RoomsWorld(object_sets=object_sets)
     if configs is None:
-        configs = {
-            "default": HierarchicalTransitionModel,
-            "paper": HierarchicalTransitionModel.paper,
-        }
-    t = _tick()
+        configs = {"default": HierarchicalTransitionModel,
+                   "paper": HierarchicalTransitionModel.paper}
+    t0 = time.perf_counter()
     specific = metrics.type_specific_observations(world)
-    t_specific = _tick() - t
-    out: dict[str, Any] = {
-        "experiment": "rooms",
-        "object_sets": {k: list(v) for k, v in world.object_sets.items()},
-        "n_steps": int(n_steps),
-        "test_steps": int(test_steps),
-        "seeds": [int(s) for s in seeds],
-        "test_seeds": [int(s) + test_seed_offset for s in seeds],
-        "n_specific_observations": {int(k): int(len(v)) for k, v in specific.items()},
-        "seconds_specific": t_specific,
-        "paper": {"n_observations": 46, "n_transitions": 376,
-                  "top_level": "two units: y-room and s-room (Fig. 5; no number given)"},
-        "configs": {},
-    }
+    t_specific = time.perf_counter() - t0
+    results: dict[str, RoomsConfig] = {}
     for name, factory in configs.items():
         runs = []
         for s in seeds:
             model = factory()
-            res = evaluate_rooms(
-                model, world, int(s), int(s) + test_seed_offset, n_steps, test_steps,
-                specific=specific, bits=bits,
-            )
-            res["params"] = {k: to_jsonable(v) for k, v in model.get_params().items()}
-            runs.append(res)
+            run = evaluate_rooms(model, world, int(s), int(s) + test_seed_offset, n_steps,
+                                 test_steps, specific=specific, bits=bits)
+            runs.append(run)
             if on_fit is not None:
                 on_fit(name, int(s), model)
             if progress is not None:
-                acc = res["top_accuracy_informed"]
-                progress(
-                    f"{name} seed {s}: top accuracy "
-                    f"{'n/a' if acc is None else f'{acc:.3f}'} (fit {res['seconds']['fit']:.1f} s)"
-                )
-        summary: dict[str, Any] = {
-            "top_accuracy_informed": _summary([r["top_accuracy_informed"] for r in runs]),
-            "top_accuracy_inroom": _summary([r["top_accuracy_inroom"] for r in runs]),
-            "top_accuracy_informed_strict": _summary(
-                [r["top_accuracy_informed_strict"] for r in runs]
-            ),
-            "top_coverage_informed": _summary([r["top_coverage_informed"] for r in runs]),
-            "fit_seconds": _summary([r["seconds"]["fit"] for r in runs]),
-            "n_levels": int(len(runs[0]["levels"])),
-        }
-        if bits:
-            summary["top_bits_flat"] = _summary([r["levels"][-1]["bits"]["flat"] for r in runs])
-            summary["top_bits_conditioned"] = _summary(
-                [r["levels"][-1]["bits"]["conditioned"] for r in runs]
-            )
-        out["configs"][name] = {"summary": summary, "runs": runs}
-    return out
+                acc = run.top.accuracy_informed
+                progress(f"{name} seed {s}: top accuracy "
+                         f"{'n/a' if acc is None else f'{acc:.3f}'} (fit {run.seconds.fit:.1f} s)")
+        results[name] = RoomsConfig(runs, bits)
+    return RoomsResult(
+        object_sets={k: list(v) for k, v in world.object_sets.items()}, n_steps=int(n_steps),
+        test_steps=int(test_steps), seeds=[int(s) for s in seeds],
+        test_seeds=[int(s) + test_seed_offset for s in seeds],
+        n_specific_observations={int(k): int(len(v)) for k, v in specific.items()},
+        seconds_specific=t_specific, configs=results,
+    )
 
 
 def ablation(
@@ -434,8 +584,9 @@ def ablation(
     Returns
     -------
     dict
-        ``{"seeds", "test_seeds", "changes": {name: {"params", "summary"}}}``
-        with the median / min / max top-level accuracy on informed steps.
+        JSON-ready ``{"seeds", "test_seeds", "changes": {name: {"params",
+        "summary"}}}`` with the median / min / max top-level accuracy on
+        informed steps.
     """
     changes = ABLATIONS if changes is None else changes
     seeds = [train for train, _ in VALIDATION_SEEDS]
@@ -452,11 +603,11 @@ def ablation(
         bits=False, quick=quick, progress=progress,
     )
     return {
-        "seeds": result["seeds"],
-        "test_seeds": result["test_seeds"],
+        "seeds": result.seeds,
+        "test_seeds": result.test_seeds,
         "changes": {
             name: {"params": {k: to_jsonable(v) for k, v in changes[name].items()},
-                   "summary": result["configs"][name]["summary"]}
+                   "summary": result.configs[name].summary()}
             for name in changes
         },
     }

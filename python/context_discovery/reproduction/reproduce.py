@@ -1,0 +1,387 @@
+"""``context-discovery reproduce``: run each experiment, draw its figures and
+build its report (the schema of ``<out>/<experiment>/report.json``).
+
+A report has ``experiment``, ``command``, ``quick``, ``seed``,
+``package_version``, ``versions``, ``environment``, ``configuration``,
+``counts``, ``summary``, ``metrics`` (the experiment's ``to_json()``),
+``figures`` (name -> PNG file in the same directory) and ``seconds``
+(``experiment``, ``stages``, ``figures``, ``total``).
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import sys
+import time
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..files import write_json
+from ..learning.hierarchy import HierarchicalTransitionModel
+from ..worlds.grids import FourRooms, GridWorld
+from ..worlds.rooms import DEFAULT_OBJECT_SETS, RoomsWorld
+from ..worlds.simulation import Trajectory, simulate
+from . import experiments
+from . import figures as plots
+from .experiments import StageSeconds
+
+__all__ = ["EXPERIMENTS", "HEATMAP_STEPS", "HEATMAP_STEPS_QUICK", "Console", "Report",
+           "ReportSeconds", "run", "reproduce", "versions", "environment", "test_room_walks",
+           "world_title", "fmt"]
+
+PROG = "context-discovery"
+
+#: ``reproduce`` experiments, in the order ``all`` runs them.
+EXPERIMENTS: tuple[str, ...] = ("fourrooms", "fourrooms-partial", "rooms", "rooms-alt")
+
+#: Steps of each test-room walk behind the heat maps (the paper: 500,000).
+HEATMAP_STEPS = 500_000
+HEATMAP_STEPS_QUICK = 50_000
+
+
+class Console:
+    """Messages on stdout and progress bars (tqdm) on stderr: messages unless
+    ``quiet``, bars only when stderr is a terminal and not ``quiet``."""
+
+    def __init__(self, quiet: bool) -> None:
+        self.quiet = quiet
+        self.progress = (not quiet) and _isatty(sys.stderr)
+
+    def say(self, message: str) -> None:
+        if self.quiet:
+            return
+        if self.progress:
+            from tqdm.auto import tqdm
+
+            tqdm.write(message, file=sys.stdout)
+        else:
+            print(message, flush=True)
+
+    def note(self, message: str) -> None:
+        """A progress note on stderr (only on a terminal)."""
+        if self.progress:
+            from tqdm.auto import tqdm
+
+            tqdm.write(message, file=sys.stderr)
+
+    @contextmanager
+    def bar(self, total: int, desc: str, unit: str = "it") -> Iterator[Callable[[int], None]]:
+        """A progress bar; yields ``update(n)``."""
+        if not self.progress:
+            yield _ignore
+            return
+        from tqdm.auto import tqdm
+
+        with tqdm(total=total, desc=desc, unit=unit, leave=False, file=sys.stderr) as bar:
+            yield bar.update
+
+
+def _ignore(n: int) -> None:
+    """The update of a progress bar that is not shown."""
+
+
+def _isatty(stream: Any) -> bool:
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError):
+        return False
+
+
+def versions() -> dict[str, str]:
+    """Versions of context-discovery, Python and the libraries behind the numbers."""
+    import matplotlib
+    import scipy
+    import sklearn
+
+    from .. import __version__
+
+    return {
+        "context-discovery": str(__version__), "python": platform.python_version(),
+        "numpy": np.__version__, "scipy": scipy.__version__,
+        "scikit-learn": sklearn.__version__, "matplotlib": matplotlib.__version__,
+    }
+
+
+def environment() -> dict[str, Any]:
+    return {"platform": platform.platform(), "machine": platform.machine(),
+            "cpu_count": os.cpu_count()}
+
+
+def fmt(value: float | None, spec: str = ".3f") -> str:
+    """A score for a message or title; ``-`` for None."""
+    return "-" if value is None else format(value, spec)
+
+
+@dataclass
+class ReportSeconds:
+    """Wall time: the experiment, its stages (summed over runs), the figures,
+    and everything (set by :func:`reproduce`)."""
+
+    experiment: float
+    stages: StageSeconds
+    figures: float
+    total: float = 0.0
+
+    def to_json(self) -> dict[str, Any]:
+        return {"experiment": self.experiment, "stages": self.stages.to_json(),
+                "figures": self.figures, "total": self.total}
+
+
+@dataclass
+class Report:
+    """One experiment's ``report.json``."""
+
+    experiment: str
+    quick: bool
+    seed: int
+    configuration: dict[str, Any]
+    counts: dict[str, Any]
+    summary: dict[str, Any]
+    metrics: dict[str, Any]
+    figures: dict[str, str]
+    seconds: ReportSeconds
+    headline: str
+
+    @property
+    def command(self) -> str:
+        """The command that re-runs the experiment."""
+        return " ".join([PROG, "reproduce", self.experiment] + (["--quick"] if self.quick else [])
+                        + ([f"--seed {self.seed}"] if self.seed else []))
+
+    def to_json(self) -> dict[str, Any]:
+        found = versions()
+        return {
+            "experiment": self.experiment, "command": self.command, "quick": self.quick,
+            "seed": self.seed, "package_version": found["context-discovery"],
+            "versions": found, "environment": environment(),
+            "configuration": self.configuration, "counts": self.counts,
+            "summary": self.summary, "metrics": self.metrics, "figures": self.figures,
+            "seconds": self.seconds.to_json(),
+        }
+
+
+# ------------------------------------------------------------ four rooms
+def _run_fourrooms(out: Path, quick: bool, seed: int, console: Console) -> Report:
+    t0 = time.perf_counter()
+    result = experiments.fourrooms_full(seed=seed, quick=quick)
+    t_exp = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    traj = result.trajectory
+    fig = plots.fourrooms_figure(
+        traj, out / "fourrooms_full.png", world=FourRooms(), n_components=result.n_components,
+        title=f"four rooms, fully observable: {traj.observations.max() + 1} states, "
+              f"ARI {fmt(result.default)} against the rooms (paper Fig. 1)",
+    )
+    t_fig = time.perf_counter() - t1
+    configuration = {"n_steps": result.n_steps, "seed": result.seed,
+                     "n_components": result.n_components, "n_clusters": result.n_clusters,
+                     "observation": "position", "scored": "per state, hallway cells left out"}
+    counts = {"unique_observations": result.n_observations,
+              "unique_transitions": result.n_transitions, "n_states": result.n_states}
+    summary = {"ari_states": result.default,
+               "variants": {k: v.ari_states for k, v in result.variants.items()},
+               "paper": experiments.PAPER_FOURROOMS_FULL}
+    return Report("fourrooms", quick, seed, configuration, counts, summary, result.to_json(),
+                  {"fourrooms_full": fig.name},
+                  ReportSeconds(t_exp, result.stage_seconds(), t_fig),
+                  f"ARI {fmt(result.default)} (paper: four clean clusters)")
+
+
+def _run_fourrooms_partial(out: Path, quick: bool, seed: int, console: Console) -> Report:
+    t0 = time.perf_counter()
+    result = experiments.fourrooms_partial(seed=seed, quick=quick)
+    t_exp = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    world, model, train = FourRooms(), result.model, result.train
+    flat_ari = result.flat["njw"].ari
+    top = result.levels[-1]
+    figures = {
+        "fourrooms_partial": plots.fourrooms_figure(
+            train, out / "fourrooms_partial.png", world=world,
+            title=f"four rooms, 3x3 observations: {np.unique(train.observations).size} "
+                  f"observations, flat spectral clustering ARI {fmt(flat_ari)} (paper Fig. 2)",
+        ).name,
+        "hierarchy_top_units": plots.trajectory_heatmaps(
+            model, result.test, out / "hierarchy_top_units.png", layout=world.layout,
+            levels=[model.n_levels_ - 1], units_per_level=result.n_clusters[-1],
+            title=f"four rooms, 3x3 observations: the hierarchy's top-level units on a "
+                  f"held-out walk (ARI {fmt(top.ari)})",
+        ).name,
+    }
+    t_fig = time.perf_counter() - t1
+    configuration = {
+        "n_steps": result.n_steps, "seed": result.seed, "test_seed": result.test_seed,
+        "observation": "neighborhood", "flat": {"n_components": 4, "n_clusters": 4},
+        "hierarchy": {"n_clusters": list(result.n_clusters)},
+    }
+    counts = {"unique_observations": result.n_observations,
+              "unique_transitions": result.levels[0].size.n_nodes,
+              "events_per_level": [lv.size.n_events for lv in result.levels]}
+    summary = {
+        "flat_ari": {k: v.ari for k, v in result.flat.items()},
+        "flat_accuracy": {k: v.accuracy for k, v in result.flat.items()},
+        "hierarchy_top_ari": top.ari, "hierarchy_top_accuracy": top.accuracy,
+        "paper": experiments.PAPER_FOURROOMS_PARTIAL,
+    }
+    return Report("fourrooms-partial", quick, seed, configuration, counts, summary,
+                  result.to_json(), figures, ReportSeconds(t_exp, result.stage_seconds(), t_fig),
+                  f"flat ARI {fmt(flat_ari)}, hierarchy top-level ARI {fmt(top.ari)}")
+
+
+# ------------------------------------------------------------ rooms world
+def world_title(world: RoomsWorld) -> str:
+    """``rooms world``, naming the room types when the shapes are not the
+    default ones, e.g. ``rooms world (t vs l shapes)``."""
+    if world.object_sets == {k: tuple(v) for k, v in DEFAULT_OBJECT_SETS.items()}:
+        return "rooms world"
+    return f"rooms world ({' vs '.join(world.room_types)} shapes)"
+
+
+def test_room_walks(world: RoomsWorld, seed: int, n_steps: int, console: Console
+                    ) -> tuple[list[GridWorld], list[Trajectory]]:
+    """One fixed test room per room type (``world.sample_room(type, seed)``)
+    and a walk of ``n_steps`` in each (seeds ``seed + 1``, ``seed + 2``, ...)."""
+    rooms = [world.sample_room(t, seed=seed) for t in range(len(world.room_types))]
+    walks = []
+    with console.bar(len(rooms) * n_steps, "test-room walks", unit="step") as update:
+        for k, room in enumerate(rooms):
+            walks.append(simulate(room, n_steps, seed=seed + 1 + k))
+            update(n_steps)
+    return rooms, walks
+
+
+def _rooms_figures(result: experiments.RoomsResult, models: dict[str, HierarchicalTransitionModel],
+                   rooms: list[GridWorld], walks: list[Trajectory], out: Path,
+                   title: str) -> dict[str, str]:
+    """The test rooms, the heat maps of each configuration's first model and
+    the per-level scores."""
+    n_steps = len(walks[0])
+    figures = {"test_rooms": plots.test_rooms_figure(rooms, out / "test_rooms.png").name}
+    for name, model in models.items():
+        summary = result.configs[name].summary()
+        accuracy = summary["top_accuracy_informed"]["median"]
+        n_runs = sum(r.top.accuracy_informed is not None for r in result.configs[name].runs)
+        label = "defaults" if name == "default" else "paper's settings"
+        figures[f"heatmaps_{name}"] = plots.test_room_heatmaps(
+            model, walks, rooms, out / f"heatmaps_{name}.png",
+            title=f"{title}, {label}: where the robot is while a unit is active "
+                  f"({n_steps:,}-step walks in each test room)",
+        ).name
+        figures[f"top_level_{name}"] = plots.test_room_heatmaps(
+            model, walks, rooms, out / f"top_level_{name}.png", levels=[model.n_levels_ - 1],
+            title=f"{title}, {label}: the top level's two units in the two test rooms "
+                  f"(held-out accuracy {fmt(accuracy)}, median of {n_runs} seeds)",
+        ).name
+    figures["levels"] = plots.level_metrics_figure(
+        result.to_json(), out / "levels.png",
+        title=f"{title}: per-level context accuracy and bits per step (held-out walks)",
+    ).name
+    return figures
+
+
+def _rooms_counts(result: experiments.RoomsResult) -> dict[str, Any]:
+    configs = result.configs
+    first = next(iter(configs.values())).runs
+    return {
+        "unique_observations": first[0].n_observations,
+        "unique_transitions": first[0].n_transitions,
+        "paper": experiments.PAPER_ROOMS,
+        "events_per_level": {name: [[lv.size.n_events for lv in r.levels] for r in cfg.runs]
+                             for name, cfg in configs.items()},
+        "nodes_per_level": {name: [[lv.size.n_nodes for lv in r.levels] for r in cfg.runs]
+                            for name, cfg in configs.items()},
+        "per_seed": [{"seed": r.train_seed, "unique_observations": r.n_observations,
+                      "unique_transitions": r.n_transitions, "rooms": r.n_rooms_train}
+                     for r in first],
+    }
+
+
+def _run_rooms(out: Path, quick: bool, seed: int, console: Console,
+               experiment: str = "rooms") -> Report:
+    """The rooms world; ``rooms-alt`` is the same experiment with the other
+    object sets (:data:`experiments.ALTERNATIVE_OBJECT_SETS`), to show the
+    defaults are not tuned to the default shapes."""
+    seeds = [s + seed for s in experiments.TRAIN_SEEDS]
+    object_sets = experiments.ALTERNATIVE_OBJECT_SETS if experiment == "rooms-alt" else None
+    first_models: dict[str, HierarchicalTransitionModel] = {}  # each configuration's first
+
+    def keep_first(name: str, train_seed: int, model: HierarchicalTransitionModel) -> None:
+        first_models.setdefault(name, model)
+
+    t0 = time.perf_counter()
+    result = experiments.rooms(seeds=seeds, quick=quick, object_sets=object_sets,
+                               progress=console.note if console.progress else None,
+                               on_fit=keep_first)
+    t_exp = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    world = RoomsWorld(object_sets=result.object_sets)
+    heat_steps = HEATMAP_STEPS_QUICK if quick else HEATMAP_STEPS
+    rooms, walks = test_room_walks(world, seed, heat_steps, console)
+    figures = _rooms_figures(result, first_models, rooms, walks, out, world_title(world))
+    t_fig = time.perf_counter() - t1
+    configs = result.configs
+    configuration = {
+        "n_steps": result.n_steps, "test_steps": result.test_steps, "seeds": result.seeds,
+        "test_seeds": result.test_seeds, "object_sets": result.object_sets,
+        "models": {name: cfg.runs[0].params for name, cfg in configs.items()},
+        "heatmaps": {"test_room_seed": seed,
+                     "walk_seeds": [seed + 1 + k for k in range(len(rooms))],
+                     "walk_steps": heat_steps,
+                     "model_train_seed": next(iter(configs.values())).runs[0].train_seed},
+    }
+    summary = {name: cfg.summary() for name, cfg in configs.items()}
+    headline = "; ".join(
+        f"{name} top-level accuracy {fmt(s['top_accuracy_informed']['median'])} "
+        f"[{fmt(s['top_accuracy_informed']['min'])}, {fmt(s['top_accuracy_informed']['max'])}]"
+        for name, s in summary.items())
+    return Report(experiment, quick, seed, configuration, _rooms_counts(result), summary,
+                  result.to_json(), figures, ReportSeconds(t_exp, result.stage_seconds(), t_fig),
+                  headline)
+
+
+def _run_rooms_alt(out: Path, quick: bool, seed: int, console: Console) -> Report:
+    return _run_rooms(out, quick, seed, console, experiment="rooms-alt")
+
+
+_RUNNERS: dict[str, Callable[[Path, bool, int, Console], Report]] = {
+    "fourrooms": _run_fourrooms,
+    "fourrooms-partial": _run_fourrooms_partial,
+    "rooms": _run_rooms,
+    "rooms-alt": _run_rooms_alt,
+}
+
+
+def run(experiment: str, out: Path, quick: bool = False, seed: int = 0,
+        console: Console | None = None) -> Report:
+    """Run one experiment, write its figures into ``out`` (an existing
+    directory) and return its report (not written)."""
+    return _RUNNERS[experiment](out, quick, seed, console or Console(quiet=True))
+
+
+def reproduce(names: Sequence[str], root: Path, quick: bool, seed: int,
+              console: Console) -> list[Path]:
+    """Run the experiments ``names`` and write ``root/<name>/report.json``
+    and the figures, making ``root`` and its per-experiment directories.
+    Returns the reports written."""
+    written = []
+    t_all = time.perf_counter()
+    with console.bar(len(names), "reproduce", unit="experiment") as update:
+        for name in names:
+            out = root / name
+            out.mkdir(parents=True, exist_ok=True)
+            t0 = time.perf_counter()
+            report = run(name, out, quick, seed, console)
+            report.seconds.total = time.perf_counter() - t0
+            path = write_json(out / "report.json", report.to_json())
+            written.append(path)
+            console.say(f"{name}: {report.headline} ({report.seconds.total:.1f} s) -> {path}")
+            update(1)
+    if len(names) > 1:
+        console.say(f"all done in {time.perf_counter() - t_all:.1f} s -> {root}")
+    return written
