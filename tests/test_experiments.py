@@ -10,8 +10,9 @@ from context_discovery import experiments
 from context_discovery.learning.hierarchy import HierarchicalTransitionModel
 
 
-def _roundtrip(result: dict) -> dict:
-    text = json.dumps(result, allow_nan=False)
+def _roundtrip(result: experiments.FourRoomsFullResult | experiments.FourRoomsPartialResult
+               | experiments.RoomsResult) -> dict:
+    text = json.dumps(result.to_json(), allow_nan=False)
     return json.loads(text)
 
 
@@ -34,8 +35,7 @@ def test_fourrooms_partial_quick() -> None:
 
 
 def test_rooms_quick() -> None:
-    res = experiments.rooms(quick=True)
-    res = _roundtrip(res)
+    res = _roundtrip(experiments.rooms(quick=True))
     assert set(res["configs"]) == {"default", "paper"}
     for cfg in res["configs"].values():
         assert len(cfg["runs"]) == 2

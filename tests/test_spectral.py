@@ -169,5 +169,5 @@ def test_cluster_deterministic() -> None:
 def test_fourrooms_fully_observable_ari() -> None:
     """Paper Fig. 1: 4-dim spectral space, 4 clusters, one per room."""
     res = fourrooms_full(seed=0, quick=True)
-    assert res["default"] >= 0.95
-    assert res["n_states"] == cd.FourRooms().n_free == 104
+    assert res.default >= 0.95
+    assert res.n_states == cd.FourRooms().n_free == 104
