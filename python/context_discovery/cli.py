@@ -25,17 +25,15 @@ The experiments and the report schema of ``reproduce`` live in
 
 from __future__ import annotations
 
+import _thread
 import argparse
 import math
 import os
 import sys
-from collections.abc import Sequence
-from typing import NoReturn
+from collections.abc import Callable, Sequence
+from typing import Any, NoReturn
 
-from . import commands
-from .reproduction.reproduce import EXPERIMENTS, HEATMAP_STEPS
-
-__all__ = ["main", "build_parser", "EXPERIMENTS"]
+__all__ = ["main", "build_parser"]
 
 PROG = "context-discovery"
 
@@ -132,6 +130,8 @@ def _common(p: argparse.ArgumentParser, seed_help: str) -> None:
 
 
 def _add_reproduce(sub: argparse._SubParsersAction) -> None:
+    from .reproduction.reproduce import EXPERIMENTS
+
     p = sub.add_parser(
         "reproduce", help="redo the paper's experiments: report.json + figures",
         description="Redo the paper's experiments at the paper's scale (10M training steps in "
@@ -145,7 +145,6 @@ def _add_reproduce(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", default="results", metavar="DIR",
                    help="output directory, made if missing (default: results/)")
     _common(p, "shifts every seed of the experiments by this much; 0 gives the reported numbers")
-    p.set_defaults(func=commands.reproduce)
 
 
 def _add_simulate(sub: argparse._SubParsersAction) -> None:
@@ -173,7 +172,6 @@ def _add_simulate(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", required=True, metavar="FILE.npz",
                    help="trajectory file to write (its directory must exist)")
     _common(p, "seed of the walk")
-    p.set_defaults(func=commands.simulate)
 
 
 def _add_fit(sub: argparse._SubParsersAction) -> None:
@@ -191,7 +189,6 @@ def _add_fit(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--n-clusters", type=int_list, default=None, metavar="K1,K2,...",
                    help="cluster schedule, one count per level (e.g. 30,30,30,2)")
     _common(p, "random_state of the model (k-means, ARPACK)")
-    p.set_defaults(func=commands.fit)
 
 
 def _add_evaluate(sub: argparse._SubParsersAction) -> None:
@@ -209,10 +206,11 @@ def _add_evaluate(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", default="results", metavar="DIR",
                    help="directory for metrics.json, made if missing (default: results/)")
     _common(p, "recorded in metrics.json (evaluation draws no random numbers)")
-    p.set_defaults(func=commands.evaluate)
 
 
 def _add_plot(sub: argparse._SubParsersAction) -> None:
+    from .reproduction.reproduce import HEATMAP_STEPS
+
     p = sub.add_parser(
         "plot", help="heat maps of where the robot is while each unit is active",
         description="Heat maps of chosen units per level (paper Figs. 4-5) over the trajectory "
@@ -231,7 +229,6 @@ def _add_plot(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--units-per-level", type=positive_int, default=2, metavar="K",
                    help="units shown per level (default 2)")
     _common(p, "seed of the test rooms and of their walks")
-    p.set_defaults(func=commands.plot)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -259,10 +256,19 @@ def _error_message(err: BaseException) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the exit status (0 ok, 2 user error,
-    130 interrupted)."""
+    130 interrupted). The package's heavy modules are imported in here, so a
+    Ctrl-C while they load exits with 130 too."""
+    dropped: list[BaseException] = []
+    report_unraisable = sys.unraisablehook
+    sys.unraisablehook = _interrupt_hook(report_unraisable, dropped)
     try:
         args = build_parser().parse_args(argv)
-        return int(args.func(args))
+        from . import commands
+
+        status = int(getattr(commands, args.command)(args))
+        if dropped:  # a Ctrl-C that a finalizer swallowed
+            raise KeyboardInterrupt
+        return status
     except _Exit as ex:
         return ex.code
     except (ValueError, OSError) as err:
@@ -276,6 +282,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write(f"{PROG}: interrupted\n")
         return 130
+    finally:
+        sys.unraisablehook = report_unraisable
+
+
+def _interrupt_hook(report: Callable[[Any], object], dropped: list[BaseException]
+                    ) -> Callable[[Any], None]:
+    """An unraisable hook that does not let a finalizer swallow Ctrl-C: a
+    KeyboardInterrupt raised inside a ``__del__`` or weak-reference callback
+    (Python prints it as "Exception ignored" and carries on) is recorded and
+    raised again in the main thread; anything else is reported as usual."""
+
+    def hook(unraisable: Any) -> None:
+        if unraisable.exc_type is not None and issubclass(unraisable.exc_type,
+                                                          KeyboardInterrupt):
+            dropped.append(unraisable.exc_value)
+            _thread.interrupt_main()
+        else:
+            report(unraisable)
+
+    return hook
 
 
 if __name__ == "__main__":  # pragma: no cover

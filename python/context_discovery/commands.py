@@ -343,8 +343,8 @@ def plot(args: argparse.Namespace) -> int:
     names = world.room_types if isinstance(world, RoomsWorld) else None
     written = []
     with console.bar(1, "plot") as update:
-        written.append(plots.trajectory_heatmaps(
-            model, traj, out / "heatmaps_trajectory.png",
+        written.append(repro.draw(
+            plots.trajectory_heatmaps, model, traj, out / "heatmaps_trajectory.png",
             layout=world.layout if isinstance(world, FourRooms) else None, levels=levels,
             units_per_level=args.units_per_level,
             context_names=[f"{n}-rooms" for n in names] if names else None,
@@ -353,15 +353,16 @@ def plot(args: argparse.Namespace) -> int:
         update(1)
     if isinstance(world, RoomsWorld) and args.steps > 0:
         rooms, walks = repro.test_room_walks(world, args.seed, args.steps, console)
-        written.append(plots.test_rooms_figure(rooms, out / "test_rooms.png"))
-        written.append(plots.test_room_heatmaps(
-            model, walks, rooms, out / "heatmaps.png", levels=levels,
+        written.append(repro.draw(plots.test_rooms_figure, rooms, out / "test_rooms.png"))
+        written.append(repro.draw(
+            plots.test_room_heatmaps, model, walks, rooms, out / "heatmaps.png", levels=levels,
             units_per_level=args.units_per_level,
             title=f"test rooms, {args.steps:,}-step walks: where the robot is while a unit "
                   "is active",
         ))
-        written.append(plots.test_room_heatmaps(
-            model, walks, rooms, out / "heatmaps_top.png", levels=[model.n_levels_ - 1],
+        written.append(repro.draw(
+            plots.test_room_heatmaps, model, walks, rooms, out / "heatmaps_top.png",
+            levels=[model.n_levels_ - 1],
             title="top level: the two units",
         ))
     for p in written:

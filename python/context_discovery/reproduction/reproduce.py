@@ -10,9 +10,12 @@ A report has ``experiment``, ``command``, ``quick``, ``seed``,
 
 from __future__ import annotations
 
+import gc
 import os
 import platform
+import signal
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
@@ -33,7 +36,7 @@ from .experiments import StageSeconds
 
 __all__ = ["EXPERIMENTS", "HEATMAP_STEPS", "HEATMAP_STEPS_QUICK", "Console", "Report",
            "ReportSeconds", "run", "reproduce", "versions", "environment", "test_room_walks",
-           "world_title", "fmt"]
+           "world_title", "fmt", "draw"]
 
 PROG = "context-discovery"
 
@@ -80,6 +83,33 @@ class Console:
 
         with tqdm(total=total, desc=desc, unit=unit, leave=False, file=sys.stderr) as bar:
             yield bar.update
+
+
+def draw(figure: Callable[..., Path], *args: Any, **kwargs: Any) -> Path:
+    """``figure(*args, **kwargs)`` with Ctrl-C held until the figure is
+    written and its objects are freed, then raised as KeyboardInterrupt.
+
+    Matplotlib's C++ code calls back into Python while it draws: a
+    KeyboardInterrupt raised in such a callback comes out as a ValueError
+    ("Invalid affine transformation matrix"). A figure is also cyclic garbage
+    whose weak-reference callbacks run whenever the collector happens to free
+    it; a KeyboardInterrupt raised in one is printed as "Exception ignored"
+    and dropped. Hence the collection here, while Ctrl-C is still held.
+    Outside the main thread, or when SIGINT is not Python's default handler,
+    the call is made as is."""
+    if (threading.current_thread() is not threading.main_thread()
+            or signal.getsignal(signal.SIGINT) is not signal.default_int_handler):
+        return figure(*args, **kwargs)
+    held: list[int] = []
+    signal.signal(signal.SIGINT, lambda signum, frame: held.append(signum))
+    try:
+        path = figure(*args, **kwargs)
+        gc.collect()
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    if held:
+        raise KeyboardInterrupt
+    return path
 
 
 def _ignore(n: int) -> None:
@@ -173,8 +203,9 @@ def _run_fourrooms(out: Path, quick: bool, seed: int, console: Console) -> Repor
     t_exp = time.perf_counter() - t0
     t1 = time.perf_counter()
     traj = result.trajectory
-    fig = plots.fourrooms_figure(
-        traj, out / "fourrooms_full.png", world=FourRooms(), n_components=result.n_components,
+    fig = draw(
+        plots.fourrooms_figure, traj, out / "fourrooms_full.png", world=FourRooms(),
+        n_components=result.n_components,
         title=f"four rooms, fully observable: {traj.observations.max() + 1} states, "
               f"ARI {fmt(result.default)} against the rooms (paper Fig. 1)",
     )
@@ -202,14 +233,15 @@ def _run_fourrooms_partial(out: Path, quick: bool, seed: int, console: Console) 
     flat_ari = result.flat["njw"].ari
     top = result.levels[-1]
     figures = {
-        "fourrooms_partial": plots.fourrooms_figure(
-            train, out / "fourrooms_partial.png", world=world,
+        "fourrooms_partial": draw(
+            plots.fourrooms_figure, train, out / "fourrooms_partial.png", world=world,
             title=f"four rooms, 3x3 observations: {np.unique(train.observations).size} "
                   f"observations, flat spectral clustering ARI {fmt(flat_ari)} (paper Fig. 2)",
         ).name,
-        "hierarchy_top_units": plots.trajectory_heatmaps(
-            model, result.test, out / "hierarchy_top_units.png", layout=world.layout,
-            levels=[model.n_levels_ - 1], units_per_level=result.n_clusters[-1],
+        "hierarchy_top_units": draw(
+            plots.trajectory_heatmaps, model, result.test, out / "hierarchy_top_units.png",
+            layout=world.layout, levels=[model.n_levels_ - 1],
+            units_per_level=result.n_clusters[-1],
             title=f"four rooms, 3x3 observations: the hierarchy's top-level units on a "
                   f"held-out walk (ARI {fmt(top.ari)})",
         ).name,
@@ -262,24 +294,25 @@ def _rooms_figures(result: experiments.RoomsResult, models: dict[str, Hierarchic
     """The test rooms, the heat maps of each configuration's first model and
     the per-level scores."""
     n_steps = len(walks[0])
-    figures = {"test_rooms": plots.test_rooms_figure(rooms, out / "test_rooms.png").name}
+    figures = {"test_rooms": draw(plots.test_rooms_figure, rooms, out / "test_rooms.png").name}
     for name, model in models.items():
         summary = result.configs[name].summary()
         accuracy = summary["top_accuracy_informed"]["median"]
         n_runs = sum(r.top.accuracy_informed is not None for r in result.configs[name].runs)
         label = "defaults" if name == "default" else "paper's settings"
-        figures[f"heatmaps_{name}"] = plots.test_room_heatmaps(
-            model, walks, rooms, out / f"heatmaps_{name}.png",
+        figures[f"heatmaps_{name}"] = draw(
+            plots.test_room_heatmaps, model, walks, rooms, out / f"heatmaps_{name}.png",
             title=f"{title}, {label}: where the robot is while a unit is active "
                   f"({n_steps:,}-step walks in each test room)",
         ).name
-        figures[f"top_level_{name}"] = plots.test_room_heatmaps(
-            model, walks, rooms, out / f"top_level_{name}.png", levels=[model.n_levels_ - 1],
+        figures[f"top_level_{name}"] = draw(
+            plots.test_room_heatmaps, model, walks, rooms, out / f"top_level_{name}.png",
+            levels=[model.n_levels_ - 1],
             title=f"{title}, {label}: the top level's two units in the two test rooms "
                   f"(held-out accuracy {fmt(accuracy)}, median of {n_runs} seeds)",
         ).name
-    figures["levels"] = plots.level_metrics_figure(
-        result.to_json(), out / "levels.png",
+    figures["levels"] = draw(
+        plots.level_metrics_figure, result.to_json(), out / "levels.png",
         title=f"{title}: per-level context accuracy and bits per step (held-out walks)",
     ).name
     return figures
