@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import context_discovery as cd
+from context_discovery import commands
 from context_discovery.cli import main
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -258,3 +259,116 @@ def test_console_entry_point_exit_status(tmp_path):
         f"context-discovery: error: no trajectory file at {tmp_path / 'missing.npz'}"
     ]
     assert proc.stdout == ""
+
+
+# ------------------------------------------------------------ issue 8 items
+def _fit_small(tmp_path: Path, traj: Path) -> Path:
+    model = tmp_path / "model.npz"
+    assert main(["fit", str(traj), "--out", str(model), "--n-clusters", "10,2", "--quiet"]) == 0
+    return model
+
+
+def test_evaluate_informed_steps_use_the_worlds_type_specific_observations(tmp_path):
+    world = cd.RoomsWorld()
+    train, test = tmp_path / "train.npz", tmp_path / "test.npz"
+    assert main(["simulate", "rooms", "--steps", "60000", "--seed", "5", "--out", str(train),
+                 "--quiet"]) == 0
+    assert main(["simulate", "rooms", "--steps", "20000", "--seed", "6", "--out", str(test),
+                 "--quiet"]) == 0
+    walk = cd.Trajectory.load(test)
+    mask = cd.metrics.informed_mask(walk, cd.metrics.type_specific_observations(world))
+    # the walk's own view of the specific observations differs here, so the
+    # test tells the two definitions apart
+    assert not np.array_equal(mask, cd.metrics.informed_mask(walk))
+    model = _fit_small(tmp_path, train)
+    assert main(["evaluate", str(model), str(test), "--out", str(tmp_path), "--quiet"]) == 0
+    report = json.loads((tmp_path / "metrics.json").read_text())
+    in_room = np.count_nonzero(walk.context >= 0)
+    assert report["informed_fraction"] == float(mask.sum() / in_room)
+    units = cd.HierarchicalTransitionModel.load(model).transform(walk.observations)
+    assert report["levels"][-1]["accuracy_informed"] == cd.metrics.context_accuracy(
+        units[-1], walk.context.astype(np.int64), mask)
+
+
+def test_single_context_warns_in_simulate_and_evaluate(tmp_path, capsys):
+    room = tmp_path / "map.txt"
+    room.write_text("#######\n#.....#\n#.....#\n#######\n")
+    traj = tmp_path / "t.npz"
+    assert main(["simulate", str(room), "--steps", "3000", "--out", str(traj), "--quiet"]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith("context-discovery: warning: ")
+    assert "single context" in err[0] and "meaningless" in err[0] and "letter" in err[0]
+    model = _fit_small(tmp_path, traj)
+    assert main(["evaluate", str(model), str(traj), "--out", str(tmp_path), "--quiet"]) == 0
+    captured = capsys.readouterr()
+    assert captured.err.count("single context") == 1
+    assert captured.out.startswith("level")  # the table still prints
+
+
+def test_no_warning_for_a_walk_through_both_room_types(tmp_path, capsys):
+    assert main(["simulate", "rooms", "--steps", "50000", "--out", str(tmp_path / "t.npz"),
+                 "--quiet"]) == 0
+    assert capsys.readouterr().err == ""
+
+
+def test_fit_checks_its_output_before_fitting(tmp_path, monkeypatch, capsys):
+    traj = tmp_path / "t.npz"
+    cd.simulate(cd.FourRooms(), 2_000, seed=0).save(traj)
+    fitted = []
+    monkeypatch.setattr(cd.HierarchicalTransitionModel, "fit",
+                        lambda self, *a, **k: fitted.append(1) or self)
+    for out in ("/proc/m.npz", "/nonexistent/dir/m.npz", str(tmp_path)):
+        assert main(["fit", str(traj), "--out", out]) == 2
+        assert "--out" in capsys.readouterr().err
+    assert fitted == []
+    assert not Path("/nonexistent").exists()
+
+
+def test_output_directories_are_made(tmp_path):
+    traj = tmp_path / "t.npz"
+    cd.simulate(cd.RoomsWorld(), 30_000, seed=0).save(traj)
+    model = _fit_small(tmp_path, traj)
+    ev, pl = tmp_path / "a" / "ev", tmp_path / "b" / "pl"
+    assert main(["evaluate", str(model), str(traj), "--out", str(ev), "--quiet"]) == 0
+    assert main(["plot", str(model), str(traj), "--out", str(pl), "--steps", "0",
+                 "--quiet"]) == 0
+    assert (ev / "metrics.json").is_file() and (pl / "heatmaps_trajectory.png").is_file()
+
+
+def test_simulate_rooms_alt_records_its_shapes(tmp_path):
+    out = tmp_path / "alt.npz"
+    assert main(["simulate", "rooms-alt", "--steps", "5000", "--out", str(out), "--quiet"]) == 0
+    traj = cd.Trajectory.load(out)
+    world = commands.world_of(traj)
+    assert isinstance(world, cd.RoomsWorld)
+    assert world.object_sets == cd.experiments.ALTERNATIVE_OBJECT_SETS
+    assert traj.world.startswith("rooms {")
+
+
+def test_simulate_custom_object_sets_and_evaluate_with_them(tmp_path):
+    spec = "a=##/##;b=#.#/.#./#.#,###"
+    train, test = tmp_path / "train.npz", tmp_path / "test.npz"
+    for path, steps, seed in ((train, "60000", "1"), (test, "20000", "2")):
+        assert main(["simulate", "rooms", "--object-sets", spec, "--n-objects", "8",
+                     "--room-size", "20", "--steps", steps, "--seed", seed, "--out", str(path),
+                     "--quiet"]) == 0
+    walk = cd.Trajectory.load(test)
+    world = commands.world_of(walk)
+    assert isinstance(world, cd.RoomsWorld)
+    assert world.object_sets == {"a": ("##\n##",), "b": ("#.#\n.#.\n#.#", "###")}
+    assert (world.n_objects, world.size) == (8, 20)
+    # the walk is the one of that world
+    again = cd.simulate(world, 20_000, seed=2)
+    assert np.array_equal(again.observations, walk.observations)
+    model = _fit_small(tmp_path, train)
+    assert main(["evaluate", str(model), str(test), "--out", str(tmp_path), "--quiet"]) == 0
+    report = json.loads((tmp_path / "metrics.json").read_text())
+    mask = cd.metrics.informed_mask(walk, cd.metrics.type_specific_observations(world))
+    assert report["informed_fraction"] == float(mask.sum() / np.count_nonzero(walk.context >= 0))
+    assert report["world"] == walk.world
+
+
+def test_default_rooms_trajectory_keeps_the_plain_name(tmp_path):
+    out = tmp_path / "t.npz"
+    assert main(["simulate", "rooms", "--steps", "100", "--out", str(out), "--quiet"]) == 0
+    assert cd.Trajectory.load(out).world == "rooms"

@@ -70,6 +70,8 @@ def output_file(path: str, option: str = "--out") -> Path:
             raise InvalidParameterError(
                 f"{option}: {p} is a directory; give a file name, e.g. {p / 'out.npz'}")
     parent = target.parent
+    if parent.exists() and not parent.is_dir():
+        raise InvalidParameterError(f"{option}: {parent} is a file, not a directory")
     if not parent.is_dir():
         raise InvalidParameterError(f"{option}: directory {parent} does not exist")
     _check_writable(parent, option)
