@@ -111,14 +111,15 @@ def int_list(text: str) -> tuple[int, ...]:
 
 # ------------------------------------------------------------ parser
 _WORLD_HELP = (
-    "evaluate and plot rebuild the world from the trajectory's recorded world (its name, or "
+    "Evaluate and plot rebuild the world from the trajectory's recorded world (its name, or "
     "for a rooms world with other shapes, object count or size: 'rooms' followed by those "
     "settings as JSON), so custom rooms worlds are scored and drawn with their own shapes"
 )
 _INFORMED_HELP = (
-    "informed steps are the in-room steps after the first room-type-specific observation of "
+    "Informed steps are the in-room steps after the first room-type-specific observation of "
     "the room visit, the type-specific observations being those of the trajectory's world "
-    "(metrics.type_specific_observations(world), as in reproduce and the README)"
+    "(metrics.type_specific_observations(world), as in reproduce). A trajectory with a single "
+    "context gets a warning: its scores are meaningless"
 )
 
 
@@ -197,7 +198,7 @@ def _add_evaluate(sub: argparse._SubParsersAction) -> None:
         description="Per level: context accuracy (one-to-one), informed in-room accuracy "
                     "(rooms world), purity, ARI, NMI; with --train, bits per step. Prints a "
                     "table and writes <out>/metrics.json (the field names of reproduce's "
-                    "reports). " + _INFORMED_HELP + "; " + _WORLD_HELP + ".",
+                    "reports). " + _INFORMED_HELP + ". " + _WORLD_HELP + ".",
     )
     p.add_argument("model", metavar="MODEL", help="model file written by fit")
     p.add_argument("trajectory", metavar="FILE.npz", help="held-out trajectory")
