@@ -129,7 +129,7 @@ def versions() -> dict[str, str]:
     import scipy
     import sklearn
 
-    from .. import __version__
+    from .._native import __version__
 
     return {
         "context-discovery": str(__version__), "python": platform.python_version(),

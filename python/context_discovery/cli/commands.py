@@ -28,18 +28,18 @@ from typing import Any
 
 import numpy as np
 
-from .errors import FileFormatError, InvalidParameterError
-from .files import write_json
-from .learning import metrics
-from .learning.evaluation import evaluate_levels
-from .learning.hierarchy import HierarchicalTransitionModel
-from .learning.persistence import read_metadata
-from .reproduction import figures as plots
-from .reproduction import reproduce as repro
-from .reproduction.experiments import ALTERNATIVE_OBJECT_SETS
-from .worlds import FourRooms, GridWorld, RoomsWorld
-from .worlds.simulation import Trajectory
-from .worlds.simulation import simulate as simulate_walk
+from ..errors import FileFormatError, InvalidParameterError
+from ..files import write_json
+from ..learning import metrics
+from ..learning.evaluation import evaluate_levels
+from ..learning.hierarchy import HierarchicalTransitionModel
+from ..learning.persistence import read_metadata
+from ..reproduction import figures as plots
+from ..reproduction import reproduce as repro
+from ..reproduction.experiments import ALTERNATIVE_OBJECT_SETS
+from ..worlds import FourRooms, GridWorld, RoomsWorld
+from ..worlds.simulation import Trajectory
+from ..worlds.simulation import simulate as simulate_walk
 
 __all__ = ["reproduce", "simulate", "fit", "evaluate", "plot", "output_file", "output_dir",
            "parse_object_sets", "world_name", "world_of"]

@@ -131,7 +131,7 @@ def _common(p: argparse.ArgumentParser, seed_help: str) -> None:
 
 
 def _add_reproduce(sub: argparse._SubParsersAction) -> None:
-    from .reproduction.reproduce import EXPERIMENTS
+    from ..reproduction.reproduce import EXPERIMENTS
 
     p = sub.add_parser(
         "reproduce", help="redo the paper's experiments: report.json + figures",
@@ -210,7 +210,7 @@ def _add_evaluate(sub: argparse._SubParsersAction) -> None:
 
 
 def _add_plot(sub: argparse._SubParsersAction) -> None:
-    from .reproduction.reproduce import HEATMAP_STEPS
+    from ..reproduction.reproduce import HEATMAP_STEPS
 
     p = sub.add_parser(
         "plot", help="heat maps of where the robot is while each unit is active",
@@ -234,7 +234,7 @@ def _add_plot(sub: argparse._SubParsersAction) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``context-discovery`` (all subcommands)."""
-    from ._native import __version__
+    from .._native import __version__
 
     parser = _Parser(
         prog=PROG,
