@@ -58,7 +58,7 @@ pub struct Csr {
 
 /// The symbol `x` (element `t`), checked.
 #[inline(always)]
-fn symbol<T: Symbol>(x: T, t: usize) -> Result<u64> {
+pub(crate) fn symbol<T: Symbol>(x: T, t: usize) -> Result<u64> {
     x.index().ok_or_else(|| {
         core_err!(
             Sequence,
@@ -231,6 +231,66 @@ fn each_step<T: Symbol>(
     Ok(nodes)
 }
 
+/// A fitted pair table, ready for lookups: the row of `(a, b)` or -1.
+#[derive(Clone, Debug)]
+pub struct PairIndex {
+    /// The table's alphabet: a symbol at or above it matches no row.
+    k: u64,
+    /// Dense: `rows[a * k + b]`, -1 where absent (small alphabets).
+    dense: Option<Vec<i32>>,
+    /// Sparse: the sorted codes `a << 32 | b`.
+    codes: Vec<u64>,
+}
+
+impl PairIndex {
+    /// Index a flattened `(m, 2)` pair table, strictly increasing in
+    /// lexicographic order, as returned by [`transitions`].
+    pub fn new(pairs: &[i64]) -> Result<Self> {
+        let codes = pair_codes(pairs)?;
+        let k = codes
+            .iter()
+            .map(|&c| (c >> 32).max(c & u64::from(u32::MAX)) + 1)
+            .max()
+            .unwrap_or(0);
+        let dense = if k.saturating_mul(k) <= DENSE_PAIRS && codes.len() <= i32::MAX as usize {
+            let mut table = alloc::vec_filled((k * k) as usize, -1i32, "the pair lookup table")?;
+            for (i, &c) in codes.iter().enumerate() {
+                table[((c >> 32) * k + (c & u64::from(u32::MAX))) as usize] = i as i32;
+            }
+            Some(table)
+        } else {
+            None
+        };
+        Ok(Self { k, dense, codes })
+    }
+
+    /// The number of rows.
+    pub fn len(&self) -> usize {
+        self.codes.len()
+    }
+
+    /// Whether the table has no rows.
+    pub fn is_empty(&self) -> bool {
+        self.codes.is_empty()
+    }
+
+    /// The row holding `(a, b)`, or -1.
+    #[inline(always)]
+    pub fn get(&self, a: u64, b: u64) -> i64 {
+        let k = self.k;
+        if a >= k || b >= k {
+            return -1;
+        }
+        match &self.dense {
+            Some(table) => i64::from(table[(a * k + b) as usize]),
+            None => self
+                .codes
+                .binary_search(&((a << 32) | b))
+                .map_or(-1, |i| i as i64),
+        }
+    }
+}
+
 /// The row of `pairs` (flattened `(m, 2)`, strictly increasing in
 /// lexicographic order, as returned by [`transitions`]) holding
 /// `(seq[t], seq[t+1])` for each `t`, or -1 when the pair is not in the table
@@ -243,31 +303,20 @@ pub fn lookup_transitions<T: Symbol>(
     starts: Option<&[bool]>,
 ) -> Result<Vec<i64>> {
     check_starts(starts, seq.len())?;
-    let codes = pair_codes(pairs)?;
-    // The table's own alphabet: a symbol outside it matches no row.
-    let k = codes
-        .iter()
-        .map(|&c| (c >> 32).max(c & u64::from(u32::MAX)) + 1)
-        .max()
-        .unwrap_or(0);
-    if k.saturating_mul(k) <= DENSE_PAIRS && codes.len() <= i32::MAX as usize {
-        let mut table = alloc::vec_filled((k * k) as usize, -1i32, "the pair lookup table")?;
-        for (i, &c) in codes.iter().enumerate() {
-            table[((c >> 32) * k + (c & u64::from(u32::MAX))) as usize] = i as i32;
+    let index = PairIndex::new(pairs)?;
+    match &index.dense {
+        // The dense loop without the Option match per step.
+        Some(table) => {
+            let k = index.k;
+            each_step(seq, starts, |a, b| {
+                if a < k && b < k {
+                    i64::from(table[(a * k + b) as usize])
+                } else {
+                    -1
+                }
+            })
         }
-        each_step(seq, starts, |a, b| {
-            if a < k && b < k {
-                i64::from(table[(a * k + b) as usize])
-            } else {
-                -1
-            }
-        })
-    } else {
-        each_step(seq, starts, |a, b| {
-            codes
-                .binary_search(&((a << 32) | b))
-                .map_or(-1, |i| i as i64)
-        })
+        None => each_step(seq, starts, |a, b| index.get(a, b)),
     }
 }
 

@@ -1,8 +1,10 @@
 //! Native core of `context-discovery`.
 //!
 //! Plain Rust, no Python: [`world`] (maps, observation encoding), [`rooms`]
-//! (the paper's room generator), [`walk`] (the random walk), [`rng`] (the
+//! (the paper's room generator), [`walk`] (the random walk, one walker or
+//! several on native threads), [`rng`] (the
 //! value-stable generator), [`counting`] (sparse transition counting),
+//! [`chain`] (the hierarchy's levels: transform chain and fit-side step),
 //! [`labels`] (rare-node label propagation) and [`alloc`] (fallible,
 //! guarded allocation of every table whose size depends on the input).
 //! The `python` feature adds [`bindings`], the only module that knows PyO3.
@@ -10,6 +12,7 @@
 //! reference.
 
 pub mod alloc;
+pub mod chain;
 pub mod counting;
 pub mod labels;
 pub mod rng;
