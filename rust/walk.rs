@@ -208,6 +208,76 @@ impl Walker {
     }
 }
 
+impl Outputs<'_> {
+    /// The same buffers, borrowed again (to fill them without giving them up).
+    pub fn reborrow(&mut self) -> Outputs<'_> {
+        Outputs {
+            observations: self.observations,
+            positions: self.positions,
+            context: self.context,
+            room_ids: self.room_ids,
+        }
+    }
+}
+
+/// One walker and the buffers it fills next.
+pub struct Job<'a> {
+    pub walker: &'a mut Walker,
+    pub out: Outputs<'a>,
+}
+
+/// A group of jobs for one thread, and its result once run.
+type Group<'g, 'a> = std::sync::Mutex<(&'g mut [Job<'a>], Option<Result<()>>)>;
+
+/// Fill every job's buffers, one walker per native thread, up to
+/// `n_threads` threads (the calling thread is one of them; jobs are split
+/// into `n_threads` contiguous groups). Each walker is filled exactly as
+/// [`Walker::fill`] fills it alone: the walks do not depend on the threads.
+/// Returns the first error in job order; a panic in a thread becomes
+/// [`CoreError::Internal`]. A thread that cannot be started leaves its group
+/// to the calling thread.
+pub fn fill_many(jobs: &mut [Job<'_>], n_threads: usize) -> Result<()> {
+    if n_threads == 0 {
+        return Err(core_err!(
+            InvalidParameter,
+            "n_threads must be at least 1, got 0"
+        ));
+    }
+    if jobs.is_empty() {
+        return Ok(());
+    }
+    let per_group = jobs.len().div_ceil(n_threads.min(jobs.len()));
+    // Each group is done by whichever thread locks it first.
+    let groups: Vec<Group<'_, '_>> = jobs
+        .chunks_mut(per_group)
+        .map(|g| std::sync::Mutex::new((g, None)))
+        .collect();
+    let run = |group: &Group<'_, '_>| {
+        let mut guard = group.lock().unwrap_or_else(|e| e.into_inner());
+        let (jobs, result) = &mut *guard;
+        if result.is_none() {
+            *result = Some(crate::catch_panic(|| {
+                jobs.iter_mut()
+                    .try_for_each(|j| j.walker.fill(j.out.reborrow()))
+            }));
+        }
+    };
+    std::thread::scope(|s| {
+        for group in &groups[1..] {
+            // On failure the group is simply left to the loop below.
+            let _ = std::thread::Builder::new().spawn_scoped(s, || run(group));
+        }
+        for group in &groups {
+            run(group);
+        }
+    });
+    for group in groups {
+        let (_, result) = group.into_inner().unwrap_or_else(|e| e.into_inner());
+        result.unwrap_or_else(|| Err(CoreError::Internal("a walker group was not run".into())))?;
+    }
+    Ok(())
+}
+
 /// `16 * bounded(n)` for n = 1, 2, 3, 4 from one 64-bit draw, one byte each
 /// (byte `n - 1`): the bit offset of the chosen move in [`Cell::deltas`]. The
 /// four products do not depend on the robot's cell, so they run ahead of the
@@ -317,6 +387,52 @@ mod tests {
             }
             b.next_u64();
         }
+    }
+
+    #[test]
+    fn many_walkers_equal_single_walkers() {
+        let walkers: Vec<Walker> = (0..5)
+            .map(|seed| {
+                Walker::rooms(rooms_spec(16), Observation::Neighborhood, None, seed).unwrap()
+            })
+            .collect();
+        let lengths = [20_000usize, 1, 7_000, 0, 15_000];
+        let alone: Vec<_> = walkers
+            .iter()
+            .zip(lengths)
+            .map(|(w, n)| run(&mut w.clone(), n))
+            .collect();
+        for n_threads in [1, 2, 3, 8] {
+            let mut ws = walkers.clone();
+            let mut bufs: Vec<_> = lengths
+                .iter()
+                .map(|&n| {
+                    (
+                        vec![0u16; n],
+                        vec![0i16; 2 * n],
+                        vec![0i8; n],
+                        vec![0i32; n],
+                    )
+                })
+                .collect();
+            let mut jobs: Vec<Job<'_>> = ws
+                .iter_mut()
+                .zip(bufs.iter_mut())
+                .map(|(walker, (o, p, c, r))| Job {
+                    walker,
+                    out: Outputs {
+                        observations: o,
+                        positions: p,
+                        context: c,
+                        room_ids: r,
+                    },
+                })
+                .collect();
+            fill_many(&mut jobs, n_threads).unwrap();
+            drop(jobs);
+            assert_eq!(bufs, alone, "{n_threads} threads");
+        }
+        assert!(fill_many(&mut [], 0).is_err());
     }
 
     #[test]
