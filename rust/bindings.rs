@@ -13,11 +13,12 @@ use numpy::{
 use pyo3::prelude::*;
 use pyo3::types::PyAnyMethods;
 
+use crate::chain::{self, Chain, Unit};
 use crate::counting::{self, Symbol};
 use crate::labels::{self, CsrIndex};
 use crate::rng::Xoshiro256StarStar;
 use crate::rooms::{RoomsSpec, Shape};
-use crate::walk::{Outputs, Walker};
+use crate::walk::{self, Job, Outputs, Walker};
 use crate::world::{self, Grid, Observation};
 use crate::{alloc, catch_panic, CoreError, MAX_SIDE};
 
@@ -29,6 +30,17 @@ pyo3::import_exception!(context_discovery.errors, CapacityError);
 pyo3::import_exception!(context_discovery.errors, InternalError);
 
 type Ids<'py> = Bound<'py, PyArray1<i64>>;
+/// `(seq, times, starts, durations)` of [`chain::next_level`].
+type NextLevelArrays<'py> = (
+    Ids<'py>,
+    Ids<'py>,
+    Bound<'py, PyArray1<bool>>,
+    Option<Bound<'py, PyArray1<f64>>>,
+);
+
+/// Steps per released call of the chunked routines: long enough to amortise
+/// the call, short enough that Ctrl-C answers within a few milliseconds.
+const CHUNK_STEPS: usize = 1 << 20;
 /// `(nodes, pairs)` of [`counting::transitions`].
 type NodesAndPairs<'py> = (Ids<'py>, Bound<'py, PyArray2<i64>>);
 
@@ -524,6 +536,341 @@ fn propagate_labels<'py>(
     }
 }
 
+/// The per-level tables of a fitted model: `pairs[l]` int64 (m, 2) and
+/// `units[l]` int64 (m,), as arrays (the borrows) to slice.
+type Tables<'py> = (
+    Vec<PyReadonlyArray2<'py, i64>>,
+    Vec<PyReadonlyArray1<'py, i64>>,
+);
+
+fn level_tables<'py>(
+    pairs: &Bound<'py, PyAny>,
+    units: &Bound<'py, PyAny>,
+) -> PyResult<Tables<'py>> {
+    let list = |obj: &Bound<'py, PyAny>, name: &str| -> PyResult<Vec<Bound<'py, PyAny>>> {
+        if obj.cast::<PyUntypedArray>().is_ok() {
+            return Err(InvalidTypeError::new_err(format!(
+                "{name} must be a list of arrays (one per level), got {}",
+                describe(obj)
+            )));
+        }
+        obj.try_iter()
+            .map_err(|_| {
+                InvalidTypeError::new_err(format!(
+                    "{name} must be a list of arrays (one per level), got {}",
+                    describe(obj)
+                ))
+            })?
+            .collect()
+    };
+    let mut p = Vec::new();
+    for (l, a) in list(pairs, "pairs")?.iter().enumerate() {
+        let a = array::<i64, Ix2>(
+            a,
+            &format!("pairs[{l}]"),
+            "a 2-D int64 array of shape (m, 2)",
+        )?;
+        if a.shape()[1] != 2 {
+            return Err(SequenceError::new_err(format!(
+                "pairs[{l}] must have shape (m, 2), got ({}, {})",
+                a.shape()[0],
+                a.shape()[1]
+            )));
+        }
+        p.push(a);
+    }
+    let mut u = Vec::new();
+    for (l, a) in list(units, "units")?.iter().enumerate() {
+        u.push(array::<i64, Ix1>(
+            a,
+            &format!("units[{l}]"),
+            "a 1-D int64 array",
+        )?);
+    }
+    Ok((p, u))
+}
+
+/// Run the chain over `seq` in chunks of [`CHUNK_STEPS`], each with the
+/// interpreter released, checking for Ctrl-C between chunks.
+fn run_chain<'py, T: Symbol + Sync, U: Unit + Element>(
+    py: Python<'py>,
+    seq: &[T],
+    starts: Option<&[bool]>,
+    pairs: &[&[i64]],
+    units: &[&[i64]],
+    collapse: bool,
+    levels: &[i64],
+) -> PyResult<Bound<'py, PyAny>> {
+    let n = seq.len();
+    if let Some(s) = starts {
+        if s.len() != n {
+            return Err(SequenceError::new_err(format!(
+                "starts has {} elements, the sequence has {n}",
+                s.len()
+            )));
+        }
+    }
+    let (mut chain, mut out) = detached(py, || {
+        let chain = Chain::new::<U>(pairs, units, collapse, levels, n)?;
+        let out = chain.output::<U>()?;
+        Ok((chain, out))
+    })?;
+    for a in (0..n).step_by(CHUNK_STEPS) {
+        let b = (a + CHUNK_STEPS).min(n);
+        let part = starts.map(|s| &s[a..b]);
+        detached(py, || chain.feed(&seq[a..b], part, &mut out))?;
+        py.check_signals()?;
+    }
+    detached(py, || chain.finish(&mut out))?;
+    let rows = chain.n_rows();
+    let out = Array2::from_shape_vec((rows, n), out)
+        .map_err(|e| InternalError::new_err(e.to_string()))?;
+    Ok(out.into_pyarray(py).into_any())
+}
+
+/// The units of the levels `levels` (indices, negative from the end) at
+/// every step of `seq`, for a fitted model given as its per-level tables:
+/// what `HierarchicalTransitionModel.transform` computes (see
+/// `rust/chain.rs`), in `dtype` ("int8", "int16", "int32" or "int64"), shape
+/// (len(levels), len(seq)).
+#[pyfunction]
+#[pyo3(signature = (seq, starts, pairs, units, collapse, levels, dtype))]
+#[allow(clippy::too_many_arguments)]
+fn transform_levels<'py>(
+    py: Python<'py>,
+    seq: &Bound<'py, PyAny>,
+    starts: Option<&Bound<'py, PyAny>>,
+    pairs: &Bound<'py, PyAny>,
+    units: &Bound<'py, PyAny>,
+    collapse: bool,
+    levels: Vec<i64>,
+    dtype: &str,
+) -> PyResult<Bound<'py, PyAny>> {
+    let (p, u) = level_tables(pairs, units)?;
+    let mut ps = Vec::new();
+    for (l, a) in p.iter().enumerate() {
+        ps.push(seq_slice(a, &format!("pairs[{l}]"))?);
+    }
+    let mut us = Vec::new();
+    for (l, a) in u.iter().enumerate() {
+        us.push(seq_slice(a, &format!("units[{l}]"))?);
+    }
+    let starts = starts_array(starts)?;
+    let starts = starts_slice(&starts)?;
+    macro_rules! go {
+        ($u:ty) => {
+            with_int_slice!(seq, "seq", s => run_chain::<_, $u>(py, s, starts, &ps, &us, collapse, &levels))
+        };
+    }
+    match dtype {
+        "int8" => go!(i8),
+        "int16" => go!(i16),
+        "int32" => go!(i32),
+        "int64" => go!(i64),
+        other => Err(InvalidParameterError::new_err(format!(
+            "dtype must be 'int8', 'int16', 'int32' or 'int64', got {other:?}"
+        ))),
+    }
+}
+
+/// The next level's `(seq, times, starts, durations)` from a level's nodes:
+/// `_relabel(_node_stream(nodes, times, starts, collapse, durations), units,
+/// collapse)` of `learning/hierarchy.py` (see `rust/chain.rs`).
+#[pyfunction]
+#[pyo3(signature = (nodes, times, starts, durations, units, collapse))]
+fn next_level<'py>(
+    py: Python<'py>,
+    nodes: &Bound<'py, PyAny>,
+    times: &Bound<'py, PyAny>,
+    starts: &Bound<'py, PyAny>,
+    durations: Option<&Bound<'py, PyAny>>,
+    units: &Bound<'py, PyAny>,
+    collapse: bool,
+) -> PyResult<NextLevelArrays<'py>> {
+    let nodes = array::<i64, Ix1>(nodes, "nodes", "a 1-D int64 array")?;
+    let times = array::<i64, Ix1>(times, "times", "a 1-D int64 array")?;
+    let starts = array::<bool, Ix1>(starts, "starts", "a 1-D bool array")?;
+    let durations = durations
+        .filter(|d| !d.is_none())
+        .map(|d| array::<f64, Ix1>(d, "durations", "a 1-D float64 array or None"))
+        .transpose()?;
+    let units = array::<i64, Ix1>(units, "units", "a 1-D int64 array")?;
+    let (n, t, s, u) = (
+        seq_slice(&nodes, "nodes")?,
+        seq_slice(&times, "times")?,
+        seq_slice(&starts, "starts")?,
+        seq_slice(&units, "units")?,
+    );
+    let d = durations
+        .as_ref()
+        .map(|d| seq_slice(d, "durations"))
+        .transpose()?;
+    let next = detached(py, || chain::next_level(n, t, s, d, u, collapse))?;
+    Ok((
+        next.seq.into_pyarray(py),
+        next.times.into_pyarray(py),
+        next.starts.into_pyarray(py),
+        next.durations.map(|d| d.into_pyarray(py)),
+    ))
+}
+
+/// A list argument of `fill_many`, one entry per walker.
+fn per_walker<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Vec<Bound<'py, PyAny>>> {
+    let not_list = || {
+        InvalidTypeError::new_err(format!(
+            "{name} must be a list (one entry per walker), got {}",
+            describe(obj)
+        ))
+    };
+    if obj.cast::<PyUntypedArray>().is_ok() {
+        return Err(not_list());
+    }
+    obj.try_iter().map_err(|_| not_list())?.collect()
+}
+
+/// Walk every walker `len(observations[i])` steps into its arrays (as
+/// `Walker.fill` does), one walker per native thread up to `n_threads`,
+/// with the interpreter released; each walk is exactly the walk its walker
+/// makes alone. Ctrl-C is checked every 2**20 steps.
+#[pyfunction]
+#[pyo3(signature = (walkers, observations, positions, context, room_ids, n_threads))]
+fn fill_many(
+    py: Python<'_>,
+    walkers: &Bound<'_, PyAny>,
+    observations: &Bound<'_, PyAny>,
+    positions: &Bound<'_, PyAny>,
+    context: &Bound<'_, PyAny>,
+    room_ids: &Bound<'_, PyAny>,
+    n_threads: i64,
+) -> PyResult<()> {
+    let n_threads = usize::try_from(n_threads)
+        .ok()
+        .filter(|&t| t >= 1)
+        .ok_or_else(|| {
+            InvalidParameterError::new_err(format!("n_threads must be at least 1, got {n_threads}"))
+        })?;
+    let ws = per_walker(walkers, "walkers")?;
+    let lists = [
+        per_walker(observations, "observations")?,
+        per_walker(positions, "positions")?,
+        per_walker(context, "context")?,
+        per_walker(room_ids, "room_ids")?,
+    ];
+    for (name, l) in ["observations", "positions", "context", "room_ids"]
+        .iter()
+        .zip(&lists)
+    {
+        if l.len() != ws.len() {
+            return Err(InvalidParameterError::new_err(format!(
+                "{name} has {} entries, walkers has {}",
+                l.len(),
+                ws.len()
+            )));
+        }
+    }
+    let mut refs = Vec::new();
+    for (i, w) in ws.iter().enumerate() {
+        let w = w.cast::<PyWalker>().map_err(|_| {
+            InvalidTypeError::new_err(format!(
+                "walkers[{i}] must be a Walker, got {}",
+                describe(w)
+            ))
+        })?;
+        refs.push(w.try_borrow_mut().map_err(|_| {
+            InvalidParameterError::new_err(format!(
+                "walkers[{i}] is already in use (listed twice, or being filled elsewhere)"
+            ))
+        })?);
+    }
+    let mut o = Vec::new();
+    let mut p = Vec::new();
+    let mut c = Vec::new();
+    let mut r = Vec::new();
+    let entry = |name: &str, i: usize| format!("{name}[{i}]");
+    let kind = |what: &str| format!("{what} (not shared with another entry)");
+    for (i, ((obs, pos), (ctx, rid))) in lists[0]
+        .iter()
+        .zip(&lists[1])
+        .zip(lists[2].iter().zip(&lists[3]))
+        .enumerate()
+    {
+        o.push(array_mut::<u16, Ix1>(
+            obs,
+            &entry("observations", i),
+            &kind("1-D uint16 array"),
+        )?);
+        p.push(array_mut::<i16, Ix2>(
+            pos,
+            &entry("positions", i),
+            &kind("2-D int16 array"),
+        )?);
+        c.push(array_mut::<i8, Ix1>(
+            ctx,
+            &entry("context", i),
+            &kind("1-D int8 array"),
+        )?);
+        r.push(array_mut::<i32, Ix1>(
+            rid,
+            &entry("room_ids", i),
+            &kind("1-D int32 array"),
+        )?);
+    }
+    let contiguous = |name: &str, i: usize| {
+        InvalidParameterError::new_err(format!("{name}[{i}] must be C-contiguous"))
+    };
+    let mut bufs = Vec::new();
+    for (i, (((o, p), c), r)) in o
+        .iter_mut()
+        .zip(p.iter_mut())
+        .zip(c.iter_mut())
+        .zip(r.iter_mut())
+        .enumerate()
+    {
+        let o = o
+            .as_slice_mut()
+            .map_err(|_| contiguous("observations", i))?;
+        let p = p.as_slice_mut().map_err(|_| contiguous("positions", i))?;
+        let c = c.as_slice_mut().map_err(|_| contiguous("context", i))?;
+        let r = r.as_slice_mut().map_err(|_| contiguous("room_ids", i))?;
+        let n = o.len();
+        if p.len() != 2 * n || c.len() != n || r.len() != n {
+            return Err(InvalidParameterError::new_err(format!(
+                "walker {i}'s buffers disagree in length: observations {n}, positions {} \
+                 (expected {}), context {}, room_ids {}",
+                p.len(),
+                2 * n,
+                c.len(),
+                r.len()
+            )));
+        }
+        bufs.push((o, p, c, r));
+    }
+    let longest = bufs.iter().map(|b| b.0.len()).max().unwrap_or(0);
+    for a in (0..longest).step_by(CHUNK_STEPS) {
+        let b = a + CHUNK_STEPS;
+        let mut jobs: Vec<Job<'_>> = refs
+            .iter_mut()
+            .zip(bufs.iter_mut())
+            .filter(|(_, buf)| buf.0.len() > a)
+            .map(|(w, (o, p, c, r))| {
+                let e = b.min(o.len());
+                Job {
+                    walker: &mut w.inner,
+                    out: Outputs {
+                        observations: &mut o[a..e],
+                        positions: &mut p[2 * a..2 * e],
+                        context: &mut c[a..e],
+                        room_ids: &mut r[a..e],
+                    },
+                }
+            })
+            .collect();
+        detached(py, || walk::fill_many(&mut jobs, n_threads))?;
+        py.check_signals()?;
+    }
+    Ok(())
+}
+
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyWalker>()?;
@@ -536,6 +883,9 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(transition_counts, m)?)?;
     m.add_function(wrap_pyfunction!(run_length, m)?)?;
     m.add_function(wrap_pyfunction!(propagate_labels, m)?)?;
+    m.add_function(wrap_pyfunction!(transform_levels, m)?)?;
+    m.add_function(wrap_pyfunction!(next_level, m)?)?;
+    m.add_function(wrap_pyfunction!(fill_many, m)?)?;
     m.add("MAX_SIDE", MAX_SIDE)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

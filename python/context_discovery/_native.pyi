@@ -11,12 +11,15 @@ __all__ = [
     "MAX_SIDE",
     "Walker",
     "__version__",
+    "fill_many",
     "generate_room",
     "lookup_transitions",
+    "next_level",
     "propagate_labels",
     "rng_first_values",
     "run_length",
     "transition_counts",
+    "transform_levels",
     "transitions",
     "validate_grid",
     "validate_rooms",
@@ -97,3 +100,33 @@ def propagate_labels(
     data: npt.NDArray[np.float64],
     labels: npt.NDArray[np.int64],
 ) -> npt.NDArray[np.int64]: ...
+def transform_levels(
+    seq: npt.NDArray[np.integer],
+    starts: npt.NDArray[np.bool_] | None,
+    pairs: list[npt.NDArray[np.int64]],
+    units: list[npt.NDArray[np.int64]],
+    collapse: bool,
+    levels: list[int],
+    dtype: str,
+) -> npt.NDArray[np.signedinteger]: ...
+def next_level(
+    nodes: npt.NDArray[np.int64],
+    times: npt.NDArray[np.int64],
+    starts: npt.NDArray[np.bool_],
+    durations: npt.NDArray[np.float64] | None,
+    units: npt.NDArray[np.int64],
+    collapse: bool,
+) -> tuple[
+    npt.NDArray[np.int64],
+    npt.NDArray[np.int64],
+    npt.NDArray[np.bool_],
+    npt.NDArray[np.float64] | None,
+]: ...
+def fill_many(
+    walkers: list[Walker],
+    observations: list[npt.NDArray[np.uint16]],
+    positions: list[npt.NDArray[np.int16]],
+    context: list[npt.NDArray[np.int8]],
+    room_ids: list[npt.NDArray[np.int32]],
+    n_threads: int,
+) -> None: ...
