@@ -1,12 +1,14 @@
 //! Criterion benchmarks of the simulator core: the rooms-world walk (with
 //! observation encoding and room regeneration), one room generation, and
-//! transition counting. Run with `cargo bench --no-default-features`.
+//! transition counting, the level chain (transform and the fit-side level
+//! step) and parallel walkers. Run with `cargo bench --no-default-features`.
 
 use std::hint::black_box;
 
+use _native::chain::{next_level, transform_levels};
 use _native::counting::{transition_counts, transitions};
 use _native::rooms::{RoomsSpec, Shape};
-use _native::walk::{Outputs, Walker};
+use _native::walk::{fill_many, Job, Outputs, Walker};
 use _native::world::Observation;
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
 
@@ -106,5 +108,97 @@ fn counting(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, walk, room_generation, counting);
+/// A 9-level model shaped like a fitted one: each level's pairs are the
+/// transitions of the level below's sequence, units a node's id modulo 30
+/// (2 at the top), sequences collapsed as in the hierarchy.
+fn synthetic_model(obs: &[u16]) -> (Vec<Vec<i64>>, Vec<Vec<i64>>) {
+    let (mut pairs, mut units) = (vec![], vec![]);
+    let mut seq: Vec<u32> = obs.iter().map(|&x| u32::from(x)).collect();
+    for li in 0..9 {
+        let k = if li == 8 { 2 } else { 30 };
+        let t = transitions(&seq, None).unwrap();
+        let m = t.pairs.len() / 2;
+        let u: Vec<i64> = (0..m as i64).map(|i| i % k).collect();
+        let mut next: Vec<u32> = t
+            .nodes
+            .iter()
+            .filter(|&&v| v >= 0)
+            .map(|&v| u[v as usize] as u32)
+            .collect();
+        next.dedup();
+        pairs.push(t.pairs);
+        units.push(u);
+        seq = next;
+    }
+    (pairs, units)
+}
+
+fn chain(c: &mut Criterion) {
+    const N: usize = 10_000_000;
+    let mut buffers = Buffers::new(N);
+    let mut walker = Walker::rooms(default_spec(), Observation::Neighborhood, None, 2).unwrap();
+    walker.fill(buffers.outputs()).unwrap();
+    let obs = buffers.obs;
+    let (pairs, units) = synthetic_model(&obs);
+    let p: Vec<&[i64]> = pairs.iter().map(|v| &v[..]).collect();
+    let u: Vec<&[i64]> = units.iter().map(|v| &v[..]).collect();
+    let levels: Vec<i64> = (0..9).collect();
+    let mut group = c.benchmark_group("chain");
+    group.throughput(Throughput::Elements(N as u64));
+    group.sample_size(10);
+    group.bench_function("transform_9_levels_10M_int8", |b| {
+        b.iter(|| {
+            transform_levels::<u16, i8>(black_box(&obs), None, &p, &u, true, &levels).unwrap()
+        })
+    });
+    let t = transitions(&obs, None).unwrap();
+    let times: Vec<i64> = (0..N as i64).collect();
+    let mut starts = vec![false; N];
+    starts[0] = true;
+    let dur = vec![1.0; N];
+    let labels: Vec<i64> = (0..(t.pairs.len() / 2) as i64).map(|i| i % 30).collect();
+    group.bench_function("next_level_10M", |b| {
+        b.iter(|| {
+            next_level(
+                black_box(&t.nodes),
+                &times,
+                &starts,
+                Some(&dur),
+                &labels,
+                true,
+            )
+            .unwrap()
+        })
+    });
+    group.finish();
+}
+
+fn walkers(c: &mut Criterion) {
+    const N: usize = 1_000_000;
+    let mut group = c.benchmark_group("fill_many");
+    group.throughput(Throughput::Elements(2 * N as u64));
+    group.sample_size(20);
+    let mut bufs = [Buffers::new(N), Buffers::new(N)];
+    let mut ws: Vec<Walker> = (0..2)
+        .map(|seed| Walker::rooms(default_spec(), Observation::Neighborhood, None, seed).unwrap())
+        .collect();
+    for n_threads in [1, 2] {
+        group.bench_function(format!("2_walkers_1M_steps_{n_threads}_threads"), |b| {
+            b.iter(|| {
+                let mut jobs: Vec<Job<'_>> = ws
+                    .iter_mut()
+                    .zip(bufs.iter_mut())
+                    .map(|(walker, buf)| Job {
+                        walker,
+                        out: buf.outputs(),
+                    })
+                    .collect();
+                fill_many(black_box(&mut jobs), n_threads).unwrap()
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, walk, room_generation, counting, chain, walkers);
 criterion_main!(benches);
