@@ -13,8 +13,7 @@ from pathlib import Path
 import pytest
 
 import context_discovery as cd
-from context_discovery.cli import commands
-from context_discovery.cli import main
+from context_discovery.cli import commands, main
 from context_discovery.errors import FileFormatError, InvalidParameterError
 
 TMP = Path(tempfile.mkdtemp(prefix="cd-bad-inputs-"))

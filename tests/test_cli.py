@@ -12,8 +12,7 @@ import numpy as np
 import pytest
 
 import context_discovery as cd
-from context_discovery.cli import commands
-from context_discovery.cli import main
+from context_discovery.cli import commands, main
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

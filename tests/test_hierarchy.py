@@ -66,7 +66,8 @@ def test_sklearn_conventions(walk: np.ndarray) -> None:
 def test_transform_shape_and_time_semantics(walk: np.ndarray) -> None:
     m = HierarchicalTransitionModel(**SMALL).fit(walk)
     u = m.transform(walk)
-    assert u.shape == (3, walk.shape[0]) and u.dtype == np.int64
+    # the smallest dtype that holds the units and -1
+    assert u.shape == (3, walk.shape[0]) and u.dtype == np.int8
     assert np.all(u[:, 0] == -1)  # no transition seen at step 0
     assert np.all(u[0, 1:] >= 0)  # level 0: a node at every later step
     for li, lv in enumerate(m.levels_):
@@ -240,3 +241,12 @@ def test_a_large_alphabet_fits_in_linear_time():
                           timeout=120)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert proc.stdout.strip() == "2"
+
+
+def test_transform_chosen_levels(walk: np.ndarray) -> None:
+    m = HierarchicalTransitionModel(**SMALL).fit(walk)
+    every = m.transform(walk)
+    np.testing.assert_array_equal(m.transform(walk, levels=[-1]), every[[-1]])
+    np.testing.assert_array_equal(m.transform(walk, levels=[2, 0]), every[[2, 0]])
+    with pytest.raises(ValueError, match=r"levels\[0\] must be an integer in \[-3, 2\], got 3"):
+        m.transform(walk, levels=[3])

@@ -66,7 +66,7 @@ def py_transform(seq, starts, pairs, units, collapse):
         return out
     ep_starts = np.flatnonzero(starts)
     times = np.arange(n, dtype=np.int64)
-    for li, (p, labels) in enumerate(zip(pairs, units)):
+    for li, (p, labels) in enumerate(zip(pairs, units, strict=True)):
         if seq.shape[0] < 2:
             break
         nodes = _native.lookup_transitions(seq, p, starts)
@@ -99,7 +99,7 @@ def walks_and_models(draw):
         every = [(a, b) for a in range(alpha) for b in range(alpha)]
         keep = draw(st.lists(st.integers(0, 4).map(lambda v: v > 0), min_size=len(every),
                              max_size=len(every)))
-        rows = [p for p, k in zip(every, keep) if k]
+        rows = [p for p, k in zip(every, keep, strict=True) if k]
         k = draw(st.integers(1, 4))
         u = draw(st.lists(st.integers(0, k - 1), min_size=len(rows), max_size=len(rows)))
         pairs.append(np.array(rows, dtype=np.int64).reshape(-1, 2))
@@ -148,7 +148,7 @@ def test_next_level_equals_python(case):
     nodes, times, starts, dur, units, collapse = case
     want = py_relabel(py_node_stream(nodes, times, starts, collapse, dur), units, collapse)
     got = _native.next_level(nodes, times, starts, dur, units, collapse)
-    for g, w in zip(got[:3], want[:3]):
+    for g, w in zip(got[:3], want[:3], strict=True):
         assert g.dtype == w.dtype
         np.testing.assert_array_equal(g, w)
     assert got[3] is not None and want[3] is not None
@@ -168,13 +168,14 @@ def fitted():
 
 
 def tables(model):
-    return [lv.nodes for lv in model.levels_], [lv.labels for lv in model.levels_]
+    return [lv.pairs for lv in model.levels_], [lv.units for lv in model.levels_]
 
 
 def test_chain_equals_transform_of_a_fitted_model(fitted):
     model, _, test = fitted
     pairs, units = tables(model)
-    want = model.transform(test)
+    want = py_transform(test, None, pairs, units, model.collapse_repeats)
+    np.testing.assert_array_equal(model.transform(test), want)  # the estimator uses the chain
     dtype = smallest_dtype(units)
     assert dtype == "int8"
     got = _native.transform_levels(test, None, pairs, units, model.collapse_repeats,
@@ -183,15 +184,16 @@ def test_chain_equals_transform_of_a_fitted_model(fitted):
     np.testing.assert_array_equal(got, want)
     # episodes, and unseen observations (the held-out walk's own symbols shifted)
     episodes = [test[:70_000], test[70_000:70_001], test[70_001:]]
-    want = model.transform(episodes)
     starts = np.zeros(test.shape[0], bool)
     starts[[70_000, 70_001]] = True
+    want = py_transform(test, starts, pairs, units, True)
+    np.testing.assert_array_equal(model.transform(episodes), want)
     got = _native.transform_levels(test, starts, pairs, units, True, [0, 4, 8], "int16")
     np.testing.assert_array_equal(got, want[[0, 4, 8]])
     odd = test.astype(np.int64) + (np.arange(test.shape[0]) % 5000 == 0) * 1000
     np.testing.assert_array_equal(
         _native.transform_levels(odd, None, pairs, units, True, [-1], "int8"),
-        model.transform(odd)[[-1]],
+        py_transform(odd, None, pairs, units, True)[[-1]],
     )
 
 
@@ -203,10 +205,10 @@ def test_next_level_equals_the_fit_levels_step(fitted):
     times = np.arange(seq.shape[0], dtype=np.int64)
     dur = np.ones(seq.shape[0])
     for level in model.levels_[:-1]:
-        nodes = _native.lookup_transitions(seq, level.nodes, starts)
-        want = py_relabel(py_node_stream(nodes, times, starts, True, dur), level.labels, True)
-        got = _native.next_level(nodes, times, starts, dur, level.labels, True)
-        for g, w in zip(got, want):
+        nodes = _native.lookup_transitions(seq, level.pairs, starts)
+        want = py_relabel(py_node_stream(nodes, times, starts, True, dur), level.units, True)
+        got = _native.next_level(nodes, times, starts, dur, level.units, True)
+        for g, w in zip(got, want, strict=True):
             assert g.dtype == w.dtype
             assert g.tobytes() == w.tobytes()
         seq, times, starts, dur = got

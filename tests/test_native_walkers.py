@@ -38,19 +38,19 @@ def alone(walker, n):
 
 def many(walkers, lengths, n_threads):
     bufs = [buffers(n) for n in lengths]
-    _native.fill_many(walkers, *(list(x) for x in zip(*bufs)), n_threads)
+    _native.fill_many(walkers, *(list(x) for x in zip(*bufs, strict=True)), n_threads)
     return bufs
 
 
 def digest(b) -> str:
     h = hashlib.sha256()
-    for a, dt in zip(b, ("<u2", "<i2", "i1", "<i4")):
+    for a, dt in zip(b, ("<u2", "<i2", "i1", "<i4"), strict=True):
         h.update(np.ascontiguousarray(a, dtype=dt).tobytes())
     return h.hexdigest()
 
 
 def assert_same(got, want):
-    for g, w in zip(got, want):
+    for g, w in zip(got, want, strict=True):
         np.testing.assert_array_equal(g, w)
 
 
@@ -59,21 +59,21 @@ def test_each_walker_equals_the_walker_alone(n_threads):
     makers = [lambda: rooms_walker(0), lambda: grid_walker(5), lambda: rooms_walker(7),
               lambda: rooms_walker(2, RoomsWorld(size=14, n_objects=3))]
     lengths = [50_000, 0, 1, 33_333]
-    want = [alone(m(), n) for m, n in zip(makers, lengths)]
+    want = [alone(m(), n) for m, n in zip(makers, lengths, strict=True)]
     got = many([m() for m in makers], lengths, n_threads)
-    for g, w in zip(got, want):
+    for g, w in zip(got, want, strict=True):
         assert_same(g, w)
 
 
 def test_chunk_boundaries_and_continuation():
     # longer than one native chunk (2**20 steps), unequal lengths; then a second call
     lengths = [(1 << 20) + 12_345, 700_000]
-    want = [alone(rooms_walker(s), n + 1000) for s, n in zip((11, 12), lengths)]
+    want = [alone(rooms_walker(s), n + 1000) for s, n in zip((11, 12), lengths, strict=True)]
     ws = [rooms_walker(11), rooms_walker(12)]
     first = many(ws, lengths, 2)
     second = many(ws, [1000, 1000], 2)
-    for f, s, w in zip(first, second, want):
-        assert_same([np.concatenate([a, b]) for a, b in zip(f, s)], w)
+    for f, s, w in zip(first, second, want, strict=True):
+        assert_same([np.concatenate([a, b]) for a, b in zip(f, s, strict=True)], w)
 
 
 def test_golden_walks_through_fill_many():

@@ -77,6 +77,7 @@ from sklearn.exceptions import NotFittedError
 from sklearn.utils import Tags, TransformerTags, check_random_state
 from threadpoolctl import threadpool_limits
 
+from .. import _native
 from ..errors import (
     FileFormatError,
     FitError,
@@ -101,7 +102,6 @@ from .levels import (
     LevelSettings,
     NodeStream,
     fit_level,
-    forward_fill,
     level_data,
     next_sequence,
     node_stream,
@@ -140,20 +140,37 @@ ProgressCallback = Callable[[int, int], None]
 _RANDOM_STATE_MAX = 2**32 - 1
 
 
-def _as_input(observations: object) -> LevelSequence:
-    """Validate observations (array or list of episodes) as level 0's
-    sequence: int64 symbols, one step each."""
+def _checked_symbols(observations: object) -> tuple[np.ndarray, np.ndarray | None]:
+    """Observations (an array or a list of episodes) validated as one 1-D
+    integer array, without a copy when they already are one, plus the
+    episode-start mask (None for a single array)."""
     if sp.issparse(observations):
         raise InvalidTypeError("observations must be a dense sequence of integer symbols, got "
                                f"a sparse {type(observations).__name__}")
     seq, starts = counting.as_sequence(observations, name="observations")  # type: ignore[arg-type]
     if seq.size and seq.min() < 0:
         raise SequenceError(f"observations must be non-negative integers, got {seq.min()}")
+    return seq, starts
+
+
+def _as_input(observations: object) -> LevelSequence:
+    """Validate observations (array or list of episodes) as level 0's
+    sequence: int64 symbols, one step each."""
+    seq, starts = _checked_symbols(observations)
     seq = seq.astype(np.int64, copy=False)
     starts = np.zeros(seq.shape[0], dtype=bool) if starts is None else starts.copy()
     if seq.size:
         starts[0] = True
     return LevelSequence(seq, np.arange(seq.shape[0], dtype=np.int64), starts, None)
+
+
+def _units_dtype(levels: Sequence[Level]) -> str:
+    """The smallest signed integer dtype that holds every unit and -1."""
+    largest = max((lv.n_units - 1 for lv in levels), default=0)
+    for name in ("int8", "int16", "int32"):
+        if largest <= np.iinfo(name).max:
+            return name
+    return "int64"
 
 
 class HierarchicalTransitionModel(BaseEstimator):
@@ -415,36 +432,50 @@ class HierarchicalTransitionModel(BaseEstimator):
                 "This HierarchicalTransitionModel is not fitted yet: call fit() first"
             )
 
-    def transform(self, observations: np.ndarray | Sequence[np.ndarray]) -> np.ndarray:
+    def transform(
+        self,
+        observations: np.ndarray | Sequence[np.ndarray],
+        levels: Sequence[int] | None = None,
+    ) -> np.ndarray:
         """The unit active at every level and step.
 
         Parameters
         ----------
         observations : array_like of int, shape (n,), or list of episodes
             Any sequence of non-negative integers; transitions never seen in
-            ``fit`` emit no event (the unit stays the last known one).
+            ``fit`` emit no event (the unit stays the last known one). A 1-D
+            integer array is read in place, in its own dtype (no copy).
+        levels : sequence of int, optional
+            The levels to return, in this order (negative values count from
+            the top: ``[-1]`` is the top level only); default all. Only the
+            levels up to the highest one asked for are computed.
 
         Returns
         -------
-        units : ndarray of int64, shape (n_levels_, n)
-            ``units[l, t]``: the cluster of level ``l``'s latest node known at
-            or before step ``t`` (episodes concatenated), -1 before the
-            level's first node in the step's episode.
+        units : ndarray of shape (len(levels), n)
+            ``units[i, t]``: the unit of level ``levels[i]``'s latest node
+            known at or before step ``t`` (episodes concatenated), -1 before
+            the level's first node in the step's episode. The dtype is the
+            smallest signed integer type that holds every unit of the model
+            and -1: ``int8`` for at most 128 units per level (the defaults),
+            so a 10M-step walk of 9 levels takes 90 MB.
+
+        Notes
+        -----
+        One pass over the observations in the Rust core, all levels at once,
+        with the interpreter released (Ctrl-C works between chunks).
         """
         self._check_fitted()
-        seq = _as_input(observations)
-        n = seq.symbols.shape[0]
-        out = np.full((self.n_levels_, n), -1, dtype=np.int64)
-        ep_starts = np.flatnonzero(seq.starts)
-        collapse = bool(self.collapse_repeats)
-        for li, level in enumerate(self.levels_):
-            if seq.symbols.shape[0] < 2:
-                break
-            nodes = counting.lookup_transitions(seq.symbols, level.pairs, seq.starts)
-            stream = node_stream(nodes, seq, collapse)
-            out[li] = forward_fill(n, stream.times, level.units[stream.ids], ep_starts)
-            seq = next_sequence(stream, level.units, collapse)
-        return out
+        symbols, starts = _checked_symbols(observations)
+        chosen = list(range(self.n_levels_)) if levels is None else [
+            check_int(f"levels[{i}]", v, -self.n_levels_, self.n_levels_ - 1)
+            for i, v in enumerate(check_int_tuple("levels", levels, low=None))
+        ]
+        return _native.transform_levels(
+            np.ascontiguousarray(symbols), starts,
+            [lv.pairs for lv in self.levels_], [lv.units for lv in self.levels_],
+            bool(self.collapse_repeats), chosen, _units_dtype(self.levels_),
+        )
 
     def fit_transform(
         self, observations: np.ndarray | Sequence[np.ndarray], y: None = None, **fit_params: Any

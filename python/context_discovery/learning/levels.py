@@ -39,7 +39,6 @@ __all__ = [
     "fit_level",
     "node_stream",
     "next_sequence",
-    "forward_fill",
     "propagate_units",
     "normalized_cut",
 ]
@@ -369,21 +368,6 @@ def next_sequence(stream: NodeStream, units: np.ndarray, collapse: bool) -> Leve
     return LevelSequence(symbols, stream.times, stream.starts, stream.durations)
 
 
-def forward_fill(
-    n: int, event_times: np.ndarray, event_units: np.ndarray, episode_starts: np.ndarray
-) -> np.ndarray:
-    """Units per step: the unit of the latest event at or before each step,
-    -1 before the first event of the step's episode.
-
-    Events never fall on an episode's first step (no transition ends there),
-    so a -1 sentinel event is inserted at each episode start and every event's
-    unit is repeated until the next event: O(n)."""
-    if n == 0:
-        return np.full(0, -1, dtype=np.int64)
-    pos = np.searchsorted(event_times, episode_starts)
-    t = np.insert(event_times, pos, episode_starts)
-    lab = np.insert(event_units.astype(np.int64), pos, -1)
-    return np.repeat(lab, np.diff(np.r_[t, n]))
 
 
 def normalized_cut(counts: sp.csr_array, units: np.ndarray) -> float:
