@@ -103,6 +103,7 @@ from .levels import (
     NodeStream,
     fit_level,
     level_data,
+    level_sequence_of,
     next_sequence,
     node_stream,
     normalized_cut,
@@ -357,17 +358,20 @@ class HierarchicalTransitionModel(BaseEstimator):
         stream0 = node_stream(data0.nodes, _one_step_each(seq0), bool(self.collapse_repeats))
         best: list[Level] | None = None
         scores: list[float] = []
-        for r in range(self.n_restarts):
-            def tick(done: int, r: int = r) -> None:
-                if progress is not None:
-                    progress(r * len(sched) + done, total)
+        # the eigenproblems and k-means of a level are small (a few hundred
+        # nodes): BLAS/OpenMP threads only add overhead and contention
+        with threadpool_limits(limits=1):
+            for r in range(self.n_restarts):
+                def tick(done: int, r: int = r) -> None:
+                    if progress is not None:
+                        progress(r * len(sched) + done, total)
 
-            levels = self._fit_levels(data0, stream0, sched, comps, seeds[r], tick)
-            scores.append(normalized_cut(levels[-1].counts, levels[-1].units))
-            # keep the restart whose top level is the cleanest cut (strictly
-            # better, so ties keep the earliest restart)
-            if best is None or scores[-1] < min(scores[:-1]):
-                best = levels
+                levels = self._fit_levels(data0, stream0, sched, comps, seeds[r], tick)
+                scores.append(normalized_cut(levels[-1].counts, levels[-1].units))
+                # keep the restart whose top level is the cleanest cut (strictly
+                # better, so ties keep the earliest restart)
+                if best is None or scores[-1] < min(scores[:-1]):
+                    best = levels
         assert best is not None
         self._set_fitted(best, _n_distinct(seq0.symbols), np.asarray(scores, dtype=np.float64))
         return self
@@ -403,7 +407,7 @@ class HierarchicalTransitionModel(BaseEstimator):
         after each level."""
         collapse = bool(self.collapse_repeats)
         levels: list[Level] = []
-        data, stream = data0, stream0
+        data, seq = data0, None
         for li, k in enumerate(sched):
             if data.n_events < 1:
                 raise FitError(
@@ -414,14 +418,13 @@ class HierarchicalTransitionModel(BaseEstimator):
             # the top level is embedded without the rare-node threshold
             min_count = int(self.min_count) if li < len(sched) - 1 else 0
             settings = self._settings(k, comps[li], min_count, int(level_seeds[li]))
-            # the eigenproblems and k-means here are small (a few hundred nodes):
-            # BLAS/OpenMP threads only add overhead and contention
-            with threadpool_limits(limits=1):
-                levels.append(fit_level(data, settings))
+            levels.append(fit_level(data, settings))
             if li + 1 < len(sched):
-                seq = next_sequence(stream, levels[-1].units, collapse)
+                units = levels[-1].units
+                # level 0's stream is shared by the restarts; above, one native pass
+                seq = (next_sequence(stream0, units, collapse) if seq is None
+                       else level_sequence_of(data.nodes, seq, units, collapse))
                 data = level_data(seq.symbols, seq.starts, seq.durations)
-                stream = node_stream(data.nodes, seq, collapse)
             tick(li + 1)
         return levels
 

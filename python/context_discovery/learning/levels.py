@@ -332,42 +332,39 @@ class LevelSequence:
     durations: np.ndarray | None
 
 
-def _collapse(values: np.ndarray, stream: NodeStream) -> tuple[np.ndarray, NodeStream]:
-    """Merge runs of equal ``values`` within episodes (durations add up)."""
-    _, first = counting.run_length(values, stream.starts)
-    d = None if stream.durations is None else np.add.reduceat(stream.durations, first)
-    return values[first], NodeStream(stream.ids[first], stream.times[first],
-                                     stream.starts[first], d)
-
-
 def node_stream(nodes: np.ndarray, seq: LevelSequence, collapse: bool) -> NodeStream:
     """The events of a level (``nodes``, from its sequence ``seq``) as a
-    :class:`NodeStream`. It does not depend on the clustering, so level 0's
-    is computed once and shared by all restarts. With ``collapse``, runs of
-    the same node are merged already (equal nodes get equal units, so this
-    is exactly what collapsing the next sequence would merge)."""
-    valid = nodes >= 0
-    # a node right after a gap (episode start or dropped node) starts an episode
-    starts = (np.r_[True, ~valid[:-1]] | seq.starts[1:])[valid]
-    if starts.size:
-        starts[0] = True
-    # node t-1 -> t is active while its target element lasts
-    d = None if seq.durations is None else seq.durations[1:][valid]
-    stream = NodeStream(nodes[valid], seq.times[1:][valid], starts, d)
-    if collapse and stream.ids.size:
-        stream = _collapse(stream.ids, stream)[1]
-    return stream
+    :class:`NodeStream`: the valid nodes in time order, a node right after a
+    gap (episode start or dropped node) starting an episode, each active while
+    its target element lasts. It does not depend on the clustering, so level
+    0's is computed once and shared by all restarts. With ``collapse``, runs
+    of the same node are merged already (equal nodes get equal units, so this
+    is exactly what collapsing the next sequence would merge). One pass in
+    the Rust core."""
+    identity = np.arange(int(nodes.max()) + 1 if nodes.size else 0, dtype=np.int64)
+    return NodeStream(*_native.next_level(nodes, seq.times, seq.starts, seq.durations,
+                                          identity, collapse))
 
 
 def next_sequence(stream: NodeStream, units: np.ndarray, collapse: bool) -> LevelSequence:
     """The next level's sequence: each event's unit, runs of equal units
-    collapsed into one element when ``collapse``."""
-    symbols = units[stream.ids]
-    if collapse and symbols.size:
-        symbols, stream = _collapse(symbols, stream)
-    return LevelSequence(symbols, stream.times, stream.starts, stream.durations)
+    collapsed into one element (durations added up) when ``collapse``."""
+    if not stream.ids.size:
+        return LevelSequence(units[stream.ids], stream.times, stream.starts, stream.durations)
+    # the core reads node i as the transition into element i + 1: a leading
+    # placeholder element puts event i at element i + 1
+    durations = None if stream.durations is None else np.r_[0.0, stream.durations]
+    return LevelSequence(*_native.next_level(
+        stream.ids, np.r_[np.int64(0), stream.times], np.r_[True, stream.starts], durations,
+        np.ascontiguousarray(units, dtype=np.int64), collapse))
 
 
+def level_sequence_of(nodes: np.ndarray, seq: LevelSequence, units: np.ndarray,
+                      collapse: bool) -> LevelSequence:
+    """:func:`next_sequence` of :func:`node_stream` in one pass."""
+    return LevelSequence(*_native.next_level(nodes, seq.times, seq.starts, seq.durations,
+                                             np.ascontiguousarray(units, dtype=np.int64),
+                                             collapse))
 
 
 def normalized_cut(counts: sp.csr_array, units: np.ndarray) -> float:
