@@ -22,6 +22,7 @@ from scipy.optimize import linear_sum_assignment
 
 from ..errors import InvalidParameterError
 from ..validation import as_int_array, check_bool_mask
+from .prediction import NextObservationModel
 
 __all__ = [
     "contingency",
@@ -252,25 +253,6 @@ def score_or_none(score: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
         return None
 
 
-def _encode(symbols: np.ndarray, vocab: np.ndarray) -> np.ndarray:
-    """Index of each symbol in the sorted ``vocab``; ``len(vocab)`` if absent."""
-    pos = np.searchsorted(vocab, symbols)
-    pos = np.minimum(pos, max(len(vocab) - 1, 0))
-    found = (vocab[pos] == symbols) if len(vocab) else np.zeros(len(symbols), bool)
-    return np.where(found, pos, len(vocab))
-
-
-def _lookup(codes_tr: np.ndarray, codes_te: np.ndarray) -> np.ndarray:
-    """Training counts of each test code (float64): a dense bincount when the
-    code space is small (the usual case), sorted unique codes otherwise."""
-    top = int(max(codes_tr.max(), codes_te.max())) + 1
-    if top <= 50_000_000:
-        return np.bincount(codes_tr, minlength=top)[codes_te].astype(np.float64)
-    uniq, cnt = np.unique(codes_tr, return_counts=True)
-    pos = np.minimum(np.searchsorted(uniq, codes_te), len(uniq) - 1)
-    return np.where(uniq[pos] == codes_te, cnt[pos], 0).astype(np.float64)
-
-
 def bits_per_step(
     train_obs: np.ndarray,
     train_units: np.ndarray,
@@ -288,8 +270,9 @@ def bits_per_step(
     the unit active at ``t`` (conditioned; the unit at ``t`` depends only on
     ``x_0..x_t``). Both models are estimated on the training walk.
 
-    Smoothing (a hierarchy of Dirichlet priors, so no test event has
-    probability zero):
+    The model is :class:`~context_discovery.learning.prediction.NextObservationModel`
+    (also behind :meth:`HierarchicalTransitionModel.score`); its smoothing (a
+    hierarchy of Dirichlet priors, so no test event has probability zero):
 
     * base: ``P0(x') = (n(x') + 1) / (N + V + 1)``, add-one over the training
       vocabulary of ``V`` observations plus one slot for any unseen one;
@@ -362,30 +345,14 @@ def bits_per_level(
         if not mask.any():
             raise ValueError("mask selects no test step")
 
-    # the flat model, shared by every level
-    vocab = np.unique(xtr)
-    v1 = len(vocab) + 1  # +1: the unseen-observation slot
-    a_tr, b_tr = _encode(xtr[:-1], vocab), _encode(xtr[1:], vocab)
-    a_te, b_te = _encode(xte[:-1], vocab), _encode(xte[1:], vocab)
-    n_next = np.bincount(b_tr, minlength=v1).astype(np.float64)
-    p0 = (n_next + 1.0) / (n_next.sum() + v1)
-    n_ab = _lookup(a_tr * v1 + b_tr, a_te * v1 + b_te)
-    n_a = _lookup(a_tr, a_te)
-    p_flat = (n_ab + alpha * p0[b_te]) / (n_a + alpha)
-    flat = float(-np.mean(np.log2(p_flat if mask is None else p_flat[mask])))
-
+    model = NextObservationModel(alpha, beta).fit(xtr, utr_all)
+    probas = model.proba_of_levels(xte, ute_all)
+    scored = probas if mask is None else probas[:, mask]
+    flat = float(-np.mean(np.log2(scored[0])))
+    n_steps = int(scored.shape[1])
     results = []
-    for utr, ute in zip(utr_all, ute_all, strict=True):
-        n_units = int(max(utr[:-1].max(), ute[:-1].max())) + 2  # unit -1 -> slot 0
-        u_tr, u_te = utr[:-1] + 1, ute[:-1] + 1
-        key_tr = (a_tr * n_units + u_tr) * v1 + b_tr
-        key_te = (a_te * n_units + u_te) * v1 + b_te
-        n_aub = _lookup(key_tr, key_te)
-        n_au = _lookup(a_tr * n_units + u_tr, a_te * n_units + u_te)
-        p_cond = (n_aub + beta * p_flat) / (n_au + beta)
-        p_cond = np.where(u_te > 0, p_cond, p_flat)
-        cond = float(-np.mean(np.log2(p_cond if mask is None else p_cond[mask])))
-        n_steps = int(p_flat.size if mask is None else mask.sum())
+    for p_cond in scored[1:]:
+        cond = float(-np.mean(np.log2(p_cond)))
         results.append({"flat": flat, "conditioned": cond, "gain": flat - cond,
                         "n_steps": n_steps})
     return results
