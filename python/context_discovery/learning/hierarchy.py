@@ -489,10 +489,10 @@ class HierarchicalTransitionModel(BaseEstimator):
         seq = _as_input(observations)
         if li is None:
             return seq, None, None
-        units = None
-        for units in self._unit_rows(seq, li + 1):
-            pass
-        return seq, units, li
+        rows = self._unit_rows(seq, li + 1)
+        for _ in range(li):  # the levels below feed level li
+            next(rows)
+        return seq, next(rows), li
 
     def predict_proba(
         self, observations: np.ndarray | Sequence[np.ndarray], level: int | None = -1

@@ -42,19 +42,33 @@ _CHUNK = 65_536
 
 
 def _sparse_counts(keys: np.ndarray, top: int) -> tuple[np.ndarray, np.ndarray]:
-    """The distinct ``keys`` (sorted, int64) and how often each occurs."""
+    """The distinct ``keys`` below ``top`` (sorted, int64) and how often each
+    occurs; ``top`` itself marks a step not to count."""
     if top <= _DENSE_LIMIT:
-        counts = np.bincount(keys, minlength=top)
+        counts = np.bincount(keys, minlength=top + 1)[:top]
         distinct = np.flatnonzero(counts)
         return distinct.astype(np.int64), counts[distinct].astype(np.int64)
-    distinct, counts = np.unique(keys, return_counts=True)
+    distinct, counts = np.unique(keys[keys < top], return_counts=True)
     return distinct.astype(np.int64), counts.astype(np.int64)
 
 
+def _distinct(values: np.ndarray) -> np.ndarray:
+    """The distinct non-negative ``values``, sorted (int64)."""
+    if values.size and values.max() < _DENSE_LIMIT:
+        return np.flatnonzero(np.bincount(values)).astype(np.int64)
+    return np.unique(values).astype(np.int64)
+
+
 def _index(sorted_keys: np.ndarray, keys: np.ndarray) -> np.ndarray:
-    """Position of each key in ``sorted_keys``, -1 where it is absent."""
+    """Position of each key in ``sorted_keys``, -1 where it is absent; a
+    dense table when the keys are small (O(n) instead of O(n log m))."""
     if len(sorted_keys) == 0:
         return np.full(keys.shape, -1, dtype=np.int64)
+    top = int(sorted_keys[-1]) + 1
+    if top <= _DENSE_LIMIT and keys.size > top // 8:
+        table = np.full(top + 1, -1, dtype=np.int64)  # the last slot: any absent key
+        table[sorted_keys] = np.arange(len(sorted_keys))
+        return table[np.where((keys >= 0) & (keys < top), keys, top)]
     pos = np.minimum(np.searchsorted(sorted_keys, keys), len(sorted_keys) - 1)
     return np.where(sorted_keys[pos] == keys, pos, -1)
 
@@ -128,21 +142,22 @@ class NextObservationModel:
         if x.shape[0] < 2:
             raise InvalidParameterError(f"need at least two training steps, got {x.shape[0]}")
         inside = self._inside(starts, x.shape[0])
-        self.vocabulary_ = np.unique(x)
+        self.vocabulary_ = _distinct(x)
         v1 = len(self.vocabulary_) + 1
         codes = self._encode(x)
-        a, b = codes[:-1][inside], codes[1:][inside]
-        self.pair_keys_, self.pair_counts_ = _sparse_counts(a * v1 + b, v1 * v1)
-        pair_of_step = _index(self.pair_keys_, a * v1 + b)
+        pair_key = codes[:-1] * v1 + codes[1:]
+        pair_key[~inside] = v1 * v1  # not counted
+        self.pair_keys_, self.pair_counts_ = _sparse_counts(pair_key, v1 * v1)
+        pair_of_step = _index(self.pair_keys_, pair_key)  # -1 across episodes
         self.level_units_: list[int] = []
         self.level_keys_: list[np.ndarray] = []
         self.level_counts_: list[np.ndarray] = []
         for li, row in enumerate(units):
-            u = _unit_row(row, f"units[{li}]", x.shape[0])[:-1][inside]
+            u = _unit_row(row, f"units[{li}]", x.shape[0])[:-1]
             n_units = int(u.max()) + 1 if u.size else 0
-            seen = u >= 0
-            keys, counts = _sparse_counts(pair_of_step[seen] * n_units + u[seen],
-                                          len(self.pair_keys_) * n_units)
+            top = len(self.pair_keys_) * n_units
+            keys, counts = _sparse_counts(
+                np.where((u >= 0) & (pair_of_step >= 0), pair_of_step * n_units + u, top), top)
             self.level_units_.append(n_units)
             self.level_keys_.append(keys)
             self.level_counts_.append(counts)
