@@ -1,0 +1,155 @@
+"""Bad inputs to next-observation prediction: the estimator's
+``predict_proba`` / ``log_likelihood`` / ``score``, ``NextObservationModel``,
+``metrics.bits_per_step`` and the prediction arrays of a model file."""
+
+from __future__ import annotations
+
+import json
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pytest
+from sklearn.exceptions import NotFittedError
+
+from context_discovery import metrics
+from context_discovery.errors import (
+    FileFormatError,
+    InvalidParameterError,
+    InvalidTypeError,
+    SequenceError,
+)
+from context_discovery.learning.hierarchy import HierarchicalTransitionModel as H
+from context_discovery.learning.prediction import NextObservationModel as N
+
+DIR = Path(tempfile.mkdtemp(prefix="cd-bad-prediction-"))
+WALK = np.random.default_rng(0).integers(0, 4, 2_000)
+MODEL = H(n_clusters=(4, 2), min_count=0, n_restarts=1).fit(WALK)
+MODEL_PATH = MODEL.save(DIR / "model.npz")
+COUNTS = N().fit([0, 1, 0, 2, 0, 1], [[0, 0, 1, 1, 0, 0]])
+
+
+def _variant(name: str, key: str, value: object | None) -> Path:
+    """A copy of the model file with ``arrays/<key>`` replaced (None: removed)."""
+    with np.load(MODEL_PATH, allow_pickle=False) as data:
+        arrays = {k: data[k] for k in data.files}
+    if value is None:
+        del arrays[f"arrays/{key}"]
+    else:
+        arrays[f"arrays/{key}"] = np.asarray(value)
+    np.savez(DIR / name, **arrays)  # type: ignore[arg-type]
+    return DIR / name
+
+
+def _version(name: str, version: int) -> Path:
+    with np.load(MODEL_PATH, allow_pickle=False) as data:
+        arrays = {k: data[k] for k in data.files}
+    meta = json.loads(str(arrays["__metadata__"]))
+    meta["format_version"] = version
+    arrays["__metadata__"] = np.array(json.dumps(meta))
+    np.savez(DIR / name, **arrays)  # type: ignore[arg-type]
+    return DIR / name
+
+
+BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
+    # the estimator
+    ("predict_proba before fit", lambda: H().predict_proba(WALK), NotFittedError, "not fitted"),
+    ("score before fit", lambda: H().score(WALK), NotFittedError, "not fitted"),
+    ("negative observation", lambda: MODEL.predict_proba(np.array([0, -1, 2])),
+     SequenceError, r"non-negative integers, got -1"),
+    ("negative observation, score", lambda: MODEL.score([np.array([0, 1]), np.array([-3, 1])]),
+     SequenceError, r"non-negative integers, got -3"),
+    ("float observations", lambda: MODEL.score(np.array([0.5, 1.0])), InvalidTypeError,
+     r"observations"),
+    ("2-D observations", lambda: MODEL.predict_proba(np.zeros((3, 2), dtype=int)),
+     InvalidParameterError, r"observations"),
+    ("level above the top", lambda: MODEL.predict_proba(WALK, level=2),
+     InvalidParameterError, r"level must be an integer in \[-2, 1\], got 2"),
+    ("level below -n_levels", lambda: MODEL.score(WALK, level=-3),
+     InvalidParameterError, r"level must be an integer in \[-2, 1\], got -3"),
+    ("level a float", lambda: MODEL.log_likelihood(WALK, level=1.0),  # type: ignore[arg-type]
+     InvalidTypeError, r"level must be .*got float 1.0"),
+    ("level a string", lambda: MODEL.score(WALK, level="top"),  # type: ignore[arg-type]
+     InvalidTypeError, r"level must be .*got str 'top'"),
+    ("score of one step", lambda: MODEL.score(np.array([1])), InvalidParameterError,
+     r"no step to predict"),
+    ("score of one-step episodes", lambda: MODEL.score([np.array([1]), np.array([2])]),
+     InvalidParameterError, r"no step to predict"),
+    # NextObservationModel
+    ("alpha zero", lambda: N(alpha=0.0), InvalidParameterError, r"alpha must be positive, got 0.0"),
+    ("beta negative", lambda: N(beta=-1.0), InvalidParameterError,
+     r"beta must be positive, got -1.0"),
+    ("beta nan", lambda: N(beta=float("nan")), InvalidParameterError, r"beta must be positive"),
+    ("fit on one step", lambda: N().fit([3]), InvalidParameterError,
+     r"at least two training steps, got 1"),
+    ("fit on negative symbols", lambda: N().fit([0, -2, 1]), InvalidParameterError,
+     r"observations must be non-negative integers, got -2"),
+    ("units of the wrong length", lambda: N().fit([0, 1, 0], [[0, 1]]), InvalidParameterError,
+     r"units\[0\] must have shape \(3,\)"),
+    ("units below -1", lambda: N().fit([0, 1, 0], [[0, -2, 1]]), InvalidParameterError,
+     r"units\[0\] must be units >= -1 .*got -2"),
+    ("float units", lambda: N().fit([0, 1, 0], [[0.0, 1.0, 0.0]]), InvalidTypeError,
+     r"units\[0\] must hold integers"),
+    ("starts not bool", lambda: N().fit([0, 1, 0], starts=[1, 0, 0]), InvalidTypeError,
+     r"starts must be a bool array"),
+    ("starts of the wrong length", lambda: N().fit([0, 1, 0], starts=np.zeros(2, bool)),
+     InvalidParameterError, r"starts must have shape \(3,\)"),
+    ("proba before fit", lambda: N().proba([0, 1]), InvalidParameterError, r"not fitted"),
+    ("level out of range", lambda: COUNTS.proba_of([0, 1], [0, 0], level=1),
+     InvalidParameterError, r"level must be in \[0, 0\], got 1"),
+    ("level without units", lambda: COUNTS.proba([0, 1], level=0), InvalidParameterError,
+     r"units are needed to predict at level 0"),
+    ("test units of the wrong length", lambda: COUNTS.proba([0, 1, 0], [0, 0], level=0),
+     InvalidParameterError, r"units must have shape \(3,\)"),
+    ("too many unit rows", lambda: COUNTS.proba_of_levels([0, 1], [[0, 0], [0, 0]]),
+     InvalidParameterError, r"units must have 1 rows \(one per level\), got 2"),
+    ("negative test symbol", lambda: COUNTS.proba_of([0, -1]), InvalidParameterError,
+     r"observations must be non-negative integers, got -1"),
+    # metrics.bits_per_step uses the same model
+    ("bits_per_step: units below -1", lambda: metrics.bits_per_step(
+        np.array([0, 1, 0]), np.array([0, -5, 0]), np.array([0, 1]), np.array([0, 0])),
+     InvalidParameterError, r"units\[0\] must be units >= -1 .*got -5"),
+    ("bits_per_step: negative observation", lambda: metrics.bits_per_step(
+        np.array([0, 1, 0]), np.array([0, 0, 0]), np.array([0, -1]), np.array([0, 0])),
+     InvalidParameterError, r"observations must be non-negative integers, got -1"),
+    # model files
+    ("model file of version 2", lambda: H.load(_version("v2.npz", 2)), FileFormatError,
+     r"format version 2 .*reads format version 3 only"),
+    ("prediction arrays missing", lambda: H.load(_variant(
+        "no-vocab.npz", "prediction/vocabulary", None)), FileFormatError,
+     r"incomplete: missing arrays \[.prediction/vocabulary.\]"),
+    ("vocabulary not increasing", lambda: H.load(_variant(
+        "vocab.npz", "prediction/vocabulary", [0, 2, 1, 3])), FileFormatError,
+     r"prediction: vocabulary must be .*strictly increasing"),
+    ("vocabulary of the wrong size", lambda: H.load(_variant(
+        "vocab5.npz", "prediction/vocabulary", [0, 1, 2, 3, 4])), FileFormatError,
+     r"prediction counts do not match"),
+    ("zero pair count", lambda: H.load(_variant(
+        "zero.npz", "prediction/pair_counts",
+        np.zeros_like(MODEL.next_observation_model_.pair_counts_))), FileFormatError,
+     r"pair_counts must be >= 1"),
+    ("pair key out of range", lambda: H.load(_variant(
+        "key.npz", "prediction/pair_keys", np.r_[MODEL.next_observation_model_.pair_keys_[:-1],
+                                                 10**6])), FileFormatError,
+     r"pair_keys must be strictly increasing in \[0, 20\)"),
+    ("level counts of the wrong shape", lambda: H.load(_variant(
+        "lvl.npz", "prediction/level0/counts", [1, 2])), FileFormatError,
+     r"level0/counts has shape \(2,\)"),
+    ("too many counted transitions", lambda: H.load(_variant(
+        "many.npz", "prediction/level1/counts",
+        np.full_like(MODEL.next_observation_model_.level_counts_[1], 10**6))), FileFormatError,
+     r"level 1 counts more transitions than the flat model"),
+    ("fewer prediction levels", lambda: H.load(_variant(
+        "nlev.npz", "prediction/n_levels", 1)), FileFormatError,
+     r"prediction counts do not match the levels"),
+    ("alpha not positive", lambda: H.load(_variant("alpha.npz", "prediction/alpha", 0.0)),
+     FileFormatError, r"alpha and beta must be positive"),
+]
+
+
+@pytest.mark.parametrize(("call", "error", "match"), [row[1:] for row in BAD_INPUTS],
+                         ids=[row[0] for row in BAD_INPUTS])
+def test_bad_input(call: Callable[[], object], error: type[BaseException], match: str) -> None:
+    with pytest.raises(error, match=match):
+        call()
