@@ -38,7 +38,7 @@ def _variant(name: str, key: str, value: object | None) -> Path:
         del arrays[f"arrays/{key}"]
     else:
         arrays[f"arrays/{key}"] = np.asarray(value)
-    np.savez(DIR / name, **arrays)  # type: ignore[arg-type]
+    np.savez(DIR / name, **arrays)
     return DIR / name
 
 
@@ -48,7 +48,7 @@ def _version(name: str, version: int) -> Path:
     meta = json.loads(str(arrays["__metadata__"]))
     meta["format_version"] = version
     arrays["__metadata__"] = np.array(json.dumps(meta))
-    np.savez(DIR / name, **arrays)  # type: ignore[arg-type]
+    np.savez(DIR / name, **arrays)
     return DIR / name
 
 

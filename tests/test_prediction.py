@@ -15,9 +15,11 @@ from context_discovery.learning.prediction import NextObservationModel
 
 LN2 = np.log(2)
 
+Rooms = tuple[HierarchicalTransitionModel, cd.Trajectory, cd.Trajectory]
+
 
 @pytest.fixture(scope="module")
-def rooms() -> tuple[HierarchicalTransitionModel, cd.Trajectory, cd.Trajectory]:
+def rooms() -> Rooms:
     world = cd.RoomsWorld()
     train = cd.simulate(world, 500_000, seed=3)
     test = cd.simulate(world, 100_000, seed=103)
@@ -46,7 +48,7 @@ def test_hand_computed_distribution() -> None:
     np.testing.assert_allclose(model.proba_of([0, 7, 1]), [p0[2] / 3, p0[1]])
 
 
-def test_rows_sum_to_one_and_match_the_observed_probabilities(rooms) -> None:
+def test_rows_sum_to_one_and_match_the_observed_probabilities(rooms: Rooms) -> None:
     model, _, test = rooms
     obs = test.observations[:20_000]
     for level in (None, 0, -1):
@@ -59,7 +61,7 @@ def test_rows_sum_to_one_and_match_the_observed_probabilities(rooms) -> None:
                                       model.log_likelihood(obs, level=level))
 
 
-def test_score_agrees_with_bits_per_step(rooms) -> None:
+def test_score_agrees_with_bits_per_step(rooms: Rooms) -> None:
     model, train, test = rooms
     train_units, test_units = model.transform(train.observations), model.transform(
         test.observations)
@@ -74,7 +76,7 @@ def test_score_agrees_with_bits_per_step(rooms) -> None:
                                                          level=model.n_levels_ - 1)
 
 
-def test_conditioned_beats_flat_on_the_rooms_world(rooms) -> None:
+def test_conditioned_beats_flat_on_the_rooms_world(rooms: Rooms) -> None:
     model, _, test = rooms
     flat = -model.score(test.observations, level=None) / LN2
     top = -model.score(test.observations) / LN2
@@ -99,7 +101,7 @@ def test_no_gain_without_hidden_context() -> None:
         assert -0.0005 < cost < 0.002
 
 
-def test_episodes_are_predicted_separately(rooms) -> None:
+def test_episodes_are_predicted_separately(rooms: Rooms) -> None:
     model, _, test = rooms
     a, b = test.observations[:3000], test.observations[3000:5000]
     both = model.predict_proba([a, b])
@@ -124,7 +126,7 @@ def test_training_episodes_count_no_transition_across_the_boundary() -> None:
     assert rows[0, 2] == pytest.approx(p0_of_2 / (n_from_1 + 1))
 
 
-def test_fit_is_unchanged_by_the_prediction_counts(rooms) -> None:
+def test_fit_is_unchanged_by_the_prediction_counts(rooms: Rooms) -> None:
     """The counts are those of ``transform`` on the training walk."""
     model, train, _ = rooms
     units = model.transform(train.observations)
@@ -133,7 +135,7 @@ def test_fit_is_unchanged_by_the_prediction_counts(rooms) -> None:
         np.testing.assert_array_equal(model.next_observation_model_.to_arrays()[name], arr)
 
 
-def test_save_load_round_trip(rooms, tmp_path: Path) -> None:
+def test_save_load_round_trip(rooms: Rooms, tmp_path: Path) -> None:
     model, _, test = rooms
     loaded = HierarchicalTransitionModel.load(model.save(tmp_path / "m.npz"))
     np.testing.assert_array_equal(loaded.vocabulary_, model.vocabulary_)
