@@ -147,3 +147,18 @@ def test_bits_per_level_equals_bits_per_step_of_each_level() -> None:
 def test_score_or_none() -> None:
     assert metrics.score_or_none(lambda a, b=0: a + b, 1, b=2) == 3
     assert metrics.score_or_none(metrics.context_accuracy, np.array([-1]), np.array([0])) is None
+
+
+def test_bits_per_step_is_the_next_observation_model() -> None:
+    """One model for one job: bits_per_step is -mean log2 of
+    NextObservationModel.proba_of, bit for bit."""
+    from context_discovery.learning.prediction import NextObservationModel
+
+    rng = np.random.default_rng(3)
+    x_tr, x_te = rng.integers(0, 8, 700), rng.integers(0, 9, 300)
+    u_tr, u_te = rng.integers(-1, 4, 700), rng.integers(-1, 5, 300)
+    res = metrics.bits_per_step(x_tr, u_tr, x_te, u_te, alpha=0.5, beta=3.0)
+    model = NextObservationModel(alpha=0.5, beta=3.0).fit(x_tr, [u_tr])
+    assert res["flat"] == float(-np.mean(np.log2(model.proba_of(x_te))))
+    assert res["conditioned"] == float(-np.mean(np.log2(model.proba_of(x_te, u_te, level=0))))
+    assert res["n_steps"] == 299

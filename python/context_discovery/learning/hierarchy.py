@@ -38,6 +38,15 @@ so the active unit stays the last known one, and the levels above treat the
 drop as a break (no transition is formed across it, as across an episode
 boundary), so a novel stretch never produces a wrong node id.
 
+Prediction. ``predict_proba``, ``log_likelihood`` and ``score`` predict the
+next observation from the current one and the unit active at a chosen level
+(the method's ``level`` argument, so ``get_params()`` is unchanged), with the
+smoothed counts of :class:`~context_discovery.learning.prediction.NextObservationModel`.
+``fit`` takes those counts once, from the ``transform`` of the training walk
+one level at a time, and keeps only the sparse counts (about 1 MB for a
+default fit on 10M rooms-world steps; about 1.4 s more fitting time there); the
+training walk itself is not kept. They are saved with the model.
+
 How the defaults were chosen. On validation walks only (training and test
 seeds that the reported experiments do not use), one setting was changed at
 a time from the defaults and the top level's accuracy on informed in-room
@@ -207,6 +216,12 @@ class HierarchicalTransitionModel(BaseEstimator):
         Top-level normalised cut of each restart (lower is better).
     best_restart_ : int
         The restart kept.
+    vocabulary_ : ndarray of int64, shape (n_observations_,)
+        The distinct training observations, sorted: column ``j`` of
+        :meth:`predict_proba` is ``vocabulary_[j]`` (the last column: any
+        other observation).
+    next_observation_model_ : :class:`~context_discovery.learning.prediction.NextObservationModel`
+        The training walk's next-observation counts, flat and per level.
     """
 
     def __init__(
