@@ -38,6 +38,15 @@ so the active unit stays the last known one, and the levels above treat the
 drop as a break (no transition is formed across it, as across an episode
 boundary), so a novel stretch never produces a wrong node id.
 
+Prediction. ``predict_proba``, ``log_likelihood`` and ``score`` predict the
+next observation from the current one and the unit active at a chosen level
+(the method's ``level`` argument, so ``get_params()`` is unchanged), with the
+smoothed counts of :class:`~context_discovery.learning.prediction.NextObservationModel`.
+``fit`` takes those counts once, from the ``transform`` of the training walk
+one level at a time, and keeps only the sparse counts (about 1 MB for a
+default fit on 10M rooms-world steps; about 1.4 s more fitting time there); the
+training walk itself is not kept. They are saved with the model.
+
 How the defaults were chosen. On validation walks only (training and test
 seeds that the reported experiments do not use), one setting was changed at
 a time from the defaults and the top level's accuracy on informed in-room
@@ -108,6 +117,7 @@ from .levels import (
     node_stream,
     normalized_cut,
 )
+from .prediction import NextObservationModel
 
 __all__ = [
     "HierarchicalTransitionModel",
@@ -128,9 +138,11 @@ DEFAULT_SCHEDULE: tuple[int, ...] = (30,) * 8 + (2,)
 #: The ``format`` of a model file (see :meth:`HierarchicalTransitionModel.save`).
 MODEL_FORMAT = "context-discovery-model"
 
-#: Version 2: the level arrays are ``pairs``, ``units``, ``n_units``
-#: (version 1 called them ``nodes``, ``labels``, ``n_clusters``).
-MODEL_FORMAT_VERSION = 2
+#: Version 3 adds the ``prediction/`` arrays (the next-observation counts of
+#: :meth:`HierarchicalTransitionModel.score`); version 2 had the level arrays
+#: ``pairs``, ``units``, ``n_units`` (version 1 called them ``nodes``,
+#: ``labels``, ``n_clusters``). Older files are refused: re-fit the model.
+MODEL_FORMAT_VERSION = 3
 
 #: The stable name a model file records for the estimator class.
 _CLASS_NAME = "HierarchicalTransitionModel"
@@ -222,6 +234,12 @@ class HierarchicalTransitionModel(BaseEstimator):
         Top-level normalised cut of each restart (lower is better).
     best_restart_ : int
         The restart kept.
+    vocabulary_ : ndarray of int64, shape (n_observations_,)
+        The distinct training observations, sorted: column ``j`` of
+        :meth:`predict_proba` is ``vocabulary_[j]`` (the last column: any
+        other observation).
+    next_observation_model_ : :class:`~context_discovery.learning.prediction.NextObservationModel`
+        The training walk's next-observation counts, flat and per level.
     """
 
     def __init__(
@@ -374,6 +392,11 @@ class HierarchicalTransitionModel(BaseEstimator):
                     best = levels
         assert best is not None
         self._set_fitted(best, _n_distinct(seq0.symbols), np.asarray(scores, dtype=np.float64))
+        # the training walk's units become the prediction counts (a few MB;
+        # the walk itself is not kept)
+        units = self._units(seq0.symbols, seq0.starts, list(range(self.n_levels_)))
+        self._set_prediction(NextObservationModel().fit(seq0.symbols, units,
+                                                        starts=seq0.starts))
         return self
 
     def _set_fitted(self, levels: list[Level], n_observations: int, scores: np.ndarray) -> None:
@@ -383,6 +406,10 @@ class HierarchicalTransitionModel(BaseEstimator):
         self.n_observations_ = n_observations
         self.restart_scores_ = scores
         self.best_restart_ = int(np.argmin(scores))
+
+    def _set_prediction(self, model: NextObservationModel) -> None:
+        self.next_observation_model_ = model
+        self.vocabulary_ = model.vocabulary_
 
     def _settings(self, k: int, n_components: int | None, min_count: int,
                   seed: int) -> LevelSettings:
@@ -474,10 +501,15 @@ class HierarchicalTransitionModel(BaseEstimator):
             check_int(f"levels[{i}]", v, -self.n_levels_, self.n_levels_ - 1)
             for i, v in enumerate(check_int_tuple("levels", levels, low=None))
         ]
+        return self._units(symbols, starts, chosen)
+
+    def _units(self, symbols: np.ndarray, starts: np.ndarray | None,
+               levels: list[int]) -> np.ndarray:
+        """:meth:`transform` of checked symbols, for the given level indices."""
         return _native.transform_levels(
             np.ascontiguousarray(symbols), starts,
             [lv.pairs for lv in self.levels_], [lv.units for lv in self.levels_],
-            bool(self.collapse_repeats), chosen, _units_dtype(self.levels_),
+            bool(self.collapse_repeats), levels, _units_dtype(self.levels_),
         )
 
     def fit_transform(
@@ -485,6 +517,106 @@ class HierarchicalTransitionModel(BaseEstimator):
     ) -> np.ndarray:
         """``fit(observations).transform(observations)``."""
         return self.fit(observations, **fit_params).transform(observations)
+
+    # ----------------------------------------------------------- prediction
+    def _level_index(self, level: int | None) -> int | None:
+        """``level`` checked and made non-negative (None: the flat model)."""
+        if level is None:
+            return None
+        li = check_int("level", level, -self.n_levels_, self.n_levels_ - 1)
+        return li % self.n_levels_
+
+    def _prediction_input(
+        self, observations: np.ndarray | Sequence[np.ndarray], level: int | None
+    ) -> tuple[LevelSequence, np.ndarray | None, int | None]:
+        """The checked sequence, its units at ``level`` (None for the flat
+        model) and the level's index."""
+        self._check_fitted()
+        li = self._level_index(level)
+        seq = _as_input(observations)
+        if li is None:
+            return seq, None, None
+        return seq, self._units(seq.symbols, seq.starts, [li])[0], li
+
+    def predict_proba(
+        self, observations: np.ndarray | Sequence[np.ndarray], level: int | None = -1
+    ) -> np.ndarray:
+        """The next observation's distribution at each step.
+
+        Row ``i`` predicts ``x_{t+1}`` from ``x_0 .. x_t`` (causal): from
+        ``x_t`` and the unit active at step ``t`` at ``level`` (see
+        :meth:`transform`), with the smoothing and back-off of
+        :mod:`context_discovery.learning.prediction`: a unit never seen with
+        ``x_t`` in training, or no unit yet (-1), backs off to the flat
+        ``P(x_{t+1} | x_t)``, an observation ``x_t`` never seen in training to
+        the add-one base distribution. The counts are those of the training
+        walk, taken at fit time.
+
+        Parameters
+        ----------
+        observations : array_like of int, shape (n,), or list of episodes
+            Non-negative integers; observations never seen in ``fit`` are fine.
+        level : int or None, default -1
+            The level whose units condition the prediction (negative counts
+            from the top, -1 = the top level); None: the flat model.
+
+        Returns
+        -------
+        ndarray of float64, shape (n - n_episodes, len(vocabulary_) + 1)
+            One row per step ``t`` whose successor is in the same episode
+            (``n - 1`` rows for one array; no prediction across an episode
+            boundary), in order. Column ``j < len(vocabulary_)`` is the
+            observation ``vocabulary_[j]``; the last column is every
+            observation not seen in training. Rows sum to one. Memory:
+            ``8 (len(vocabulary_) + 1)`` bytes per step (800 MB for 1M steps
+            and 100 observations): :meth:`score` and :meth:`log_likelihood`
+            never build this matrix.
+
+        Raises
+        ------
+        InvalidParameterError
+            For a level out of range, or negative observations.
+        CapacityError
+            When the matrix does not fit in the available memory.
+        """
+        seq, units, li = self._prediction_input(observations, level)
+        return self.next_observation_model_.proba(seq.symbols, units, level=li,
+                                                  starts=seq.starts)
+
+    def log_likelihood(
+        self, observations: np.ndarray | Sequence[np.ndarray], level: int | None = -1
+    ) -> np.ndarray:
+        """The natural log of the probability :meth:`predict_proba` gives the
+        observation that came next, per predicted step: float64 of shape
+        ``(n - n_episodes,)``, without building the full matrix."""
+        seq, units, li = self._prediction_input(observations, level)
+        p = self.next_observation_model_.proba_of(seq.symbols, units, level=li,
+                                                  starts=seq.starts)
+        return np.log(p)
+
+    def score(
+        self, observations: np.ndarray | Sequence[np.ndarray], y: None = None,
+        level: int | None = -1,
+    ) -> float:
+        """Mean log-likelihood per predicted step, in nats (higher is better,
+        scikit-learn's convention): the mean of :meth:`log_likelihood`.
+
+        ``-score / ln 2`` is the bits per step of
+        :func:`context_discovery.metrics.bits_per_step` (``"conditioned"``, or
+        ``"flat"`` with ``level=None``) for the training walk's units and
+        these observations' :meth:`transform` units.
+
+        Raises
+        ------
+        InvalidParameterError
+            When no step can be predicted (no episode has two steps), or as
+            :meth:`predict_proba`.
+        """
+        log_p = self.log_likelihood(observations, level)
+        if log_p.size == 0:
+            raise InvalidParameterError("observations have no step to predict: score needs an "
+                                        "episode of at least two steps")
+        return float(np.mean(log_p))
 
     def __sklearn_tags__(self) -> Tags:
         tags = super().__sklearn_tags__()
@@ -509,6 +641,8 @@ class HierarchicalTransitionModel(BaseEstimator):
         }
         for i, lv in enumerate(self.levels_):
             out.update({f"level{i}/{name}": arr for name, arr in lv.to_arrays().items()})
+        out.update({f"prediction/{name}": arr
+                    for name, arr in self.next_observation_model_.to_arrays().items()})
         return out
 
     def _restore_fitted(self, arrays: Mapping[str, np.ndarray], where: str) -> None:
@@ -528,6 +662,15 @@ class HierarchicalTransitionModel(BaseEstimator):
         best = npz_int(arrays, "best_restart", where, 0, self.n_restarts - 1)
         n_obs = npz_int(arrays, "n_observations", where, 1)
         self._set_fitted(levels, n_obs, scores.astype(np.float64))
+        prefix = "prediction/"
+        prediction = NextObservationModel.from_arrays(
+            {k[len(prefix):]: v for k, v in arrays.items() if k.startswith(prefix)},
+            f"{where}: prediction")
+        if (prediction.n_levels_ != n_levels
+                or len(prediction.vocabulary_) != n_obs):
+            raise FileFormatError(f"{where}: the prediction counts do not match the levels "
+                                  f"or the number of observations")
+        self._set_prediction(prediction)
         if self.best_restart_ != best:
             raise FileFormatError(f"{where}: best_restart {best} is not the restart with the "
                                   f"lowest score ({self.best_restart_})")
