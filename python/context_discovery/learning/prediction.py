@@ -31,6 +31,7 @@ from ..errors import FileFormatError, InvalidParameterError
 from ..files import npz_array, npz_int
 from ..memory import check_memory
 from ..validation import as_bool_array, as_int_array
+from . import counting
 
 __all__ = ["NextObservationModel"]
 
@@ -141,14 +142,18 @@ class NextObservationModel:
         x = self._symbols(observations, "observations")
         if x.shape[0] < 2:
             raise InvalidParameterError(f"need at least two training steps, got {x.shape[0]}")
-        inside = self._inside(starts, x.shape[0])
+        self._inside(starts, x.shape[0])  # checks the mask
         self.vocabulary_ = _distinct(x)
         v1 = len(self.vocabulary_) + 1
-        codes = self._encode(x)
-        pair_key = codes[:-1] * v1 + codes[1:]
-        pair_key[~inside] = v1 * v1  # not counted
-        self.pair_keys_, self.pair_counts_ = _sparse_counts(pair_key, v1 * v1)
-        pair_of_step = _index(self.pair_keys_, pair_key)  # -1 across episodes
+        # the pairs within episodes and the pair of each step (-1 across an
+        # episode boundary), in one pass in the core; pairs come sorted, and
+        # so do their keys (the vocabulary is sorted)
+        pair_of_step, pairs = counting.transitions(
+            x, None if starts is None else np.ascontiguousarray(starts, dtype=bool))
+        codes = self._encode(pairs.reshape(-1)).reshape(-1, 2)
+        self.pair_keys_ = codes[:, 0] * v1 + codes[:, 1]
+        self.pair_counts_ = np.bincount(pair_of_step[pair_of_step >= 0],
+                                        minlength=len(pairs)).astype(np.int64)
         self.level_units_: list[int] = []
         self.level_keys_: list[np.ndarray] = []
         self.level_counts_: list[np.ndarray] = []
