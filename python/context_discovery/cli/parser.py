@@ -20,7 +20,7 @@ status 130.
 The experiments and the report schema of ``reproduce`` live in
 :mod:`context_discovery.reproduction.reproduce`; the scores of ``evaluate`` in
 :mod:`context_discovery.learning.evaluation`; what each subcommand does in
-:mod:`context_discovery.commands`.
+:mod:`context_discovery.cli.commands`.
 """
 
 from __future__ import annotations

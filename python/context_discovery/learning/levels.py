@@ -3,7 +3,7 @@
 Terms, used the same way everywhere in the package:
 
 * a level's **node** is a unique transition ``a -> b`` between consecutive
-  symbols of the level's sequence (a row of :attr:`Level.pairs`);
+  symbols of the level's sequence (a row of :class:`Level`'s ``pairs``);
 * an **event** is one occurrence of a node;
 * a **unit** is a cluster of nodes: the next level's symbol (the paper's
   meta-observation).

@@ -45,6 +45,7 @@ EXPERIMENTS: tuple[str, ...] = ("fourrooms", "fourrooms-partial", "rooms", "room
 
 #: Steps of each test-room walk behind the heat maps (the paper: 500,000).
 HEATMAP_STEPS = 500_000
+#: The same with ``--quick``.
 HEATMAP_STEPS_QUICK = 50_000
 
 
@@ -139,6 +140,7 @@ def versions() -> dict[str, str]:
 
 
 def environment() -> dict[str, Any]:
+    """Where the numbers were measured: ``platform``, ``machine``, ``cpu_count``."""
     return {"platform": platform.platform(), "machine": platform.machine(),
             "cpu_count": os.cpu_count()}
 

@@ -41,6 +41,7 @@ class StageSeconds:
                                for f in fields(self)})
 
     def to_json(self) -> dict[str, float]:
+        """The JSON form of the result, as written into ``report.json``."""
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
 
@@ -51,7 +52,7 @@ def _total(parts: Iterable[StageSeconds]) -> StageSeconds:
 # --------------------------------------------------------------- four rooms
 @dataclass(frozen=True)
 class ClusteringScore:
-    """One embedding/clustering variant of :func:`fourrooms_full`: ARI per
+    """One embedding/clustering variant of :func:`~context_discovery.reproduction.experiments.fourrooms_full`: ARI per
     state and per step against the rooms, and its embedding + clustering time."""
 
     ari_states: float
@@ -59,13 +60,14 @@ class ClusteringScore:
     seconds: float
 
     def to_json(self) -> dict[str, float]:
+        """The JSON form of the result, as written into ``report.json``."""
         return {"ari_states": self.ari_states, "ari_steps": self.ari_steps,
                 "seconds": self.seconds}
 
 
 @dataclass(frozen=True)
 class FourRoomsFullResult:
-    """:func:`fourrooms_full`'s result. ``trajectory`` (the walk) and the
+    """:func:`~context_discovery.reproduction.experiments.fourrooms_full`'s result. ``trajectory`` (the walk) and the
     counts of its unique observations and transitions are not in
     :meth:`to_json`."""
 
@@ -89,6 +91,7 @@ class FourRoomsFullResult:
         return self.seconds + StageSeconds(cluster=sum(v.seconds for v in self.variants.values()))
 
     def to_json(self) -> dict[str, Any]:
+        """The JSON form of the result, as written into ``report.json``."""
         return {
             "experiment": "fourrooms_full", "seed": self.seed, "n_steps": self.n_steps,
             "n_states": self.n_states, "n_components": self.n_components,
@@ -98,8 +101,12 @@ class FourRoomsFullResult:
         }
 
 
+#: What the paper reports for each experiment (its figures; the rooms
+#: world's counts), carried into the reports beside our numbers.
 PAPER_FOURROOMS_FULL = "four dense clusters, one per room (Fig. 1; no number given)"
+#: See :data:`PAPER_FOURROOMS_FULL`.
 PAPER_FOURROOMS_PARTIAL = "flat: rooms not recognisable (Fig. 2; no number given)"
+#: See :data:`PAPER_FOURROOMS_FULL`.
 PAPER_ROOMS: dict[str, Any] = {
     "n_observations": 46, "n_transitions": 376,
     "top_level": "two units: y-room and s-room (Fig. 5; no number given)",
@@ -115,12 +122,13 @@ class FlatScore:
     accuracy: float
 
     def to_json(self) -> dict[str, float]:
+        """The JSON form of the result, as written into ``report.json``."""
         return {"ari": self.ari, "accuracy": self.accuracy}
 
 
 @dataclass(frozen=True)
 class FourRoomsPartialResult:
-    """:func:`fourrooms_partial`'s result. The fitted ``model`` and both walks
+    """:func:`~context_discovery.reproduction.experiments.fourrooms_partial`'s result. The fitted ``model`` and both walks
     (``train``, ``test``) are kept for figures and are not in :meth:`to_json`."""
 
     seed: int
@@ -140,6 +148,7 @@ class FourRoomsPartialResult:
         return self.seconds
 
     def to_json(self) -> dict[str, Any]:
+        """The JSON form of the result, as written into ``report.json``."""
         levels = [{"n_units": lv.size.n_units, "ari": lv.ari, "nmi": lv.nmi,
                    "purity": lv.purity, "accuracy": lv.accuracy} for lv in self.levels]
         return {
@@ -155,7 +164,7 @@ class FourRoomsPartialResult:
 @dataclass(frozen=True)
 class RoomsRun:
     """One model trained on one walk and scored on a held-out walk
-    (:func:`evaluate_rooms`)."""
+    (:func:`~context_discovery.reproduction.experiments.evaluate_rooms`)."""
 
     train_seed: int
     test_seed: int
@@ -174,6 +183,7 @@ class RoomsRun:
         return self.levels[-1]
 
     def to_json(self) -> dict[str, Any]:
+        """The JSON form of the result, as written into ``report.json``."""
         levels = []
         for lv in self.levels:
             row: dict[str, Any] = {"n_units": lv.size.n_units, "n_nodes": lv.size.n_nodes,
@@ -229,12 +239,13 @@ class RoomsConfig:
         return out
 
     def to_json(self) -> dict[str, Any]:
+        """The JSON form of the result, as written into ``report.json``."""
         return {"summary": self.summary(), "runs": [r.to_json() for r in self.runs]}
 
 
 @dataclass(frozen=True)
 class RoomsResult:
-    """:func:`rooms`' result: the world's object sets, the walks, and per
+    """:func:`~context_discovery.reproduction.experiments.rooms`' result: the world's object sets, the walks, and per
     configuration name its :class:`RoomsConfig`."""
 
     object_sets: dict[str, list[str]]
@@ -251,6 +262,7 @@ class RoomsResult:
         return _total(runs) + StageSeconds(specific=self.seconds_specific)
 
     def to_json(self) -> dict[str, Any]:
+        """The JSON form of the result, as written into ``report.json``."""
         return {
             "experiment": "rooms", "object_sets": self.object_sets, "n_steps": self.n_steps,
             "test_steps": self.test_steps, "seeds": self.seeds, "test_seeds": self.test_seeds,

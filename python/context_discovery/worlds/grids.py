@@ -218,7 +218,7 @@ class GridWorld:
         * ``.`` a free cell of no room (a hallway, a corridor: context -1).
 
         The rooms' contexts are numbered in alphabetical order of their
-        letters (``A`` before ``a``), and :attr:`context_names` holds the
+        letters (``A`` before ``a``), and ``context_names`` holds the
         letters: a map of rooms ``a``, ``b`` and ``c`` has contexts 0, 1 and
         2, named ``("a", "b", "c")``. A map of only ``#`` and ``.`` has one
         context, 0, for every free cell. Rows must have equal lengths and
@@ -288,7 +288,7 @@ class FourRooms(GridWorld):
 
     Contexts are the rooms, numbered in row-major order of their first cell
     (0 top-left, 1 top-right, 2 bottom-left, 3 bottom-right; see
-    :attr:`context_names`); the four hallway cells :attr:`HALLWAYS` have
+    ``context_names``); the four hallway cells :attr:`HALLWAYS` have
     context -1.
     """
 

@@ -16,8 +16,11 @@ __all__ = ["CONTEXT_COLOURS", "NONE_COLOUR", "DOOR_COLOUR", "DPI", "new_figure",
 
 #: Colours of the contexts (rooms, room types); -1 (none) is grey.
 CONTEXT_COLOURS = ("#1f77b4", "#2ca02c", "#d62728", "#9467bd", "#ff7f0e", "#8c564b")
+#: The colour of no context (-1): hallways, doors, corridors.
 NONE_COLOUR = "#7f7f7f"
+#: The colour that marks a door.
 DOOR_COLOUR = "#ff7f0e"
+#: Resolution of every figure written, dots per inch.
 DPI = 100
 
 

@@ -1,6 +1,6 @@
 """Pure-Python reference implementation of the simulator and of the counting.
 
-Everything the Rust core (:mod:`context_discovery._native`) computes, written
+Everything the Rust core (``context_discovery._native``) computes, written
 again for clarity, with plain Python loops over Python ints: the generator
 (:class:`SplitMix64`, :class:`Xoshiro256StarStar`), the random walk in a
 :class:`~context_discovery.worlds.GridWorld` (and so :class:`FourRooms`) and in
