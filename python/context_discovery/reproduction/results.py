@@ -52,8 +52,9 @@ def _total(parts: Iterable[StageSeconds]) -> StageSeconds:
 # --------------------------------------------------------------- four rooms
 @dataclass(frozen=True)
 class ClusteringScore:
-    """One embedding/clustering variant of :func:`~context_discovery.reproduction.experiments.fourrooms_full`: ARI per
-    state and per step against the rooms, and its embedding + clustering time."""
+    """One embedding/clustering variant of
+    :func:`~context_discovery.reproduction.experiments.fourrooms_full`: ARI per state and per
+    step against the rooms, and its embedding + clustering time."""
 
     ari_states: float
     ari_steps: float
@@ -67,9 +68,9 @@ class ClusteringScore:
 
 @dataclass(frozen=True)
 class FourRoomsFullResult:
-    """:func:`~context_discovery.reproduction.experiments.fourrooms_full`'s result. ``trajectory`` (the walk) and the
-    counts of its unique observations and transitions are not in
-    :meth:`to_json`."""
+    """:func:`~context_discovery.reproduction.experiments.fourrooms_full`'s result.
+    ``trajectory`` (the walk) and the counts of its unique observations and
+    transitions are not in :meth:`to_json`."""
 
     seed: int
     n_steps: int
@@ -128,8 +129,9 @@ class FlatScore:
 
 @dataclass(frozen=True)
 class FourRoomsPartialResult:
-    """:func:`~context_discovery.reproduction.experiments.fourrooms_partial`'s result. The fitted ``model`` and both walks
-    (``train``, ``test``) are kept for figures and are not in :meth:`to_json`."""
+    """:func:`~context_discovery.reproduction.experiments.fourrooms_partial`'s result. The
+    fitted ``model`` and both walks (``train``, ``test``) are kept for figures
+    and are not in :meth:`to_json`."""
 
     seed: int
     test_seed: int
@@ -245,8 +247,8 @@ class RoomsConfig:
 
 @dataclass(frozen=True)
 class RoomsResult:
-    """:func:`~context_discovery.reproduction.experiments.rooms`' result: the world's object sets, the walks, and per
-    configuration name its :class:`RoomsConfig`."""
+    """:func:`~context_discovery.reproduction.experiments.rooms`' result: the world's object
+    sets, the walks, and per configuration name its :class:`RoomsConfig`."""
 
     object_sets: dict[str, list[str]]
     n_steps: int
