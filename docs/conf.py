@@ -65,9 +65,6 @@ myst_heading_anchors = 3
 nitpicky = True
 nitpick_ignore_regex = [
     (r"py:.*", r"(os|numpy|scipy|sklearn|matplotlib|gymnasium|threadpoolctl|tqdm)(\..*)?"),
-    # PENDING-HIERARCHY: learning/hierarchy.py is left out of the API pages until its
-    # docstrings build without warnings (see docs/api/learning.rst); remove then.
-    (r"py:.*", r"(.*\.)?(hierarchy|HierarchicalTransitionModel)(\..*)?"),
 ]
 
 # No network in CI: cross-references to numpy and friends are not resolved

@@ -15,9 +15,6 @@ import context_discovery
 
 API = Path(__file__).resolve().parent.parent / "docs" / "api"
 
-#: PENDING-HIERARCHY: left out of the API pages until its docstrings build
-#: without warnings (docs/api/learning.rst); remove it from here then.
-PENDING = {"context_discovery.learning.hierarchy"}
 
 _DIRECTIVE = re.compile(r"^\.\. automodule:: (\S+)\n((?:   :\S+:.*\n)*)", re.MULTILINE)
 
@@ -44,26 +41,21 @@ def _public_modules() -> list[ModuleType]:
 def _defined_in(obj: object, name: str, documented: set[str], mentioned: set[str]) -> bool:
     """Whether ``obj`` (exported as ``name``) is documented where it is defined."""
     if isinstance(obj, ModuleType):
-        return obj.__name__ in mentioned | PENDING
+        return obj.__name__ in mentioned
     module = getattr(obj, "__module__", None)
     if isinstance(module, str) and hasattr(obj, "__qualname__"):
-        return module in documented or module in PENDING
+        return module in documented
     # data: documented in a module that exports the same object under that name
     return any(getattr(importlib.import_module(m), name, None) is obj
                and name in getattr(importlib.import_module(m), "__all__", ())
-               for m in documented | PENDING)
+               for m in documented)
 
 
 def test_every_public_module_has_a_page() -> None:
     _, mentioned = _documented()
     missing = [m.__name__ for m in _public_modules()
-               if m.__name__ not in mentioned | PENDING]
+               if m.__name__ not in mentioned]
     assert missing == []
-
-
-def test_pending_modules_are_not_documented_yet() -> None:
-    _, mentioned = _documented()
-    assert PENDING & mentioned == set(), "documented now: remove them from PENDING"
 
 
 def test_every_public_name_is_documented() -> None:

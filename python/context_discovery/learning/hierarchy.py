@@ -1,7 +1,7 @@
 """The hierarchical transition model (Hemion 2016, Sec. II-E and III).
 
 Each level turns a sequence of symbols into a sequence of *units* (the
-paper's meta-observations); :mod:`.levels` fits one level:
+paper's meta-observations); :mod:`context_discovery.learning.levels` fits one level:
 
 1. the level's *nodes* are the unique transitions ``a -> b`` between
    consecutive symbols of its sequence; an *event* is one occurrence of a
@@ -226,7 +226,7 @@ class HierarchicalTransitionModel(BaseEstimator):
     levels_ : list of :class:`~context_discovery.learning.levels.Level`
         The fitted levels, bottom first.
     n_levels_ : int
-    n_events_ : ndarray of int64, shape (n_levels_,)
+    n_events_ : ndarray of int64, shape (``n_levels_``,)
         Events (node occurrences) per level in the training data.
     n_observations_ : int
         Distinct training observations.
@@ -234,7 +234,7 @@ class HierarchicalTransitionModel(BaseEstimator):
         Top-level normalised cut of each restart (lower is better).
     best_restart_ : int
         The restart kept.
-    vocabulary_ : ndarray of int64, shape (n_observations_,)
+    vocabulary_ : ndarray of int64, shape (``n_observations_``,)
         The distinct training observations, sorted: column ``j`` of
         :meth:`predict_proba` is ``vocabulary_[j]`` (the last column: any
         other observation).
@@ -562,7 +562,7 @@ class HierarchicalTransitionModel(BaseEstimator):
 
         Returns
         -------
-        ndarray of float64, shape (n - n_episodes, len(vocabulary_) + 1)
+        ndarray of float64, shape (n - n_episodes, ``len(vocabulary_)`` + 1)
             One row per step ``t`` whose successor is in the same episode
             (``n - 1`` rows for one array; no prediction across an episode
             boundary), in order. Column ``j < len(vocabulary_)`` is the

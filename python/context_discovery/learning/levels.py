@@ -11,9 +11,10 @@ Terms, used the same way everywhere in the package:
 :func:`fit_level` fits one level from a :class:`LevelData` (the level's
 nodes and counts) and :class:`LevelSettings` (the estimator's parameters
 for that level); it is a pure function. :func:`node_stream` and
-:func:`next_sequence` turn a level's events into the next level's sequence,
-and :func:`forward_fill` gives the unit active at every step. The estimator
-(:mod:`.hierarchy`) only strings these together.
+:func:`next_sequence` turn a level's events into the next level's sequence
+(in the Rust core); the unit active at every step (the estimator's
+``transform``) is the core's one-pass chain over all levels. The estimator
+(:mod:`context_discovery.learning.hierarchy`) only strings these together.
 """
 
 from __future__ import annotations
