@@ -12,6 +12,7 @@ from sklearn.exceptions import NotFittedError
 import context_discovery as cd
 from context_discovery import metrics
 from context_discovery.errors import FitError
+from context_discovery.learning import model_file
 from context_discovery.learning.hierarchy import (
     DEFAULT_SCHEDULE,
     PAPER_SCHEDULE,
@@ -159,15 +160,19 @@ def test_bad_params(params: dict, walk: np.ndarray) -> None:
 
 def test_fitted_arrays_round_trip(walk: np.ndarray) -> None:
     m = HierarchicalTransitionModel(**SMALL).fit(walk)
-    arrays = m._fitted_arrays()
+    arrays = model_file.fitted_arrays(m)
     assert all(isinstance(v, np.ndarray) for v in arrays.values())
     assert "level2/pairs" in arrays and "level0/counts/indptr" in arrays
-    r = HierarchicalTransitionModel(**SMALL)
-    r._restore_fitted({k: v.copy() for k, v in arrays.items()}, "test")
-    np.testing.assert_array_equal(r.transform(walk), m.transform(walk))
-    assert r.levels_[1].counts.shape == m.levels_[1].counts.shape
-    np.testing.assert_array_equal(r.restart_scores_, m.restart_scores_)
-    assert r.best_restart_ == m.best_restart_
+    levels, n_observations, scores, prediction = model_file.restore_fitted(
+        {k: v.copy() for k, v in arrays.items()}, "test", n_levels=m.n_levels_,
+        n_restarts=m.n_restarts)
+    for got, want in zip(levels, m.levels_, strict=True):
+        np.testing.assert_array_equal(got.pairs, want.pairs)
+        np.testing.assert_array_equal(got.units, want.units)
+        assert got.counts.shape == want.counts.shape
+    np.testing.assert_array_equal(scores, m.restart_scores_)
+    assert n_observations == m.n_observations_
+    np.testing.assert_array_equal(prediction.vocabulary_, m.vocabulary_)
 
 
 def test_progress_callback(walk: np.ndarray) -> None:

@@ -19,14 +19,14 @@ for that level); it is a pure function. :func:`node_stream` and
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
 
 from .. import _native
-from ..errors import FileFormatError
+from ..errors import FileFormatError, InvalidTypeError, SequenceError
 from ..files import npz_array, npz_int
 from . import counting, spectral
 
@@ -40,8 +40,12 @@ __all__ = [
     "fit_level",
     "node_stream",
     "next_sequence",
+    "level_sequence_of",
     "propagate_units",
     "normalized_cut",
+    "checked_symbols",
+    "level0_sequence",
+    "units_dtype",
 ]
 
 #: Symbols and pair-table entries are below this (the Rust core's limit).
@@ -383,3 +387,36 @@ def normalized_cut(counts: sp.csr_array, units: np.ndarray) -> float:
     )
     ok = vol > 0
     return float(np.sum((vol[ok] - inside[ok]) / vol[ok]))
+
+
+def checked_symbols(observations: object) -> tuple[np.ndarray, np.ndarray | None]:
+    """Observations (an array or a list of episodes) validated as one 1-D
+    integer array, without a copy when they already are one, plus the
+    episode-start mask (None for a single array)."""
+    if sp.issparse(observations):
+        raise InvalidTypeError("observations must be a dense sequence of integer symbols, got "
+                               f"a sparse {type(observations).__name__}")
+    seq, starts = counting.as_sequence(observations, name="observations")  # type: ignore[arg-type]
+    if seq.size and seq.min() < 0:
+        raise SequenceError(f"observations must be non-negative integers, got {seq.min()}")
+    return seq, starts
+
+
+def level0_sequence(observations: object) -> LevelSequence:
+    """Validate observations (array or list of episodes) as level 0's
+    sequence: int64 symbols, one step each."""
+    seq, starts = checked_symbols(observations)
+    seq = seq.astype(np.int64, copy=False)
+    starts = np.zeros(seq.shape[0], dtype=bool) if starts is None else starts.copy()
+    if seq.size:
+        starts[0] = True
+    return LevelSequence(seq, np.arange(seq.shape[0], dtype=np.int64), starts, None)
+
+
+def units_dtype(levels: Sequence[Level]) -> str:
+    """The smallest signed integer dtype that holds every unit and -1."""
+    largest = max((lv.n_units - 1 for lv in levels), default=0)
+    for name in ("int8", "int16", "int32"):
+        if largest <= np.iinfo(name).max:
+            return name
+    return "int64"

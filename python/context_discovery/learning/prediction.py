@@ -22,7 +22,7 @@ Transitions across an episode boundary are neither counted nor predicted.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 
 import numpy as np
 import scipy.sparse as sp
@@ -30,10 +30,11 @@ import scipy.sparse as sp
 from ..errors import FileFormatError, InvalidParameterError
 from ..files import npz_array, npz_int
 from ..memory import check_memory
-from ..validation import as_bool_array, as_int_array
+from ..validation import as_bool_array, as_int_array, check_int
 from . import counting
+from .levels import LevelSequence, level0_sequence
 
-__all__ = ["NextObservationModel"]
+__all__ = ["NextObservationMixin", "NextObservationModel"]
 
 #: Code spaces up to this size are counted and looked up with dense tables.
 _DENSE_LIMIT = 50_000_000
@@ -417,3 +418,120 @@ def _checked_counts(arrays: Mapping[str, np.ndarray], keys_name: str, counts_nam
     if counts.size and counts.min() < 1:
         raise FileFormatError(f"{where}: {counts_name} must be >= 1")
     return keys, counts
+
+
+class NextObservationMixin:
+    """``predict_proba``, ``log_likelihood`` and ``score`` for an estimator
+    that keeps a fitted :class:`NextObservationModel` of its training walk in
+    ``next_observation_model_`` and gives the units of a level with
+    ``_units(symbols, starts, levels)``
+    (:class:`~context_discovery.learning.hierarchy.HierarchicalTransitionModel`)."""
+
+    n_levels_: int
+    next_observation_model_: NextObservationModel
+
+    def _check_fitted(self) -> None:  # the host estimator's
+        raise NotImplementedError
+
+    def _units(self, symbols: np.ndarray, starts: np.ndarray | None,
+               levels: list[int]) -> np.ndarray:  # the host estimator's
+        raise NotImplementedError
+
+    def _level_index(self, level: int | None) -> int | None:
+        """``level`` checked and made non-negative (None: the flat model)."""
+        if level is None:
+            return None
+        li = check_int("level", level, -self.n_levels_, self.n_levels_ - 1)
+        return li % self.n_levels_
+
+    def _prediction_input(
+        self, observations: np.ndarray | Sequence[np.ndarray], level: int | None
+    ) -> tuple[LevelSequence, np.ndarray | None, int | None]:
+        """The checked sequence, its units at ``level`` (None for the flat
+        model) and the level's index."""
+        self._check_fitted()
+        li = self._level_index(level)
+        seq = level0_sequence(observations)
+        if li is None:
+            return seq, None, None
+        return seq, self._units(seq.symbols, seq.starts, [li])[0], li
+
+    def predict_proba(
+        self, observations: np.ndarray | Sequence[np.ndarray], level: int | None = -1
+    ) -> np.ndarray:
+        """The next observation's distribution at each step.
+
+        Row ``i`` predicts ``x_{t+1}`` from ``x_0 .. x_t`` (causal): from
+        ``x_t`` and the unit active at step ``t`` at ``level`` (see
+        :meth:`transform`), with the smoothing and back-off of
+        :mod:`context_discovery.learning.prediction`: a unit never seen with
+        ``x_t`` in training, or no unit yet (-1), backs off to the flat
+        ``P(x_{t+1} | x_t)``, an observation ``x_t`` never seen in training to
+        the add-one base distribution. The counts are those of the training
+        walk, taken at fit time.
+
+        Parameters
+        ----------
+        observations : array_like of int, shape (n,), or list of episodes
+            Non-negative integers; observations never seen in ``fit`` are fine.
+        level : int or None, default -1
+            The level whose units condition the prediction (negative counts
+            from the top, -1 = the top level); None: the flat model.
+
+        Returns
+        -------
+        ndarray of float64, shape (n - n_episodes, ``len(vocabulary_)`` + 1)
+            One row per step ``t`` whose successor is in the same episode
+            (``n - 1`` rows for one array; no prediction across an episode
+            boundary), in order. Column ``j < len(vocabulary_)`` is the
+            observation ``vocabulary_[j]``; the last column is every
+            observation not seen in training. Rows sum to one. Memory:
+            ``8 (len(vocabulary_) + 1)`` bytes per step (800 MB for 1M steps
+            and 100 observations): :meth:`score` and :meth:`log_likelihood`
+            never build this matrix.
+
+        Raises
+        ------
+        InvalidParameterError
+            For a level out of range, or negative observations.
+        CapacityError
+            When the matrix does not fit in the available memory.
+        """
+        seq, units, li = self._prediction_input(observations, level)
+        return self.next_observation_model_.proba(seq.symbols, units, level=li,
+                                                  starts=seq.starts)
+
+    def log_likelihood(
+        self, observations: np.ndarray | Sequence[np.ndarray], level: int | None = -1
+    ) -> np.ndarray:
+        """The natural log of the probability :meth:`predict_proba` gives the
+        observation that came next, per predicted step: float64 of shape
+        ``(n - n_episodes,)``, without building the full matrix."""
+        seq, units, li = self._prediction_input(observations, level)
+        p = self.next_observation_model_.proba_of(seq.symbols, units, level=li,
+                                                  starts=seq.starts)
+        return np.log(p)
+
+    def score(
+        self, observations: np.ndarray | Sequence[np.ndarray], y: None = None,
+        level: int | None = -1,
+    ) -> float:
+        """Mean log-likelihood per predicted step, in nats (higher is better,
+        scikit-learn's convention): the mean of :meth:`log_likelihood`.
+
+        ``-score / ln 2`` is the bits per step of
+        :func:`context_discovery.metrics.bits_per_step` (``"conditioned"``, or
+        ``"flat"`` with ``level=None``) for the training walk's units and
+        these observations' :meth:`transform` units.
+
+        Raises
+        ------
+        InvalidParameterError
+            When no step can be predicted (no episode has two steps), or as
+            :meth:`predict_proba`.
+        """
+        log_p = self.log_likelihood(observations, level)
+        if log_p.size == 0:
+            raise InvalidParameterError("observations have no step to predict: score needs an "
+                                        "episode of at least two steps")
+        return float(np.mean(log_p))
