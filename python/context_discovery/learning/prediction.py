@@ -463,7 +463,8 @@ class NextObservationMixin:
 
         Row ``i`` predicts ``x_{t+1}`` from ``x_0 .. x_t`` (causal): from
         ``x_t`` and the unit active at step ``t`` at ``level`` (see
-        :meth:`~context_discovery.learning.hierarchy.HierarchicalTransitionModel.transform`), with the smoothing and back-off of
+        :meth:`~context_discovery.learning.hierarchy.HierarchicalTransitionModel.transform`),
+        with the smoothing and back-off of
         :mod:`context_discovery.learning.prediction`: a unit never seen with
         ``x_t`` in training, or no unit yet (-1), backs off to the flat
         ``P(x_{t+1} | x_t)``, an observation ``x_t`` never seen in training to
@@ -522,7 +523,7 @@ class NextObservationMixin:
         ``-score / ln 2`` is the bits per step of
         :func:`context_discovery.metrics.bits_per_step` (``"conditioned"``, or
         ``"flat"`` with ``level=None``) for the training walk's units and
-        these observations' :meth:`~context_discovery.learning.hierarchy.HierarchicalTransitionModel.transform` units.
+        these observations' units (``transform``).
 
         Raises
         ------
