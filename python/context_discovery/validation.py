@@ -33,6 +33,8 @@ __all__ = [
     "check_bool_mask",
     "as_bool_array",
     "check_array_range",
+    "as_float_array",
+    "check_float",
 ]
 
 #: The largest seed: seeds are unsigned 64-bit integers.
@@ -180,3 +182,43 @@ def check_array_range(name: str, array: np.ndarray, low: int, high: int) -> None
             f"{name} must hold integers in [{low}, {high}], got {array[index]} at index "
             f"{index if len(index) > 1 else index[0]}"
         )
+
+
+def as_float_array(values: object, name: str, ndim: int) -> np.ndarray:
+    """``values`` as a finite floating-point numpy array of ``ndim``
+    dimensions, in native byte order: float32 and float64 arrays pass
+    without a copy, integer arrays become float64. Bools, complex numbers,
+    strings, objects, NaN and infinities are refused."""
+    try:
+        arr = np.asarray(values)
+    except (TypeError, ValueError):  # ragged nesting
+        raise InvalidParameterError(f"{name} must be a {ndim}-D array of numbers, got a ragged "
+                                    f"{type(values).__name__}") from None
+    if arr.ndim != ndim:
+        raise InvalidParameterError(f"{name} must be {ndim}-D, got shape {arr.shape}")
+    if arr.dtype == bool or not (np.issubdtype(arr.dtype, np.integer)
+                                 or np.issubdtype(arr.dtype, np.floating)):
+        raise InvalidTypeError(f"{name} must hold real numbers, got dtype {arr.dtype}")
+    if not np.issubdtype(arr.dtype, np.floating) or arr.dtype.itemsize < 4:
+        arr = arr.astype(np.float64)
+    elif arr.dtype.byteorder == ">":
+        arr = arr.astype(arr.dtype.newbyteorder("="))
+    if not np.isfinite(arr).all():
+        index = tuple(int(i) for i in np.argwhere(~np.isfinite(arr))[0])
+        raise InvalidParameterError(f"{name} must be finite, got {arr[index]} at index "
+                                    f"{index if len(index) > 1 else index[0]}")
+    return arr
+
+
+def check_float(name: str, value: object, low: float | None = None) -> float:
+    """``value`` (a Python or numpy real number, not a bool) as a finite
+    ``float`` >= ``low`` (None: no bound)."""
+    if isinstance(value, bool | np.bool_) or not isinstance(value, int | float | np.integer
+                                                             | np.floating):
+        raise InvalidTypeError(f"{name} must be a real number, got {type(value).__name__} "
+                               f"{value!r}")
+    number = float(value)
+    if not np.isfinite(number) or (low is not None and number < low):
+        bound = "" if low is None else f" >= {low}"
+        raise InvalidParameterError(f"{name} must be a finite number{bound}, got {number}")
+    return number

@@ -1,0 +1,191 @@
+"""Context discovery from continuous observations: the range-sensor rooms
+world (:class:`~context_discovery.worlds.sensors.RangeSensorWorld`) through a
+k-means codebook (:class:`~context_discovery.learning.discretize.ObservationCodebook`)
+into :class:`~context_discovery.HierarchicalTransitionModel` with its defaults.
+
+Protocol, as for the discrete rooms world: per training seed, a codebook is
+fitted on (a subsample of) the training episodes, the episodes are coded,
+the hierarchy is fitted on the codes, and its top level is scored on the
+episodes of a held-out seed (``seed + 1000``): one-to-one context accuracy
+(:func:`~context_discovery.metrics.context_accuracy`) over every step but
+the first of each episode (all steps are in a room), beside the share of
+those steps the top level covers (:func:`~context_discovery.metrics.coverage`).
+
+Seeds. The sensor's defaults (``noise_std``, ``max_range``) and the
+codebook size were chosen on the development seeds
+:data:`DEVELOPMENT_SEEDS` (0, 101-104; test seeds 1000, 1101-1104) only;
+the reported numbers use the held-out seeds :data:`HELD_OUT_SEEDS` (11-15;
+test seeds 1011-1015).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..files import to_jsonable
+from ..learning import metrics
+from ..learning.discretize import ObservationCodebook
+from ..learning.hierarchy import HierarchicalTransitionModel
+from ..validation import check_bool, check_int, check_seed
+from ..worlds.sensors import RangeSensorWorld, SensorEpisodes
+
+__all__ = ["continuous", "ContinuousRun", "ContinuousResult", "CONFIGURATIONS",
+           "HELD_OUT_SEEDS", "DEVELOPMENT_SEEDS", "TEST_SEED_OFFSET"]
+
+#: Training seeds of the reported runs.
+HELD_OUT_SEEDS: tuple[int, ...] = (11, 12, 13, 14, 15)
+
+#: Training seeds on which the defaults were chosen (never reported).
+DEVELOPMENT_SEEDS: tuple[int, ...] = (0, 101, 102, 103, 104)
+
+#: Test seed = training seed + this.
+TEST_SEED_OFFSET = 1000
+
+#: The configurations measured: sensor parameters (:class:`RangeSensorWorld`)
+#: and codebook size. "default" is the sensor's and the codebook's defaults.
+CONFIGURATIONS: dict[str, dict[str, Any]] = {
+    "default": {},
+    "noise-free": {"noise_std": 0.0},
+    "32 codes": {"n_codes": 32},
+    "128 codes": {"n_codes": 128},
+}
+
+
+@dataclass(frozen=True)
+class ContinuousRun:
+    """One configuration, one training seed, scored on its held-out seed."""
+
+    configuration: str
+    seed: int
+    test_seed: int
+    accuracy: float | None
+    coverage: float
+    n_codes_used: int
+    n_train_episodes: int
+    n_test_episodes: int
+    seconds: dict[str, float]
+
+
+@dataclass(frozen=True)
+class ContinuousResult:
+    """Every run and, per configuration, the median / min / max over seeds
+    of the top-level accuracy and coverage."""
+
+    quick: bool
+    n_steps: int
+    test_steps: int
+    seeds: list[int]
+    test_seeds: list[int]
+    configurations: dict[str, dict[str, Any]]
+    runs: list[ContinuousRun]
+    summary: dict[str, dict[str, dict[str, float | None]]] = field(default_factory=dict)
+
+    def to_json(self) -> dict[str, Any]:
+        """The result as strictly JSON-compatible data."""
+        return to_jsonable(asdict(self))  # type: ignore[no-any-return]
+
+
+def _median_range(values: Sequence[float | None]) -> dict[str, float | None]:
+    """Median, min and max of the values that are not None."""
+    arr = np.asarray([v for v in values if v is not None], dtype=np.float64)
+    if arr.size == 0:
+        return {"median": None, "min": None, "max": None}
+    return {"median": float(np.median(arr)), "min": float(arr.min()), "max": float(arr.max())}
+
+
+def score_top_level(model: HierarchicalTransitionModel, codes: list[np.ndarray],
+                    test: SensorEpisodes) -> tuple[float | None, float]:
+    """Top-level accuracy (None when it never fires) and coverage over every
+    test step but each episode's first."""
+    units = model.transform(codes)[-1]
+    scored = ~test.first_steps()
+    accuracy = metrics.score_or_none(metrics.context_accuracy, units,
+                                     test.step_contexts(), scored)
+    return accuracy, metrics.coverage(units, scored)
+
+
+def _run(name: str, params: Mapping[str, Any], train: SensorEpisodes, test: SensorEpisodes,
+         seed: int) -> ContinuousRun:
+    """Codebook, codes, hierarchy and score of one configuration and seed."""
+    seconds: dict[str, float] = {}
+    start = time.perf_counter()
+    codebook = ObservationCodebook(n_codes=params.get("n_codes", 64), random_state=seed)
+    train_codes = codebook.fit_transform(train.observations)
+    test_codes = codebook.transform(test.observations)
+    seconds["codebook"] = time.perf_counter() - start
+    start = time.perf_counter()
+    model = HierarchicalTransitionModel().fit(train_codes)
+    seconds["fit"] = time.perf_counter() - start
+    accuracy, covered = score_top_level(model, test_codes, test)
+    return ContinuousRun(
+        configuration=name, seed=seed, test_seed=seed + TEST_SEED_OFFSET, accuracy=accuracy,
+        coverage=covered, n_codes_used=int(model.n_observations_),
+        n_train_episodes=len(train.observations), n_test_episodes=len(test.observations),
+        seconds=seconds,
+    )
+
+
+def continuous(
+    seeds: Sequence[int] = HELD_OUT_SEEDS,
+    quick: bool = False,
+    n_steps: int = 10_000_000,
+    test_steps: int = 1_000_000,
+    configurations: Mapping[str, Mapping[str, Any]] | None = None,
+    log: Callable[[str], None] | None = None,
+) -> ContinuousResult:
+    """Context discovery on the range-sensor world, over training seeds.
+
+    Parameters
+    ----------
+    seeds : sequence of int, default :data:`HELD_OUT_SEEDS`
+        Training seeds; each is scored on ``seed + 1000``.
+    quick : bool, default False
+        300k training and 300k test steps, the default configuration only.
+    n_steps, test_steps : int
+        Steps of training and of test episodes (ignored when ``quick``).
+    configurations : mapping, optional
+        Name -> ``RangeSensorWorld`` parameters (``noise_std``,
+        ``max_range``) and/or ``n_codes``; default :data:`CONFIGURATIONS`.
+        Configurations with the same sensor share their episodes.
+    log : callable(str), optional
+        Called with one line per run.
+
+    Returns
+    -------
+    ContinuousResult
+    """
+    quick = check_bool("quick", quick)
+    seeds = [check_seed(s, "seeds[]") for s in seeds]
+    if quick:
+        n_steps, test_steps = 300_000, 300_000
+        configurations = {"default": {}} if configurations is None else configurations
+    n_steps, test_steps = check_int("n_steps", n_steps, 2), check_int("test_steps", test_steps, 2)
+    configurations = dict(CONFIGURATIONS if configurations is None else configurations)
+    runs: list[ContinuousRun] = []
+    for seed in seeds:
+        episodes: dict[tuple[Any, ...], tuple[SensorEpisodes, SensorEpisodes]] = {}
+        for name, params in configurations.items():
+            sensor = {k: v for k, v in params.items() if k != "n_codes"}
+            key = tuple(sorted(sensor.items()))
+            if key not in episodes:
+                world = RangeSensorWorld(**sensor)
+                episodes[key] = (world.episodes(n_steps, seed),
+                                 world.episodes(test_steps, seed + TEST_SEED_OFFSET))
+            runs.append(_run(name, params, *episodes[key], seed))
+            if log is not None:
+                log(f"{name} seed {seed}: top accuracy {runs[-1].accuracy}, coverage "
+                    f"{runs[-1].coverage:.3f}")
+    summary = {
+        name: {"accuracy": _median_range([r.accuracy for r in runs if r.configuration == name]),
+               "coverage": _median_range([r.coverage for r in runs if r.configuration == name])}
+        for name in configurations
+    }
+    return ContinuousResult(quick=quick, n_steps=n_steps, test_steps=test_steps, seeds=seeds,
+                            test_seeds=[s + TEST_SEED_OFFSET for s in seeds],
+                            configurations={k: dict(v) for k, v in configurations.items()},
+                            runs=runs, summary=summary)
