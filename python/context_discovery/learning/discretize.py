@@ -13,9 +13,10 @@ scikit-learn pipeline step:
 >>> pipe = Pipeline([("codes", ObservationCodebook(n_codes=16, random_state=0)),
 ...                  ("hierarchy", HierarchicalTransitionModel())])
 
-``fit`` and ``transform`` take one ``(n_steps, n_features)`` array or a list
-of them (episodes); a list comes back as a list of code arrays, which the
-hierarchy reads as episodes (no transition across an episode boundary).
+``fit`` and ``transform`` take one ``(n_steps, n_features)`` array (or a list
+of rows) or a list of such 2-D arrays (episodes); episodes come back as a
+list of code arrays, which the hierarchy reads as episodes (no transition
+across an episode boundary).
 """
 
 from __future__ import annotations
@@ -153,20 +154,16 @@ class ObservationCodebook(TransformerMixin, BaseEstimator):
             return codes
         return np.split(codes, np.cumsum(lengths)[:-1])
 
-    def fit_transform(self, observations: Observations, y: None = None,  # type: ignore[override]
-                      **fit_params: object) -> np.ndarray | list[np.ndarray]:
-        """``fit(observations).transform(observations)``."""
-        return self.fit(observations).transform(observations)
-
 
 def _as_rows(observations: object, n_features: int | None
              ) -> tuple[np.ndarray, list[int] | None]:
     """Observations as one float 2-D array, and the episode lengths when they
     came as a list of episodes (None for one array)."""
-    if isinstance(observations, list | tuple):
-        if not observations:
-            raise InvalidParameterError("observations must hold at least one episode, got an "
-                                        "empty list")
+    if isinstance(observations, list | tuple) and not observations:
+        raise InvalidParameterError("observations must hold at least one episode, got an "
+                                    "empty list")
+    # a list of 2-D arrays is episodes; a list of rows is one array
+    if isinstance(observations, list | tuple) and all(np.ndim(e) == 2 for e in observations):
         episodes = [as_float_array(e, f"observations[{i}]", ndim=2)
                     for i, e in enumerate(observations)]
         widths = {e.shape[1] for e in episodes}

@@ -51,8 +51,8 @@ TEST_SEED_OFFSET = 1000
 CONFIGURATIONS: dict[str, dict[str, Any]] = {
     "default": {},
     "noise-free": {"noise_std": 0.0},
+    "noise 0.2": {"noise_std": 0.2},
     "32 codes": {"n_codes": 32},
-    "128 codes": {"n_codes": 128},
 }
 
 
@@ -87,7 +87,7 @@ class ContinuousResult:
 
     def to_json(self) -> dict[str, Any]:
         """The result as strictly JSON-compatible data."""
-        return to_jsonable(asdict(self))  # type: ignore[no-any-return]
+        return dict(to_jsonable(asdict(self)))
 
 
 def _median_range(values: Sequence[float | None]) -> dict[str, float | None]:
@@ -130,6 +130,16 @@ def _run(name: str, params: Mapping[str, Any], train: SensorEpisodes, test: Sens
     )
 
 
+def _by_sensor(configurations: Mapping[str, Mapping[str, Any]]
+               ) -> dict[tuple[tuple[str, Any], ...], list[str]]:
+    """Configuration names grouped by their sensor parameters (all but ``n_codes``)."""
+    groups: dict[tuple[tuple[str, Any], ...], list[str]] = {}
+    for name, params in configurations.items():
+        sensor = tuple(sorted((k, v) for k, v in params.items() if k != "n_codes"))
+        groups.setdefault(sensor, []).append(name)
+    return groups
+
+
 def continuous(
     seeds: Sequence[int] = HELD_OUT_SEEDS,
     quick: bool = False,
@@ -168,18 +178,16 @@ def continuous(
     configurations = dict(CONFIGURATIONS if configurations is None else configurations)
     runs: list[ContinuousRun] = []
     for seed in seeds:
-        episodes: dict[tuple[Any, ...], tuple[SensorEpisodes, SensorEpisodes]] = {}
-        for name, params in configurations.items():
-            sensor = {k: v for k, v in params.items() if k != "n_codes"}
-            key = tuple(sorted(sensor.items()))
-            if key not in episodes:
-                world = RangeSensorWorld(**sensor)
-                episodes[key] = (world.episodes(n_steps, seed),
-                                 world.episodes(test_steps, seed + TEST_SEED_OFFSET))
-            runs.append(_run(name, params, *episodes[key], seed))
-            if log is not None:
-                log(f"{name} seed {seed}: top accuracy {runs[-1].accuracy}, coverage "
-                    f"{runs[-1].coverage:.3f}")
+        # configurations of one sensor share its episodes, simulated once
+        for sensor, names in _by_sensor(configurations).items():
+            world = RangeSensorWorld(**dict(sensor))
+            train = world.episodes(n_steps, seed)
+            test = world.episodes(test_steps, seed + TEST_SEED_OFFSET)
+            for name in names:
+                runs.append(_run(name, configurations[name], train, test, seed))
+                if log is not None:
+                    log(f"{name} seed {seed}: top accuracy {runs[-1].accuracy}, coverage "
+                        f"{runs[-1].coverage:.3f}")
     summary = {
         name: {"accuracy": _median_range([r.accuracy for r in runs if r.configuration == name]),
                "coverage": _median_range([r.coverage for r in runs if r.configuration == name])}

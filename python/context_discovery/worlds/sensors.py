@@ -133,14 +133,20 @@ class RangeSensorWorld:
     ----------
     rooms : RoomsWorld, optional
         The rooms (types, objects, size); default ``RoomsWorld()``.
-    noise_std : float, default 0.5
+    noise_std : float, default 0.1
         Standard deviation of the noise on each reading, in cells; 0 gives
-        the noise-free sensor.
+        the noise-free sensor. The noise-free readings are integers, so at
+        0.1 a reading is off by more than half a cell once in about 2
+        million readings and the codes hardly ever flip; at 0.2, once in 80.
+    max_range : int, default 2
+        The sensor's reach: readings are capped at this many free cells
+        (a proximity sensor; uncapped, the ranges mostly measure where in
+        the room the robot is, not what is near it).
     mean_visit : int, default :data:`MEAN_VISIT_STEPS`
         Mean episode length in steps.
     """
 
-    def __init__(self, rooms: RoomsWorld | None = None, noise_std: float = 0.5,
+    def __init__(self, rooms: RoomsWorld | None = None, noise_std: float = 0.1,
                  max_range: int = 2, mean_visit: int = MEAN_VISIT_STEPS) -> None:
         if rooms is None:
             rooms = RoomsWorld()
