@@ -11,6 +11,7 @@ import pytest
 
 import context_discovery as cd
 from context_discovery.errors import (
+    CapacityError,
     FitError,
     InvalidParameterError,
     InvalidTypeError,
@@ -114,13 +115,15 @@ BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
      r"n_steps must be a positive integer, got 0"),
     ("n_steps float", lambda: RangeSensorWorld().episodes(1e6),  # type: ignore[arg-type]
      InvalidTypeError, r"n_steps must be a positive integer, got float 1000000.0"),
+    ("more steps than memory", lambda: RangeSensorWorld().episodes(10**15), CapacityError,
+     r"n_steps=1000000000000000 needs 36.0 PB \(36 bytes per step\), more than the"),
     ("negative seed", lambda: RangeSensorWorld().episodes(10, seed=-1), InvalidParameterError,
      r"seed must be an integer in \[0, 18446744073709551615\], got -1"),
     # ------------------------------------------------------------ the experiment
     ("quick not a bool", lambda: continuous(quick="yes"),  # type: ignore[arg-type]
      InvalidTypeError, r"quick must be True or False, got str 'yes'"),
-    ("negative training seed", lambda: continuous(seeds=[-3]), InvalidParameterError,
-     r"seeds\[\] must be an integer in \[0, 18446744073709551615\], got -3"),
+    ("negative training seed", lambda: continuous(seeds=[0, -3]), InvalidParameterError,
+     r"seeds\[1\] must be an integer in \[0, 18446744073709551615\], got -3"),
     ("n_steps 1", lambda: continuous(n_steps=1), InvalidParameterError,
      r"n_steps must be an integer >= 2, got 1"),
     ("test_steps 0", lambda: continuous(test_steps=0), InvalidParameterError,

@@ -11,11 +11,25 @@ episodes of a held-out seed (``seed + 1000``): one-to-one context accuracy
 the first of each episode (all steps are in a room), beside the share of
 those steps the top level covers (:func:`~context_discovery.metrics.coverage`).
 
-Seeds. The sensor's defaults (``noise_std``, ``max_range``) and the
-codebook size were chosen on the development seeds
+Seeds. The sensor's defaults (``noise_std`` 0.1, ``max_range`` 2) and the
+codebook size (64) were chosen on the development seeds
 :data:`DEVELOPMENT_SEEDS` (0, 101-104; test seeds 1000, 1101-1104) only;
 the reported numbers use the held-out seeds :data:`HELD_OUT_SEEDS` (11-15;
-test seeds 1011-1015).
+test seeds 1011-1015). What was measured there (top-level accuracy, median
+[min, max] over the development seeds unless one seed is named):
+
+* ``max_range`` (seed 0, noise-free, 2M training steps, 64 codes): 1: 0.979,
+  2: 0.948, 3: 0.516, uncapped: 0.511 (uncapped ranges mostly encode where
+  in the room the robot is); with noise 0.1, 1: 0.644 and 2: 0.951, so 2.
+* codebook size (2M training, 1M test steps): noise 0.1: 64 codes 0.942
+  [0.895, 0.954], 32 codes 0.842 [0.832, 0.917]; noise 0.2: 64 codes 0.855
+  [0.814, 0.900], 32 codes 0.550 [0.501, 0.726]; 128 codes at noise 0.2
+  (seed 0): 0.536. So 64.
+* noise, quick runs (300k + 300k steps): 0.1: 0.806 [0.799, 0.918], 0.15:
+  0.835 [0.609, 0.866], 0.2: 0.699 [0.557, 0.795]. The default, 0.1, is the
+  level at which the quick run separates the types on every development
+  seed; 0.2 (about one step in ten has a reading off by more than half a
+  cell) is reported beside it.
 """
 
 from __future__ import annotations
@@ -170,7 +184,7 @@ def continuous(
     ContinuousResult
     """
     quick = check_bool("quick", quick)
-    seeds = [check_seed(s, "seeds[]") for s in seeds]
+    seeds = [check_seed(s, f"seeds[{i}]") for i, s in enumerate(seeds)]
     if quick:
         n_steps, test_steps = 300_000, 300_000
         configurations = {"default": {}} if configurations is None else configurations

@@ -2,6 +2,8 @@
 
 * :mod:`.grids`: :class:`GridWorld` (any ASCII map) and :class:`FourRooms`;
 * :mod:`.rooms`: :class:`RoomsWorld`, the paper's y-room / s-room world;
+* :mod:`.sensors`: :class:`RangeSensorWorld`, its room visits seen by 8
+  noisy range sensors (continuous observations);
 * :mod:`.simulation`: :func:`simulate` (the random walk, Rust core) and
   :class:`Trajectory`;
 * :mod:`.reference`: the same walk and counting in pure Python, for
@@ -12,6 +14,7 @@
 
 from .grids import OBSERVATION_MODELS, FourRooms, GridWorld, neighborhood_codes, parse_shape
 from .rooms import DEFAULT_OBJECT_SETS, RoomsWorld
+from .sensors import RangeSensorWorld, SensorEpisodes
 from .simulation import Trajectory, World, simulate
 
 __all__ = [
@@ -19,7 +22,9 @@ __all__ = [
     "OBSERVATION_MODELS",
     "FourRooms",
     "GridWorld",
+    "RangeSensorWorld",
     "RoomsWorld",
+    "SensorEpisodes",
     "Trajectory",
     "World",
     "neighborhood_codes",

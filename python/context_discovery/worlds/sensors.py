@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InvalidTypeError
+from ..memory import check_memory
 from ..validation import check_float, check_int, check_seed
 from .rooms import RoomsWorld
 from .simulation import simulate
@@ -30,6 +31,9 @@ RAY_DIRECTIONS: tuple[tuple[int, int], ...] = (
 #: Mean episode length: the mean number of in-room steps of a room visit in
 #: the rooms world, 16.7k and 17.2k over two 10M-step walks (seeds 0, 101).
 MEAN_VISIT_STEPS = 16_000
+
+#: Output bytes per step: 8 float32 readings and a (row, column) int16 position.
+BYTES_PER_STEP = 8 * 4 + 2 * 2
 
 
 def range_table(layout: np.ndarray) -> np.ndarray:
@@ -122,8 +126,9 @@ class RangeSensorWorld:
     types still differ only by the objects inside them, the robot walks the
     same uniformly random policy in rooms of the same size and furnishing,
     and an episode lasts as long as a room visit there. Two things differ.
-    The sensor reaches beyond the 3x3 neighbourhood (up to the room's far
-    wall), and the rooms are closed: instead of a door and a corridor that
+    The sensor reaches ``max_range`` cells along each ray (2 by default,
+    one cell beyond the 3x3 neighbourhood) and reads distances, not
+    occupancy bits; and the rooms are closed: instead of a door and a corridor that
     every room type shares, each visit is its own episode (the door walled
     up, no transition counted across episodes), so the model is told where a
     visit ends, which in the discrete world only the corridor's
@@ -174,11 +179,15 @@ class RangeSensorWorld:
         Parameters
         ----------
         n_steps : int
-            Total steps, at least 1.
+            Total steps, at least 1. Episodes whose arrays would not fit in
+            the memory available raise
+            :class:`~context_discovery.errors.CapacityError` first.
         seed : int, default 0
             In ``[0, 2**64 - 1]``.
         """
         n_steps = check_int("n_steps", n_steps, 1)
+        check_memory("n_steps", n_steps, n_steps * BYTES_PER_STEP,
+                     f"{BYTES_PER_STEP} bytes per step")
         rng = np.random.default_rng(check_seed(seed))
         observations, positions, contexts, room_seeds = [], [], [], []
         done = 0
