@@ -30,6 +30,13 @@ test seeds 1011-1015). What was measured there (top-level accuracy, median
   level at which the quick run separates the types on every development
   seed; 0.2 (about one step in ten has a reading off by more than half a
   cell) is reported beside it.
+
+Reported (held-out seeds 11-15, 10M training and 1M test steps, median
+[min, max]; about 5 minutes on 2 shared cores for the four configurations):
+default 0.942 [0.931, 0.952] (coverage 0.967 [0.962, 0.973]); noise-free
+0.941 [0.928, 0.953]; noise 0.2: 0.545 [0.501, 0.861] (separates the types
+on 2 of the 5 seeds); 32 codes: 0.590 [0.503, 0.909]. Quick runs (300k +
+300k steps, about 20 episodes each): default 0.813 [0.557, 0.862].
 """
 
 from __future__ import annotations
