@@ -70,7 +70,7 @@ BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
      InvalidParameterError, r"observations must be finite, got inf at index \(0, 0\)"),
     ("bool observations", lambda: ObservationCodebook(n_codes=2).fit(X > 0), InvalidTypeError,
      r"observations must hold real numbers, got dtype bool"),
-    ("string observations", lambda: ObservationCodebook(n_codes=2).fit([["a", "b"]]),
+    ("string observations", lambda: ObservationCodebook(n_codes=2).fit([["a", "b"]]),  # type: ignore[list-item]
      InvalidTypeError, r"observations must hold real numbers, got dtype <U1"),
     ("complex observations", lambda: ObservationCodebook(n_codes=2).fit(X + 1j),
      InvalidTypeError, r"observations must hold real numbers, got dtype complex"),
@@ -81,7 +81,7 @@ BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
      r"observations must hold at least one episode, got an empty list"),
     ("a 1-D episode among 2-D ones", lambda: ObservationCodebook(n_codes=2).fit([X, X[:, 0]]),
      InvalidParameterError, r"observations must be a 2-D array of numbers, got a ragged list"),
-    ("episodes not a list", lambda: ObservationCodebook(n_codes=2).fit({"a": X}),
+    ("episodes not a list", lambda: ObservationCodebook(n_codes=2).fit({"a": X}),  # type: ignore[arg-type]
      InvalidParameterError, r"observations must be 2-D, got shape \(\)"),
     ("episodes of different widths", lambda: ObservationCodebook(n_codes=2).fit([X, X[:, :2]]),
      InvalidParameterError, r"every episode must have the same number of features, got "
@@ -124,6 +124,20 @@ BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
      InvalidTypeError, r"quick must be True or False, got str 'yes'"),
     ("negative training seed", lambda: continuous(seeds=[0, -3]), InvalidParameterError,
      r"seeds\[1\] must be an integer in \[0, 18446744073709551615\], got -3"),
+    ("test seed too large", lambda: continuous(seeds=[2**64 - 10]), InvalidParameterError,
+     r"seeds\[0\] \+ 1000 \(its test seed\) must be an integer in \[0, "
+     r"18446744073709551615\], got 18446744073709552606"),
+    ("configurations not a mapping", lambda: continuous(configurations=["default"]),  # type: ignore[arg-type]
+     InvalidTypeError, r"configurations must be a mapping of name to parameters, got list"),
+    ("configuration not a mapping", lambda: continuous(configurations={"a": 64}),  # type: ignore[dict-item]
+     InvalidTypeError, r"configurations\['a'\] must be a mapping of parameters, got int"),
+    ("unknown configuration parameter", lambda: continuous(configurations={"a": {"noise": 1}}),
+     InvalidParameterError, r"configurations\['a'\] has unknown parameter\(s\) \['noise'\]; "
+                            r"use \['noise_std', 'max_range', 'n_codes'\]"),
+    ("bad noise in a configuration", lambda: continuous(configurations={"a": {"noise_std": -1}}),
+     InvalidParameterError, r"noise_std must be a finite number >= 0.0, got -1.0"),
+    ("bad n_codes in a configuration", lambda: continuous(configurations={"a": {"n_codes": 0}}),
+     InvalidParameterError, r"n_codes must be an integer in \[1, 4294967296\], got 0"),
     ("n_steps 1", lambda: continuous(n_steps=1), InvalidParameterError,
      r"n_steps must be an integer >= 2, got 1"),
     ("test_steps 0", lambda: continuous(test_steps=0), InvalidParameterError,

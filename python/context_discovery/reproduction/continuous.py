@@ -48,6 +48,7 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import InvalidParameterError, InvalidTypeError
 from ..files import to_jsonable
 from ..learning import metrics
 from ..learning.discretize import ObservationCodebook
@@ -56,6 +57,7 @@ from ..validation import check_bool, check_int, check_seed
 from ..worlds.sensors import RangeSensorWorld, SensorEpisodes
 
 __all__ = ["continuous", "ContinuousRun", "ContinuousResult", "CONFIGURATIONS",
+           "CONFIGURATION_PARAMETERS",
            "HELD_OUT_SEEDS", "DEVELOPMENT_SEEDS", "TEST_SEED_OFFSET"]
 
 #: Training seeds of the reported runs.
@@ -75,6 +77,10 @@ CONFIGURATIONS: dict[str, dict[str, Any]] = {
     "noise 0.2": {"noise_std": 0.2},
     "32 codes": {"n_codes": 32},
 }
+
+
+#: The parameters a configuration may set.
+CONFIGURATION_PARAMETERS: tuple[str, ...] = ("noise_std", "max_range", "n_codes")
 
 
 @dataclass(frozen=True)
@@ -151,6 +157,27 @@ def _run(name: str, params: Mapping[str, Any], train: SensorEpisodes, test: Sens
     )
 
 
+def _checked_configurations(configurations: object) -> dict[str, dict[str, Any]]:
+    """Each configuration's parameters checked (by building its sensor and
+    codebook) before anything runs."""
+    if not isinstance(configurations, Mapping):
+        raise InvalidTypeError(f"configurations must be a mapping of name to parameters, got "
+                               f"{type(configurations).__name__}")
+    checked = {}
+    for name, params in configurations.items():
+        if not isinstance(params, Mapping):
+            raise InvalidTypeError(f"configurations[{name!r}] must be a mapping of parameters, "
+                                   f"got {type(params).__name__}")
+        unknown = sorted(set(params) - set(CONFIGURATION_PARAMETERS))
+        if unknown:
+            raise InvalidParameterError(f"configurations[{name!r}] has unknown parameter(s) "
+                                        f"{unknown}; use {list(CONFIGURATION_PARAMETERS)}")
+        RangeSensorWorld(**{k: v for k, v in params.items() if k != "n_codes"})
+        ObservationCodebook(n_codes=params.get("n_codes", 64)).check_params()
+        checked[str(name)] = dict(params)
+    return checked
+
+
 def _by_sensor(configurations: Mapping[str, Mapping[str, Any]]
                ) -> dict[tuple[tuple[str, Any], ...], list[str]]:
     """Configuration names grouped by their sensor parameters (all but ``n_codes``)."""
@@ -192,11 +219,14 @@ def continuous(
     """
     quick = check_bool("quick", quick)
     seeds = [check_seed(s, f"seeds[{i}]") for i, s in enumerate(seeds)]
+    for i, s in enumerate(seeds):
+        check_seed(s + TEST_SEED_OFFSET, f"seeds[{i}] + {TEST_SEED_OFFSET} (its test seed)")
     if quick:
         n_steps, test_steps = 300_000, 300_000
         configurations = {"default": {}} if configurations is None else configurations
     n_steps, test_steps = check_int("n_steps", n_steps, 2), check_int("test_steps", test_steps, 2)
-    configurations = dict(CONFIGURATIONS if configurations is None else configurations)
+    configurations = _checked_configurations(
+        CONFIGURATIONS if configurations is None else configurations)
     runs: list[ContinuousRun] = []
     for seed in seeds:
         # configurations of one sensor share its episodes, simulated once
@@ -216,5 +246,5 @@ def continuous(
     }
     return ContinuousResult(quick=quick, n_steps=n_steps, test_steps=test_steps, seeds=seeds,
                             test_seeds=[s + TEST_SEED_OFFSET for s in seeds],
-                            configurations={k: dict(v) for k, v in configurations.items()},
+                            configurations=configurations,
                             runs=runs, summary=summary)
