@@ -8,6 +8,7 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
+from scipy import sparse
 
 import context_discovery as cd
 from context_discovery.errors import (
@@ -77,6 +78,8 @@ BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
     ("ragged rows", lambda: ObservationCodebook(n_codes=2).fit(np.array([[1.0, 2.0], [3.0]],
                                                                         dtype=object)),
      InvalidParameterError, r"observations must be 2-D, got shape \(2,\)"),
+    ("sparse observations", lambda: ObservationCodebook(n_codes=2).fit(sparse.csr_array(X)),
+     InvalidTypeError, r"observations must be a dense array, got a sparse csr_array"),
     ("empty episode list", lambda: ObservationCodebook().fit([]), InvalidParameterError,
      r"observations must hold at least one episode, got an empty list"),
     ("a 1-D episode among 2-D ones", lambda: ObservationCodebook(n_codes=2).fit([X, X[:, 0]]),

@@ -97,6 +97,9 @@ API_CHECKS: list[Callable[..., object]] = [
     ec.check_set_params,
     ec.check_estimator_cloneable,
     ec.check_estimator_repr,
+    ec.check_estimator_sparse_tag,
+    ec.check_estimator_sparse_array,
+    ec.check_transformer_preserve_dtypes,
 ]
 
 

@@ -25,9 +25,10 @@ from collections.abc import Sequence
 from typing import overload
 
 import numpy as np
+import scipy.sparse as sp
 from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.cluster import MiniBatchKMeans
-from sklearn.utils import check_random_state
+from sklearn.utils import Tags, TransformerTags, check_random_state
 from sklearn.utils.validation import check_is_fitted
 
 from ..errors import FitError, InvalidParameterError, InvalidTypeError
@@ -154,11 +155,20 @@ class ObservationCodebook(TransformerMixin, BaseEstimator):
             return codes
         return np.split(codes, np.cumsum(lengths)[:-1])
 
+    def __sklearn_tags__(self) -> Tags:
+        tags = super().__sklearn_tags__()
+        # floats in, integer codes out
+        tags.transformer_tags = TransformerTags(preserves_dtype=[])
+        return tags
+
 
 def _as_rows(observations: object, n_features: int | None
              ) -> tuple[np.ndarray, list[int] | None]:
     """Observations as one float 2-D array, and the episode lengths when they
     came as a list of episodes (None for one array)."""
+    if sp.issparse(observations):
+        raise InvalidTypeError("observations must be a dense array, got a sparse "
+                               f"{type(observations).__name__}")
     if isinstance(observations, list | tuple) and not observations:
         raise InvalidParameterError("observations must hold at least one episode, got an "
                                     "empty list")
