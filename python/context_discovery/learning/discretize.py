@@ -56,7 +56,8 @@ class ObservationCodebook(TransformerMixin, BaseEstimator):
     ----------
     n_codes : int, default 64
         Codebook size (k-means clusters), at least 1 and at most the number
-        of rows it is fitted on.
+        of rows it is fitted on. Data with fewer distinct vectors than
+        ``n_codes`` (a noise-free sensor) may leave some codes unused.
     batch_size : int, default 4096
         ``MiniBatchKMeans`` mini-batch size.
     max_samples : int or None, default 200_000
@@ -64,8 +65,8 @@ class ObservationCodebook(TransformerMixin, BaseEstimator):
         (seeded by ``random_state``); None fits on all rows. The centres of
         a few dozen codes settle long before; coding is over all rows.
     random_state : int, RandomState or None, default 0
-        Seeds the subsample and ``MiniBatchKMeans``: an integer gives the
-        same codebook every time.
+        Seeds the subsample and ``MiniBatchKMeans`` (k-means++ starts, the
+        best of 3 kept): an integer gives the same codebook every time.
 
     Attributes
     ----------
@@ -135,6 +136,7 @@ class ObservationCodebook(TransformerMixin, BaseEstimator):
     def transform(self, observations: np.ndarray) -> np.ndarray: ...
     @overload
     def transform(self, observations: Sequence[np.ndarray]) -> list[np.ndarray]: ...
+    # (a list of 2-D arrays is episodes; a list of rows comes back as one array)
 
     def transform(self, observations: Observations) -> np.ndarray | list[np.ndarray]:
         """The code of every observation: the index of its nearest centre.
