@@ -32,10 +32,12 @@ test seeds 1011-1015). What was measured there (top-level accuracy, median
   cell) is reported beside it.
 
 Reported (held-out seeds 11-15, 10M training and 1M test steps, median
-[min, max]; about 5 minutes on 2 shared cores for the four configurations):
+[min, max]; 4.9 minutes on 2 shared cores for the first four configurations,
+52 s for "128 codes" alone):
 default 0.942 [0.931, 0.952] (coverage 0.967 [0.962, 0.973]); noise-free
 0.941 [0.928, 0.953]; noise 0.2: 0.545 [0.501, 0.861] (separates the types
-on 2 of the 5 seeds); 32 codes: 0.590 [0.503, 0.909]. Quick runs (300k +
+on 2 of the 5 seeds); 32 codes: 0.590 [0.503, 0.909]; 128 codes: 0.950
+[0.926, 0.954]. Quick runs (300k +
 300k steps, about 20 episodes each): default 0.813 [0.557, 0.862].
 """
 
@@ -76,6 +78,7 @@ CONFIGURATIONS: dict[str, dict[str, Any]] = {
     "noise-free": {"noise_std": 0.0},
     "noise 0.2": {"noise_std": 0.2},
     "32 codes": {"n_codes": 32},
+    "128 codes": {"n_codes": 128},
 }
 
 
