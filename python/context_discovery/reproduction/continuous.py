@@ -37,8 +37,8 @@ Reported (held-out seeds 11-15, 10M training and 1M test steps, median
 default 0.942 [0.931, 0.952] (coverage 0.967 [0.962, 0.973]); noise-free
 0.941 [0.928, 0.953]; noise 0.2: 0.545 [0.501, 0.861] (separates the types
 on 2 of the 5 seeds); 32 codes: 0.590 [0.503, 0.909]; 128 codes: 0.950
-[0.926, 0.954]. Quick runs (300k +
-300k steps, about 20 episodes each): default 0.813 [0.557, 0.862].
+[0.926, 0.954]. Quick runs (300k + 300k steps, about 20 episodes each):
+default 0.813 [0.557, 0.862].
 """
 
 from __future__ import annotations
