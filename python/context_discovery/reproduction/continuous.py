@@ -32,8 +32,8 @@ test seeds 1011-1015). What was measured there (top-level accuracy, median
   cell) is reported beside it.
 
 Reported (held-out seeds 11-15, 10M training and 1M test steps, median
-[min, max]; 4.9 minutes on 2 shared cores for the first four configurations,
-52 s for "128 codes" alone):
+[min, max]; all five configurations in 4.3 minutes on 2 shared cores, the
+same numbers on a second run):
 default 0.942 [0.931, 0.952] (coverage 0.967 [0.962, 0.973]); noise-free
 0.941 [0.928, 0.953]; noise 0.2: 0.545 [0.501, 0.861] (separates the types
 on 2 of the 5 seeds); 32 codes: 0.590 [0.503, 0.909]; 128 codes: 0.950
