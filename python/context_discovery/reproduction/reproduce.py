@@ -30,6 +30,7 @@ from ..learning.hierarchy import HierarchicalTransitionModel
 from ..worlds.grids import FourRooms, GridWorld
 from ..worlds.rooms import DEFAULT_OBJECT_SETS, RoomsWorld
 from ..worlds.simulation import Trajectory, simulate
+from . import continuous as continuous_sensor
 from . import experiments
 from . import figures as plots
 from .experiments import StageSeconds
@@ -41,7 +42,8 @@ __all__ = ["EXPERIMENTS", "HEATMAP_STEPS", "HEATMAP_STEPS_QUICK", "Console", "Re
 PROG = "context-discovery"
 
 #: ``reproduce`` experiments, in the order ``all`` runs them.
-EXPERIMENTS: tuple[str, ...] = ("fourrooms", "fourrooms-partial", "rooms", "rooms-alt")
+EXPERIMENTS: tuple[str, ...] = ("fourrooms", "fourrooms-partial", "rooms", "rooms-alt",
+                                "continuous")
 
 #: Steps of each test-room walk behind the heat maps (the paper: 500,000).
 HEATMAP_STEPS = 500_000
@@ -384,11 +386,36 @@ def _run_rooms_alt(out: Path, quick: bool, seed: int, console: Console) -> Repor
     return _run_rooms(out, quick, seed, console, experiment="rooms-alt")
 
 
+# ------------------------------------------------------------ continuous sensor
+def _run_continuous(out: Path, quick: bool, seed: int, console: Console) -> Report:
+    """The range-sensor world through a codebook into the hierarchy (no figure)."""
+    t0 = time.perf_counter()
+    seeds = [s + seed for s in continuous_sensor.HELD_OUT_SEEDS]
+    result = continuous_sensor.continuous(seeds=seeds, quick=quick,
+                                          log=console.note if console.progress else None)
+    t_exp = time.perf_counter() - t0
+    stages = StageSeconds(fit=sum(r.seconds.get("fit", 0.0) for r in result.runs))
+    configuration = {"n_steps": result.n_steps, "test_steps": result.test_steps,
+                     "seeds": result.seeds, "test_seeds": result.test_seeds,
+                     "configurations": result.configurations}
+    counts = {"episodes": {f"{r.configuration} seed {r.seed}": [r.n_train_episodes,
+                                                                 r.n_test_episodes]
+                           for r in result.runs},
+              "codes_used": {f"{r.configuration} seed {r.seed}": r.n_codes_used
+                             for r in result.runs}}
+    accuracy = result.summary["default"]["accuracy"]
+    headline = (f"default top-level accuracy {fmt(accuracy['median'])} "
+                f"[{fmt(accuracy['min'])}, {fmt(accuracy['max'])}]")
+    return Report("continuous", quick, seed, configuration, counts, result.summary,
+                  result.to_json(), {}, ReportSeconds(t_exp, stages, 0.0), headline)
+
+
 _RUNNERS: dict[str, Callable[[Path, bool, int, Console], Report]] = {
     "fourrooms": _run_fourrooms,
     "fourrooms-partial": _run_fourrooms_partial,
     "rooms": _run_rooms,
     "rooms-alt": _run_rooms_alt,
+    "continuous": _run_continuous,
 }
 
 
