@@ -222,3 +222,17 @@ def check_float(name: str, value: object, low: float | None = None) -> float:
         bound = "" if low is None else f" >= {low}"
         raise InvalidParameterError(f"{name} must be a finite number{bound}, got {number}")
     return number
+
+
+#: The largest integer ``random_state`` (numpy's ``RandomState`` takes 32 bits).
+RANDOM_STATE_MAX = 2**32 - 1
+
+
+def check_random_state_param(name: str, value: object) -> None:
+    """A scikit-learn ``random_state``: None, an integer in
+    ``[0, 2**32 - 1]`` or a :class:`numpy.random.RandomState`."""
+    if is_integer(value):
+        check_int(name, value, 0, RANDOM_STATE_MAX)
+    elif value is not None and not isinstance(value, np.random.RandomState):
+        raise InvalidTypeError(f"{name} must be None, an integer or a "
+                               f"numpy.random.RandomState, got {type(value).__name__} {value!r}")

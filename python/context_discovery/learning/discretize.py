@@ -32,12 +32,10 @@ from sklearn.utils import Tags, TransformerTags, check_random_state
 from sklearn.utils.validation import check_is_fitted
 
 from ..errors import FitError, InvalidParameterError, InvalidTypeError
-from ..validation import as_float_array, check_int, is_integer
+from ..validation import as_float_array, check_int, check_random_state_param
 
 __all__ = ["ObservationCodebook", "code_dtype"]
 
-#: ``random_state`` seeds ``numpy.random.RandomState``: below ``2**32``.
-_RANDOM_STATE_MAX = 2**32 - 1
 
 Observations = np.ndarray | Sequence[np.ndarray]
 
@@ -91,12 +89,7 @@ class ObservationCodebook(TransformerMixin, BaseEstimator):
         check_int("batch_size", self.batch_size, 1)
         if self.max_samples is not None:
             check_int("max_samples", self.max_samples, 1)
-        rs = self.random_state
-        if is_integer(rs):
-            check_int("random_state", rs, 0, _RANDOM_STATE_MAX)
-        elif rs is not None and not isinstance(rs, np.random.RandomState):
-            raise InvalidTypeError(f"random_state must be None, an integer or a "
-                                   f"numpy.random.RandomState, got {type(rs).__name__} {rs!r}")
+        check_random_state_param("random_state", self.random_state)
 
     def fit(self, observations: Observations, y: None = None) -> ObservationCodebook:
         """Fit the centres.

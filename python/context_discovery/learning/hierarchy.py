@@ -79,7 +79,7 @@ from ..validation import (
     check_int,
     check_int_tuple,
     check_per_level,
-    is_integer,
+    check_random_state_param,
 )
 from . import model_file, persistence, spectral
 from .levels import (
@@ -130,8 +130,6 @@ _CLASS_NAME = "HierarchicalTransitionModel"
 
 ProgressCallback = Callable[[int, int], None]
 
-#: ``random_state`` seeds ``numpy.random.RandomState``: below ``2**32``.
-_RANDOM_STATE_MAX = 2**32 - 1
 
 
 class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
@@ -265,12 +263,7 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         check_int("min_count", self.min_count, 0)
         check_int("n_init", self.n_init, 1)
         check_int("n_restarts", self.n_restarts, 1)
-        rs = self.random_state
-        if is_integer(rs):
-            check_int("random_state", rs, 0, _RANDOM_STATE_MAX)
-        elif rs is not None and not isinstance(rs, np.random.RandomState):
-            raise InvalidTypeError(f"random_state must be None, an integer or a "
-                                   f"numpy.random.RandomState, got {type(rs).__name__} {rs!r}")
+        check_random_state_param("random_state", self.random_state)
         return sched, comps
 
     def fit(
