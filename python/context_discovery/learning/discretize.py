@@ -68,7 +68,7 @@ class ObservationCodebook(TransformerMixin, BaseEstimator):
 
     Attributes
     ----------
-    cluster_centers_ : ndarray of float, shape (n_codes, n_features_in_)
+    cluster_centers_ : ndarray of float, shape (n_codes, ``n_features_in_``)
         The codes' centres; code ``k`` is row ``k``.
     n_features_in_ : int
         Features per observation seen in ``fit``.
@@ -136,7 +136,7 @@ class ObservationCodebook(TransformerMixin, BaseEstimator):
 
         Parameters
         ----------
-        observations : array_like of float, shape (n_steps, n_features_in_), or list of such
+        observations : array_like of float, shape (n_steps, ``n_features_in_``), or list of such
 
         Returns
         -------
