@@ -41,6 +41,62 @@ def _levels_caption(configs: Mapping[str, Any]) -> str:
             "room-type-specific observation on.")
 
 
+def _median_range(vals: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per-level median, min and max over seeds (levels without a score: nan)."""
+    with warnings.catch_warnings():  # all-nan columns: levels without a score
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return np.nanmedian(vals, axis=0), np.nanmin(vals, axis=0), np.nanmax(vals, axis=0)
+
+
+def _draw_context(ax: Any, name: str, runs: Sequence[Mapping[str, Any]], colour: str) -> None:
+    """Purity per level (a line, its range shaded) and the top level's
+    one-to-one accuracies (markers with error bars) of one configuration."""
+    # purity (each unit -> its majority room type) is comparable across
+    # levels of many units; one-to-one accuracy only where units = types
+    for key, style, lab in (("purity_informed", "-", "purity, informed steps"),
+                            ("accuracy_informed", "none", "top level: accuracy, informed"),
+                            ("accuracy_inroom", "none", "top level: accuracy, all in-room")):
+        vals = _level_series(runs, key)
+        if np.isnan(vals).all():
+            continue
+        x = np.arange(vals.shape[1])
+        med, lo, hi = _median_range(vals)
+        if style == "none":  # the top level only, as a marker with its range
+            top = vals.shape[1] - 1
+            marker = "*" if key == "accuracy_informed" else "o"
+            ax.errorbar([top + (0.12 if marker == "o" else 0.0)], [med[top]],
+                        yerr=[[med[top] - lo[top]], [hi[top] - med[top]]],
+                        fmt=marker, color=colour, markersize=11 if marker == "*" else 6,
+                        mfc=colour if marker == "*" else "white", capsize=3,
+                        label=f"{name}: {lab} {med[top]:.3f}")
+            continue
+        ax.plot(x, med, style, color=colour, marker="o", markersize=3, label=f"{name}: {lab}")
+        if vals.shape[0] > 1:
+            ax.fill_between(x, lo, hi, color=colour, alpha=0.12, linewidth=0)
+
+
+def _draw_bits(ax: Any, name: str, runs: Sequence[Mapping[str, Any]], colour: str) -> None:
+    """Bits per step of the conditioned model per level (a line, its range
+    shaded) and of the flat model (dotted) of one configuration."""
+    cond = _level_series(runs, "bits", "conditioned")
+    flat = _level_series(runs, "bits", "flat")
+    if np.isnan(cond).all():
+        return
+    x = np.arange(cond.shape[1])
+    ax.plot(x, np.nanmedian(cond, axis=0), "-", color=colour, marker="o",
+            markersize=3, label=f"{name}: P(x'|x, unit)")
+    if cond.shape[0] > 1:
+        ax.fill_between(x, np.nanmin(cond, axis=0), np.nanmax(cond, axis=0),
+                        color=colour, alpha=0.12, linewidth=0)
+    # the flat model does not depend on the configuration (same walks):
+    # drawn once, in black, unless the configurations used other walks
+    flat_med = np.nanmedian(flat, axis=0)
+    drawn = [ln for ln in ax.lines if ln.get_label().startswith("flat")]
+    if not drawn or not np.allclose(drawn[0].get_ydata()[0], flat_med[0]):
+        ax.axhline(float(flat_med[0]), color="k" if not drawn else colour,
+                   linestyle=":", label=f"flat P(x'|x){'' if not drawn else ' ' + name}")
+
+
 def level_metrics_figure(
     result: Mapping[str, Any], path: str | os.PathLike[str], title: str | None = None
 ) -> Path:
@@ -74,48 +130,8 @@ def level_metrics_figure(
         if not runs:
             continue
         colour = colours.get(name, CONTEXT_COLOURS[(ci + 2) % len(CONTEXT_COLOURS)])
-        # purity (each unit -> its majority room type) is comparable across
-        # levels of many units; one-to-one accuracy only where units = types
-        for key, style, lab in (("purity_informed", "-", "purity, informed steps"),
-                                ("accuracy_informed", "none", "top level: accuracy, informed"),
-                                ("accuracy_inroom", "none", "top level: accuracy, all in-room")):
-            vals = _level_series(runs, key)
-            if np.isnan(vals).all():
-                continue
-            x = np.arange(vals.shape[1])
-            with warnings.catch_warnings():  # all-nan columns: levels without a score
-                warnings.simplefilter("ignore", RuntimeWarning)
-                med = np.nanmedian(vals, axis=0)
-                lo, hi = np.nanmin(vals, axis=0), np.nanmax(vals, axis=0)
-            if style == "none":  # the top level only, as a marker with its range
-                top = vals.shape[1] - 1
-                marker = "*" if key == "accuracy_informed" else "o"
-                ax_a.errorbar([top + (0.12 if marker == "o" else 0.0)], [med[top]],
-                              yerr=[[med[top] - lo[top]], [hi[top] - med[top]]],
-                              fmt=marker, color=colour, markersize=11 if marker == "*" else 6,
-                              mfc=colour if marker == "*" else "white", capsize=3,
-                              label=f"{name}: {lab} {med[top]:.3f}")
-                continue
-            ax_a.plot(x, med, style, color=colour, marker="o", markersize=3,
-                      label=f"{name}: {lab}")
-            if vals.shape[0] > 1:
-                ax_a.fill_between(x, lo, hi, color=colour, alpha=0.12, linewidth=0)
-        cond = _level_series(runs, "bits", "conditioned")
-        flat = _level_series(runs, "bits", "flat")
-        if not np.isnan(cond).all():
-            x = np.arange(cond.shape[1])
-            ax_b.plot(x, np.nanmedian(cond, axis=0), "-", color=colour, marker="o",
-                      markersize=3, label=f"{name}: P(x'|x, unit)")
-            if cond.shape[0] > 1:
-                ax_b.fill_between(x, np.nanmin(cond, axis=0), np.nanmax(cond, axis=0),
-                                  color=colour, alpha=0.12, linewidth=0)
-            # the flat model does not depend on the configuration (same walks):
-            # drawn once, in black, unless the configurations used other walks
-            flat_med = np.nanmedian(flat, axis=0)
-            drawn = [ln for ln in ax_b.lines if ln.get_label().startswith("flat")]
-            if not drawn or not np.allclose(drawn[0].get_ydata()[0], flat_med[0]):
-                ax_b.axhline(float(flat_med[0]), color="k" if not drawn else colour,
-                             linestyle=":", label=f"flat P(x'|x){'' if not drawn else ' ' + name}")
+        _draw_context(ax_a, name, runs, colour)
+        _draw_bits(ax_b, name, runs, colour)
     ax_a.axhline(0.5, color="k", linestyle=":", linewidth=0.8, label="chance")
     ax_a.set_ylim(0.25, 1.02)
     ax_a.set_xlabel("level")
