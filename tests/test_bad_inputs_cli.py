@@ -14,7 +14,7 @@ import pytest
 
 import context_discovery as cd
 from context_discovery.cli import commands, main
-from context_discovery.errors import FileFormatError, InvalidParameterError
+from context_discovery.errors import CapacityError, FileFormatError, InvalidParameterError
 
 TMP = Path(tempfile.mkdtemp(prefix="cd-bad-inputs-"))
 
@@ -92,6 +92,9 @@ BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
      lambda: _run("simulate", "rooms", "--object-sets", "y=" + "#" * 30 + ";s=##",
                   "--room-size", "20", "--out", OUT),
      ValueError, r"does not fit in a room of size 20"),
+    ("simulate more steps than memory holds",
+     lambda: _run("simulate", "fourrooms", "--steps", "5e9", "--out", OUT), CapacityError,
+     r"n_steps=5000000000 needs 55\.0 GB"),
     ("simulate into a missing directory",
      lambda: _run("simulate", "rooms", "--out", str(TMP / "missing" / "t.npz")),
      InvalidParameterError, r"--out: directory .*missing does not exist"),

@@ -371,3 +371,11 @@ def test_default_rooms_trajectory_keeps_the_plain_name(tmp_path):
     out = tmp_path / "t.npz"
     assert main(["simulate", "rooms", "--steps", "100", "--out", str(out), "--quiet"]) == 0
     assert cd.Trajectory.load(out).world == "rooms"
+
+
+def test_a_walk_larger_than_memory_is_one_line_naming_the_request(capsys):
+    # the CapacityError's message reaches the user (not a generic "no memory")
+    assert main(["simulate", "fourrooms", "--steps", "5e9", "--out", "never.npz"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("context-discovery: error: n_steps=5000000000 needs 55.0 GB")
+    assert len(err.strip().splitlines()) == 1

@@ -277,8 +277,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise
         sys.stderr.write(f"{PROG}: error: {_error_message(err)}\n")
         return 2
-    except MemoryError:
-        sys.stderr.write(f"{PROG}: error: not enough memory (try fewer steps)\n")
+    except MemoryError as err:
+        if os.environ.get("CONTEXT_DISCOVERY_DEBUG"):
+            raise
+        # a CapacityError names what was asked for; a bare MemoryError does not
+        detail = _one_line(str(err)) or "not enough memory (try fewer steps)"
+        sys.stderr.write(f"{PROG}: error: {detail}\n")
         return 2
     except KeyboardInterrupt:
         sys.stderr.write(f"{PROG}: interrupted\n")
