@@ -16,8 +16,9 @@ import pytest
 import context_discovery as cd
 from context_discovery.reproduction import experiments, reproduce
 
-ROOT = Path(__file__).resolve().parents[1]
-ENV = {**os.environ, "PYTHONPATH": str(ROOT / "python")}
+# the subprocesses import the package the tests run against (installed or
+# on the caller's path), never the source tree by itself
+ENV = dict(os.environ)
 
 REPORT_KEYS = ["experiment", "command", "quick", "seed", "package_version", "versions",
                "environment", "configuration", "counts", "summary", "metrics", "figures",
