@@ -7,8 +7,9 @@ use std::borrow::Cow;
 
 use numpy::ndarray::{Array2, Dimension, Ix1, Ix2};
 use numpy::{
-    Element, IntoPyArray, PyArray1, PyArray2, PyReadonlyArray, PyReadonlyArray1, PyReadonlyArray2,
-    PyReadwriteArray, PyReadwriteArray1, PyReadwriteArray2, PyUntypedArray, PyUntypedArrayMethods,
+    Element, IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray, PyReadonlyArray1,
+    PyReadonlyArray2, PyReadwriteArray, PyReadwriteArray1, PyReadwriteArray2, PyUntypedArray,
+    PyUntypedArrayMethods,
 };
 use pyo3::prelude::*;
 use pyo3::types::PyAnyMethods;
@@ -18,6 +19,7 @@ use crate::counting::{self, Symbol};
 use crate::labels::{self, CsrIndex};
 use crate::rng::Xoshiro256StarStar;
 use crate::rooms::{RoomsSpec, Shape};
+use crate::tracking::{Tracker, STATE_VERSION};
 use crate::walk::{self, Job, Outputs, Walker};
 use crate::world::{self, Grid, Observation};
 use crate::{alloc, catch_panic, CoreError, MAX_SIDE};
@@ -619,17 +621,16 @@ fn run_chain<'py, T: Symbol + Sync, U: Unit + Element>(
         }
     }
     let (mut chain, mut out) = detached(py, || {
-        let chain = Chain::new::<U>(pairs, units, collapse, levels, n)?;
-        let out = chain.output::<U>()?;
+        let chain = Chain::new::<U>(pairs, units, collapse, levels)?;
+        let out = chain.output::<U>(n)?;
         Ok((chain, out))
     })?;
     for a in (0..n).step_by(CHUNK_STEPS) {
         let b = (a + CHUNK_STEPS).min(n);
         let part = starts.map(|s| &s[a..b]);
-        detached(py, || chain.feed(&seq[a..b], part, &mut out))?;
+        detached(py, || chain.feed(&seq[a..b], part, &mut out, n, a))?;
         py.check_signals()?;
     }
-    detached(py, || chain.finish(&mut out))?;
     let rows = chain.n_rows();
     let out = Array2::from_shape_vec((rows, n), out)
         .map_err(|e| InternalError::new_err(e.to_string()))?;
@@ -720,6 +721,179 @@ fn next_level<'py>(
         next.starts.into_pyarray(py),
         next.durations.map(|d| d.into_pyarray(py)),
     ))
+}
+
+/// The unit types of a tracker's output.
+#[derive(Clone, Copy, Debug)]
+enum UnitType {
+    I8,
+    I16,
+    I32,
+    I64,
+}
+
+/// Run `$body` with `$u` the Rust type of `$ty` (a [`UnitType`]).
+macro_rules! with_unit_type {
+    ($ty:expr, $u:ident => $body:expr) => {
+        match $ty {
+            UnitType::I8 => {
+                type $u = i8;
+                $body
+            }
+            UnitType::I16 => {
+                type $u = i16;
+                $body
+            }
+            UnitType::I32 => {
+                type $u = i32;
+                $body
+            }
+            UnitType::I64 => {
+                type $u = i64;
+                $body
+            }
+        }
+    };
+}
+
+/// A fitted model's level chain fed one step or one chunk at a time (see
+/// `rust/tracking.rs`); its units equal `transform_levels` of the whole
+/// stream for any split into chunks.
+#[pyclass(name = "Tracker", module = "context_discovery._native")]
+struct PyTracker {
+    inner: Tracker,
+    unit: UnitType,
+}
+
+#[pymethods]
+impl PyTracker {
+    /// A tracker of every level of the model given by its per-level tables
+    /// (as `transform_levels`), with units of `dtype` ("int8", "int16",
+    /// "int32" or "int64").
+    #[new]
+    #[pyo3(signature = (pairs, units, collapse, dtype))]
+    fn new(
+        pairs: &Bound<'_, PyAny>,
+        units: &Bound<'_, PyAny>,
+        collapse: bool,
+        dtype: &str,
+    ) -> PyResult<Self> {
+        let (p, u) = level_tables(pairs, units)?;
+        let mut ps = Vec::new();
+        for (l, a) in p.iter().enumerate() {
+            ps.push(seq_slice(a, &format!("pairs[{l}]"))?);
+        }
+        let mut us = Vec::new();
+        for (l, a) in u.iter().enumerate() {
+            us.push(seq_slice(a, &format!("units[{l}]"))?);
+        }
+        let unit = match dtype {
+            "int8" => UnitType::I8,
+            "int16" => UnitType::I16,
+            "int32" => UnitType::I32,
+            "int64" => UnitType::I64,
+            other => {
+                return Err(InvalidParameterError::new_err(format!(
+                    "dtype must be 'int8', 'int16', 'int32' or 'int64', got {other:?}"
+                )))
+            }
+        };
+        let inner = with_unit_type!(unit, U => Tracker::new::<U>(&ps, &us, collapse)?);
+        Ok(Self { inner, unit })
+    }
+
+    /// The number of levels.
+    #[getter]
+    fn n_levels(&self) -> usize {
+        self.inner.n_levels()
+    }
+
+    /// The units of every level after the step `observation` (a
+    /// non-negative integer): a new array of shape (n_levels,).
+    fn update<'py>(
+        &mut self,
+        py: Python<'py>,
+        observation: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let x: i64 = observation.extract().map_err(|_| {
+            InvalidTypeError::new_err(format!(
+                "observation must be an integer, got {}",
+                describe(observation)
+            ))
+        })?;
+        let n = self.inner.n_levels();
+        with_unit_type!(self.unit, U => {
+            // SAFETY: `update` writes every element before the array is read.
+            let out = unsafe { PyArray1::<U>::new(py, n, false) };
+            // SAFETY: the array was just created here, so nothing else holds it.
+            let slice = unsafe { out.as_slice_mut() }
+                .map_err(|e| InternalError::new_err(e.to_string()))?;
+            self.inner.update(x, slice)?;
+            Ok(out.into_any())
+        })
+    }
+
+    /// The units of every level at each step of `observations` (a 1-D
+    /// integer array), shape (n_levels, len(observations)), with the
+    /// interpreter released (Ctrl-C works between chunks).
+    fn update_many<'py>(
+        &mut self,
+        py: Python<'py>,
+        observations: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let unit = self.unit;
+        let inner = &mut self.inner;
+        with_int_slice!(observations, "observations", s => {
+            with_unit_type!(unit, U => feed_tracker::<_, U>(py, inner, s))
+        })
+    }
+
+    /// An episode boundary: the next step starts a new episode.
+    fn reset(&mut self) {
+        self.inner.reset();
+    }
+
+    /// The state as bytes (versioned; see `state_version`).
+    fn state<'py>(&self, py: Python<'py>) -> Bound<'py, pyo3::types::PyBytes> {
+        pyo3::types::PyBytes::new(py, &self.inner.state())
+    }
+
+    /// Restore a state from `state()` of a tracker of the same model; any
+    /// other bytes raise `InvalidParameterError` (the tracker is unchanged).
+    fn set_state(&mut self, state: &Bound<'_, PyAny>) -> PyResult<()> {
+        let bytes = state.cast::<pyo3::types::PyBytes>().map_err(|_| {
+            InvalidTypeError::new_err(format!("state must be bytes, got {}", describe(state)))
+        })?;
+        Ok(self.inner.set_state(bytes.as_bytes())?)
+    }
+
+    /// The version of the state layout.
+    #[classattr]
+    fn state_version() -> u32 {
+        STATE_VERSION
+    }
+}
+
+/// [`PyTracker::update_many`] for one input and output type.
+fn feed_tracker<'py, T: Symbol + Sync, U: Unit + Element>(
+    py: Python<'py>,
+    tracker: &mut Tracker,
+    seq: &[T],
+) -> PyResult<Bound<'py, PyAny>> {
+    let n = seq.len();
+    let mut out = tracker.output::<U>(n)?;
+    if n <= CHUNK_STEPS {
+        tracker.feed(seq, &mut out, n, 0)?;
+    } else {
+        for a in (0..n).step_by(CHUNK_STEPS) {
+            let b = (a + CHUNK_STEPS).min(n);
+            detached(py, || tracker.feed(&seq[a..b], &mut out, n, a))?;
+            py.check_signals()?;
+        }
+    }
+    let out = Array2::from_shape_vec((tracker.n_levels(), n), out)
+        .map_err(|e| InternalError::new_err(e.to_string()))?;
+    Ok(out.into_pyarray(py).into_any())
 }
 
 /// A list argument of `fill_many`, one entry per walker.
@@ -882,6 +1056,7 @@ fn fill_many(
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyWalker>()?;
+    m.add_class::<PyTracker>()?;
     m.add_function(wrap_pyfunction!(validate_grid, m)?)?;
     m.add_function(wrap_pyfunction!(validate_rooms, m)?)?;
     m.add_function(wrap_pyfunction!(generate_room, m)?)?;

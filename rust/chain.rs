@@ -58,25 +58,43 @@ struct ChainLevel {
 }
 
 /// The streaming state of one level.
-#[derive(Clone, Copy, Debug)]
-struct State {
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct State {
     /// The previous element of the level's sequence (when `has_prev`).
-    prev: u64,
-    has_prev: bool,
+    pub(crate) prev: u64,
+    pub(crate) has_prev: bool,
     /// The previous node was valid (else the next valid node starts an episode).
-    prev_valid: bool,
+    pub(crate) prev_valid: bool,
     /// The last valid node (for `collapse`).
-    last_node: i64,
+    pub(crate) last_node: i64,
     /// The unit of the last event (for `collapse` of the next level).
-    last_unit: i64,
-    /// The unit active now, and the first step of the output row not written.
-    active: i64,
+    pub(crate) last_unit: i64,
+    /// The unit active now.
+    pub(crate) active: i64,
+    /// The first column of the current chunk not written (within a feed).
     filled: usize,
     /// The output row of this level, if it is written.
     row: Option<usize>,
 }
 
-/// A fitted model's levels, run over a sequence fed in chunks.
+impl State {
+    fn fresh(row: Option<usize>) -> Self {
+        Self {
+            prev: 0,
+            has_prev: false,
+            prev_valid: false,
+            last_node: -1,
+            last_unit: -1,
+            active: -1,
+            filled: 0,
+            row,
+        }
+    }
+}
+
+/// A fitted model's levels, run over a sequence fed in chunks: the state
+/// carries over from one chunk to the next, so any split of a sequence into
+/// chunks gives the same units.
 #[derive(Clone, Debug)]
 pub struct Chain {
     levels: Vec<ChainLevel>,
@@ -84,24 +102,23 @@ pub struct Chain {
     collapse: bool,
     /// Output rows: `rows[r]` is the level written to row `r`.
     rows: Vec<usize>,
-    /// Steps fed so far.
+    /// The next step starts an episode (the first step, or after `reset`).
+    at_start: bool,
+    /// Steps fed so far (for messages).
     fed: usize,
-    /// Steps of the whole sequence (the output row length).
-    n: usize,
 }
 
 impl Chain {
     /// A chain over `pairs[l]` (flattened `(m_l, 2)` tables, strictly
     /// increasing) and `units[l]` (`m_l` units in `[0, 2**32 - 1]`) that
-    /// writes the levels `levels` (indices, negative from the end) of a
-    /// sequence of `n` steps into an output of element type `U`. The levels
-    /// above the highest written one are not run.
+    /// writes the levels `levels` (indices, negative from the end) into an
+    /// output of element type `U`. The levels above the highest written one
+    /// are not run.
     pub fn new<U: Unit>(
         pairs: &[&[i64]],
         units: &[&[i64]],
         collapse: bool,
         levels: &[i64],
-        n: usize,
     ) -> Result<Self> {
         if pairs.len() != units.len() {
             return Err(core_err!(
@@ -163,36 +180,21 @@ impl Chain {
         }
         let mut state = alloc::vec_with_capacity(top, "the level states")?;
         for li in 0..top {
-            state.push(State {
-                prev: 0,
-                has_prev: false,
-                prev_valid: false,
-                last_node: -1,
-                last_unit: -1,
-                active: -1,
-                filled: 0,
-                row: rows.iter().position(|&l| l == li),
-            });
+            state.push(State::fresh(rows.iter().position(|&l| l == li)));
         }
-        alloc::checked_len(rows.len(), n, "the units", std::mem::size_of::<U>())?;
         Ok(Self {
             levels: chain_levels,
             state,
             collapse,
             rows,
+            at_start: true,
             fed: 0,
-            n,
         })
     }
 
-    /// The output buffer: `rows x n` elements, all -1.
-    pub fn output<U: Unit>(&self) -> Result<Vec<U>> {
-        let len = alloc::checked_len(
-            self.rows.len(),
-            self.n,
-            "the units",
-            std::mem::size_of::<U>(),
-        )?;
+    /// An output buffer for `n` steps: `rows x n` elements, all -1.
+    pub fn output<U: Unit>(&self, n: usize) -> Result<Vec<U>> {
+        let len = alloc::checked_len(self.rows.len(), n, "the units", std::mem::size_of::<U>())?;
         alloc::vec_filled(len, U::from_unit(-1), "the units")
     }
 
@@ -201,38 +203,55 @@ impl Chain {
         self.rows.len()
     }
 
-    /// Feed the next `seq.len()` steps (with their episode starts; step 0
-    /// always starts one), writing into `out` (from [`Chain::output`]).
+    /// The number of levels run (up to the highest written one).
+    pub fn n_levels(&self) -> usize {
+        self.levels.len()
+    }
+
+    /// The next step starts an episode: an episode boundary.
+    pub fn reset(&mut self) {
+        self.at_start = true;
+    }
+
+    /// Feed the next `seq.len()` steps (with their episode starts; the first
+    /// step fed and the first after [`Chain::reset`] always start one),
+    /// writing their units into the columns `col..col + seq.len()` of the
+    /// output rows, each `stride` elements long, of `out` (row-major).
     pub fn feed<T: Symbol, U: Unit>(
         &mut self,
         seq: &[T],
         starts: Option<&[bool]>,
         out: &mut [U],
+        stride: usize,
+        col: usize,
     ) -> Result<()> {
-        let n = self.n;
-        if starts.is_some_and(|s| s.len() != seq.len()) || self.fed + seq.len() > n {
+        let len = seq.len();
+        if starts.is_some_and(|s| s.len() != len)
+            || col.checked_add(len).is_none_or(|end| end > stride)
+            || out.len() != self.rows.len() * stride
+        {
             return Err(core_err!(
                 Internal,
-                "chain fed {} steps ({} starts) after {} of {n}",
-                seq.len(),
+                "chain fed {len} steps ({} starts) at column {col} of rows of {stride} in {}",
                 starts.map_or(0, |s| s.len()),
-                self.fed
+                out.len()
             ));
-        }
-        if out.len() != self.rows.len() * n {
-            return Err(core_err!(Internal, "chain output has the wrong length"));
         }
         let collapse = self.collapse;
         let levels = &self.levels[..];
         let state = &mut self.state[..];
+        for s in state.iter_mut() {
+            s.filled = 0;
+        }
         for (i, &x) in seq.iter().enumerate() {
-            let t = self.fed + i;
-            let mut x = symbol(x, t)?;
-            let mut new_episode = t == 0 || starts.is_some_and(|s| s[i]);
+            let mut x = symbol(x, self.fed + i)?;
+            let mut new_episode = self.at_start || starts.is_some_and(|s| s[i]);
+            self.at_start = false;
             if new_episode {
                 for s in state.iter_mut() {
                     if let Some(r) = s.row {
-                        advance(s, &mut out[r * n..(r + 1) * n], t);
+                        let base = r * stride + col;
+                        advance(s, &mut out[base..base + len], i);
                         s.active = -1;
                     }
                 }
@@ -257,11 +276,12 @@ impl Chain {
                 s.last_node = node;
                 let unit = i64::from(level.units[node as usize]);
                 if let Some(r) = s.row {
-                    let row = &mut out[r * n..(r + 1) * n];
-                    advance(s, row, t);
-                    row[t] = U::from_unit(unit);
+                    let base = r * stride + col;
+                    let row = &mut out[base..base + len];
+                    advance(s, row, i);
+                    row[i] = U::from_unit(unit);
                     s.active = unit;
-                    s.filled = t + 1;
+                    s.filled = i + 1;
                 }
                 if collapse && !starts_stream && unit == s.last_unit {
                     break;
@@ -271,37 +291,76 @@ impl Chain {
                 new_episode = starts_stream;
             }
         }
-        self.fed += seq.len();
+        self.fed += len;
+        for s in state.iter_mut() {
+            if let Some(r) = s.row {
+                let base = r * stride + col;
+                advance(s, &mut out[base..base + len], len);
+            }
+        }
+        // a level asked for twice is written once and copied
+        for r in 0..self.rows.len() {
+            let first = state[self.rows[r]].row.unwrap_or(r);
+            if first != r {
+                out.copy_within(
+                    first * stride + col..first * stride + col + len,
+                    r * stride + col,
+                );
+            }
+        }
         Ok(())
     }
 
-    /// Finish the output once all `n` steps are fed; duplicated levels are
-    /// copied into their rows.
-    pub fn finish<U: Unit>(&mut self, out: &mut [U]) -> Result<()> {
-        let n = self.n;
-        if self.fed != n || out.len() != self.rows.len() * n {
+    /// The state of every level run, bottom first, and whether the next step
+    /// starts an episode.
+    pub(crate) fn state(&self) -> (&[State], bool) {
+        (&self.state, self.at_start)
+    }
+
+    /// Restore a state from [`Chain::state`] after checking it fits this
+    /// chain's levels (`what` names it in messages).
+    pub(crate) fn set_state(&mut self, levels: &[State], at_start: bool, what: &str) -> Result<()> {
+        if levels.len() != self.levels.len() {
             return Err(core_err!(
-                Internal,
-                "chain finished after {} of {n} steps",
-                self.fed
+                InvalidParameter,
+                "{what} has {} levels, the tracker has {}",
+                levels.len(),
+                self.levels.len()
             ));
         }
-        for s in self.state.iter_mut() {
-            if let Some(r) = s.row {
-                advance(s, &mut out[r * n..(r + 1) * n], n);
+        for (li, (s, level)) in levels.iter().zip(&self.levels).enumerate() {
+            let max_unit = level.units.iter().copied().max().map_or(-1, i64::from);
+            let bad = if s.prev > u64::from(u32::MAX) {
+                Some(("previous symbol", s.prev as i64))
+            } else if !(-1..level.units.len() as i64).contains(&s.last_node) {
+                Some(("last node", s.last_node))
+            } else if !(-1..=i64::from(u32::MAX)).contains(&s.last_unit) {
+                Some(("last unit", s.last_unit))
+            } else if !(-1..=max_unit).contains(&s.active) {
+                Some(("active unit", s.active))
+            } else {
+                None
+            };
+            if let Some((field, v)) = bad {
+                return Err(core_err!(
+                    InvalidParameter,
+                    "{what}: level {li}'s {field} is {v}, out of range for the model"
+                ));
             }
         }
-        for r in 0..self.rows.len() {
-            let first = self.state[self.rows[r]].row.unwrap_or(r);
-            if first != r {
-                out.copy_within(first * n..(first + 1) * n, r * n);
-            }
+        for (mine, s) in self.state.iter_mut().zip(levels) {
+            *mine = State {
+                filled: 0,
+                row: mine.row,
+                ..*s
+            };
         }
+        self.at_start = at_start;
         Ok(())
     }
 }
 
-/// Write the active unit into the row from `s.filled` up to `t`.
+/// Write the active unit into the chunk's row from `s.filled` up to `t`.
 #[inline(always)]
 fn advance<U: Unit>(s: &mut State, row: &mut [U], t: usize) {
     if s.filled < t {
@@ -329,10 +388,9 @@ pub fn transform_levels<T: Symbol, U: Unit>(
             seq.len()
         ));
     }
-    let mut chain = Chain::new::<U>(pairs, units, collapse, levels, seq.len())?;
-    let mut out = chain.output::<U>()?;
-    chain.feed(seq, starts, &mut out)?;
-    chain.finish(&mut out)?;
+    let mut chain = Chain::new::<U>(pairs, units, collapse, levels)?;
+    let mut out = chain.output::<U>(seq.len())?;
+    chain.feed(seq, starts, &mut out, seq.len(), 0)?;
     Ok(out)
 }
 
@@ -622,17 +680,16 @@ mod tests {
             let flat: Vec<i64> = want.concat();
             assert_eq!(got, flat, "trial {trial}");
             // chunked feeding gives the same
-            let mut chain = Chain::new::<i8>(&p, &u, collapse, &[-1, 0, -1], n).unwrap();
-            let mut out = chain.output::<i8>().unwrap();
+            let mut chain = Chain::new::<i8>(&p, &u, collapse, &[-1, 0, -1]).unwrap();
+            let mut out = chain.output::<i8>(n).unwrap();
             let mut a = 0;
             while a < n {
                 let b = (a + 1 + rng.bounded(50) as usize).min(n);
                 chain
-                    .feed(&seq[a..b], Some(&starts[a..b]), &mut out)
+                    .feed(&seq[a..b], Some(&starts[a..b]), &mut out, n, a)
                     .unwrap();
                 a = b;
             }
-            chain.finish(&mut out).unwrap();
             let top = &want[n_levels - 1];
             let expect: Vec<i8> = [&top[..], &want[0][..], &top[..]]
                 .concat()
@@ -646,20 +703,20 @@ mod tests {
     #[test]
     fn chain_rejects_bad_models() {
         let p: Vec<&[i64]> = vec![&[0, 1, 1, 0]];
-        let err = Chain::new::<i8>(&p, &[&[0]], true, &[0], 3).unwrap_err();
+        let err = Chain::new::<i8>(&p, &[&[0]], true, &[0]).unwrap_err();
         assert!(err.to_string().contains("units has 1 entries"), "{err}");
-        let err = Chain::new::<i8>(&p, &[&[0, 300]], true, &[0], 3).unwrap_err();
+        let err = Chain::new::<i8>(&p, &[&[0, 300]], true, &[0]).unwrap_err();
         assert!(
             err.to_string().contains("dtype int8 cannot hold unit 300"),
             "{err}"
         );
-        assert!(Chain::new::<i8>(&p, &[&[0, 300]], true, &[], 3).is_ok());
-        let err = Chain::new::<i8>(&p, &[&[0, -1]], true, &[0], 3).unwrap_err();
+        assert!(Chain::new::<i8>(&p, &[&[0, 300]], true, &[]).is_ok());
+        let err = Chain::new::<i8>(&p, &[&[0, -1]], true, &[0]).unwrap_err();
         assert!(err.to_string().contains("unit 1 is -1"), "{err}");
-        let err = Chain::new::<i8>(&p, &[&[0, 1]], true, &[1], 3).unwrap_err();
+        let err = Chain::new::<i8>(&p, &[&[0, 1]], true, &[1]).unwrap_err();
         assert!(err.to_string().contains("levels[0] is 1"), "{err}");
         let bad: Vec<&[i64]> = vec![&[1, 0, 0, 1]];
-        let err = Chain::new::<i8>(&bad, &[&[0, 1]], true, &[0], 3).unwrap_err();
+        let err = Chain::new::<i8>(&bad, &[&[0, 1]], true, &[0]).unwrap_err();
         assert!(
             err.to_string()
                 .starts_with("level 0: pairs must be strictly"),

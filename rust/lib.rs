@@ -5,6 +5,7 @@
 //! several on native threads), [`rng`] (the
 //! value-stable generator), [`counting`] (sparse transition counting),
 //! [`chain`] (the hierarchy's levels: transform chain and fit-side step),
+//! [`tracking`] (the chain step by step, with a state saved as bytes),
 //! [`labels`] (rare-node label propagation) and [`alloc`] (fallible,
 //! guarded allocation of every table whose size depends on the input).
 //! The `python` feature adds [`bindings`], the only module that knows PyO3.
@@ -17,6 +18,7 @@ pub mod counting;
 pub mod labels;
 pub mod rng;
 pub mod rooms;
+pub mod tracking;
 pub mod walk;
 pub mod world;
 
