@@ -816,10 +816,17 @@ impl PyTracker {
         observation: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let x: i64 = observation.extract().map_err(|_| {
-            InvalidTypeError::new_err(format!(
-                "observation must be an integer, got {}",
-                describe(observation)
-            ))
+            // an integer too large for 64 bits is out of range, not of the wrong type
+            match observation.call_method0("__index__") {
+                Ok(v) => SequenceError::new_err(format!(
+                    "symbols must be integers in [0, 2**32 - 1]; the observation ({v}) is out of \
+                     range"
+                )),
+                Err(_) => InvalidTypeError::new_err(format!(
+                    "observation must be an integer, got {}",
+                    describe(observation)
+                )),
+            }
         })?;
         let n = self.inner.n_levels();
         with_unit_type!(self.unit, U => {

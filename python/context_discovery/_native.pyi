@@ -2,13 +2,14 @@
 ``context_discovery.simulation`` and ``context_discovery.counting``; these are
 its building blocks. Errors are the classes of ``context_discovery.errors``."""
 
-from typing import final
+from typing import ClassVar, final
 
 import numpy as np
 import numpy.typing as npt
 
 __all__ = [
     "MAX_SIDE",
+    "Tracker",
     "Walker",
     "__version__",
     "fill_many",
@@ -60,6 +61,28 @@ class Walker:
         room_ids: npt.NDArray[np.int32],
     ) -> None: ...
     def position(self) -> tuple[int, int]: ...
+
+@final
+class Tracker:
+    """A fitted model's level chain fed one step or one chunk at a time."""
+
+    state_version: ClassVar[int]
+    def __new__(
+        cls,
+        pairs: list[npt.NDArray[np.int64]],
+        units: list[npt.NDArray[np.int64]],
+        collapse: bool,
+        dtype: str,
+    ) -> Tracker: ...
+    @property
+    def n_levels(self) -> int: ...
+    def update(self, observation: int | np.integer) -> npt.NDArray[np.signedinteger]: ...
+    def update_many(
+        self, observations: npt.NDArray[np.integer]
+    ) -> npt.NDArray[np.signedinteger]: ...
+    def reset(self) -> None: ...
+    def state(self) -> bytes: ...
+    def set_state(self, state: bytes) -> None: ...
 
 def validate_grid(layout: npt.NDArray[np.bool_], contexts: npt.NDArray[np.int8]) -> None: ...
 def validate_rooms(

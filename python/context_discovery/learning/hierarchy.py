@@ -99,6 +99,7 @@ from .levels import (
     units_dtype,
 )
 from .prediction import NextObservationMixin, NextObservationModel
+from .tracking import ContextTracker
 
 __all__ = [
     "HierarchicalTransitionModel",
@@ -459,6 +460,12 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
             [lv.pairs for lv in self.levels_], [lv.units for lv in self.levels_],
             bool(self.collapse_repeats), levels, units_dtype(self.levels_),
         )
+
+    def tracker(self) -> ContextTracker:
+        """A :class:`~context_discovery.learning.tracking.ContextTracker`: the
+        units of :meth:`transform`, one observation or chunk at a time."""
+        self._check_fitted()
+        return ContextTracker(self.levels_, bool(self.collapse_repeats))
 
     def fit_transform(
         self, observations: np.ndarray | Sequence[np.ndarray], y: None = None, **fit_params: Any
