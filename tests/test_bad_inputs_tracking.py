@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from sklearn.exceptions import NotFittedError
 
 import context_discovery as cd
 from context_discovery import _native
@@ -40,6 +41,21 @@ def _set(**at: int) -> Callable[[bytearray], None]:
             offset = int(key[1:])
             state[offset:offset + 8] = int(value).to_bytes(8, "little", signed=True)
     return edit
+
+
+def _wrap(model: object = _MODEL, levels: object = (-1,), space: object = None) -> object:
+    """A :class:`ContextObservation` of a FourRooms env (another observation
+    space when ``space`` is given)."""
+    from context_discovery.worlds.envs import ContextObservation, FourRoomsEnv
+    env = FourRoomsEnv()
+    if space is not None:
+        env.observation_space = space
+    return ContextObservation(env, model, levels=levels)
+
+
+def _box() -> object:
+    from gymnasium import spaces
+    return spaces.Box(0.0, 1.0, (2,))
 
 
 def _bad_file(tmp: Path) -> None:
@@ -77,7 +93,7 @@ BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
      r"element 1 \(-2\) is out of range"),
     ("many-strings", lambda: _MODEL.tracker().update_many(["a"]), InvalidTypeError,
      r"^observations must hold integers, got dtype <U1$"),
-    ("state-str", lambda: _MODEL.tracker().set_state("abc"), InvalidTypeError,  # type: ignore[arg-type]
+    ("state-str", lambda: _MODEL.tracker().set_state("abc"), InvalidTypeError,
      r"^state must be bytes, got a str$"),
     ("state-empty", lambda: _MODEL.tracker().set_state(b""), InvalidParameterError,
      r"^state is not a tracker state of this model: it does not start with"),
@@ -105,6 +121,22 @@ BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
      InvalidParameterError, r"level 0's active unit is 6, out of range"),
     ("state-top-active", lambda: _MODEL.tracker().set_state(_with_bytes(_set(o79=2))),
      InvalidParameterError, r"level 1's active unit is 2, out of range"),
+    ("env-model-none", lambda: _wrap(model=None), InvalidTypeError,
+     r"^model must be a HierarchicalTransitionModel, got NoneType$"),
+    ("env-model-unfitted", lambda: _wrap(model=cd.HierarchicalTransitionModel()),
+     NotFittedError, r"is not fitted yet"),
+    ("env-level-too-high", lambda: _wrap(levels=(2,)), InvalidParameterError,
+     r"^levels\[0\] must be an integer in \[-2, 1\], got 2$"),
+    ("env-level-too-low", lambda: _wrap(levels=(0, -3)), InvalidParameterError,
+     r"^levels\[1\] must be an integer in \[-2, 1\], got -3$"),
+    ("env-level-float", lambda: _wrap(levels=(0.5,)), InvalidTypeError,
+     r"^levels\[0\] must be an integer in \[-2, 1\], got float 0\.5$"),
+    ("env-level-int", lambda: _wrap(levels=1), InvalidTypeError,
+     r"^levels must be a sequence of integers \(one per level\), got int 1$"),
+    ("env-no-levels", lambda: _wrap(levels=()), InvalidParameterError,
+     r"^levels must hold at least 1 integer\(s\), got \(\)$"),
+    ("env-continuous", lambda: _wrap(space=_box()), InvalidTypeError,
+     r"^observations must be discrete \(Discrete, MultiBinary or MultiDiscrete\), got Box"),
     ("native-dtype", lambda: _native.Tracker([], [], True, "uint8"), InvalidParameterError,
      r"^dtype must be 'int8', 'int16', 'int32' or 'int64', got \"uint8\"$"),
     ("native-pairs-array", lambda: _native.Tracker(np.zeros((1, 2), np.int64), [], True, "int8"),

@@ -56,6 +56,13 @@ Fitting the model on any environment with discrete observations
 No transition is counted across episode boundaries. The default policy picks
 uniformly among the valid moves when the environment reports an
 ``action_mask`` (the paper's policy), otherwise it samples the action space.
+
+Giving a policy the discovered context: :class:`ContextObservation` wraps the
+environment so that each observation also carries the units the fitted model
+tracks online (:meth:`HierarchicalTransitionModel.tracker`)::
+
+    env = ContextObservation(gym.make("context_discovery/Rooms-v0"), model)
+    obs, info = env.reset(seed=0)      # {"observation": ..., "context": [top unit + 1]}
 """
 
 from __future__ import annotations
@@ -75,7 +82,7 @@ except ImportError as _err:  # pragma: no cover - exercised only without gymnasi
 
 from ..errors import InvalidParameterError, InvalidTypeError, WorldError
 from ..learning.hierarchy import HierarchicalTransitionModel
-from ..validation import check_bool, check_choice, check_int, check_seed
+from ..validation import check_bool, check_choice, check_int, check_int_tuple, check_seed
 from .grids import OBSERVATION_MODELS, FourRooms, GridWorld, neighborhood_codes
 from .rooms import RoomsWorld
 from .simulation import check_start
@@ -520,6 +527,64 @@ def fit_on_env(
     if model is None:
         model = HierarchicalTransitionModel()
     return model.fit(collect_observations(env, n_steps, policy=policy, seed=seed))
+
+
+class ContextObservation(gym.Wrapper):
+    """Add the context the model tracks to each observation of ``env``.
+
+    The observation becomes ``{"observation": obs, "context": units}``, a
+    ``Dict`` space whose ``"context"`` is ``MultiDiscrete([n_units + 1, ...])``
+    over the chosen levels: the level's active unit plus one, 0 while the
+    level has no unit yet in the episode (a unit of -1 in ``transform``).
+    Observations are encoded into the model's symbols as
+    :func:`collect_observations` encodes them, each ``reset`` starts a new
+    episode of the tracker, so the context at each step is exactly
+    ``model.transform(episodes)`` of the episodes seen so far.
+
+    Parameters
+    ----------
+    env : gymnasium.Env
+        An environment with a ``Discrete``, ``MultiBinary`` or
+        ``MultiDiscrete`` observation space (that the model was fitted on).
+    model : HierarchicalTransitionModel
+        A fitted model.
+    levels : sequence of int, default (-1,)
+        The levels to add, in this order (negative values count from the
+        top: ``(-1,)`` is the top level only).
+    """
+
+    def __init__(self, env: gym.Env, model: HierarchicalTransitionModel,
+                 levels: Sequence[int] = (-1,)) -> None:
+        if not isinstance(model, HierarchicalTransitionModel):
+            raise InvalidTypeError(f"model must be a HierarchicalTransitionModel, got "
+                                   f"{type(model).__name__}")
+        super().__init__(env)
+        self._encode = _encoder(env.observation_space)
+        self._tracker = model.tracker()
+        n = model.n_levels_
+        self._levels = np.array(check_int_tuple("levels", levels, low=-n, high=n - 1),
+                                dtype=np.intp)
+        n_units = [model.levels_[lv].n_units + 1 for lv in self._levels]
+        self.observation_space = spaces.Dict({
+            "observation": env.observation_space,
+            "context": spaces.MultiDiscrete(n_units, dtype=np.int64),
+        })
+
+    def _with_context(self, obs: Any) -> dict[str, Any]:
+        units = self._tracker.update(self._encode(obs))
+        return {"observation": obs, "context": units[self._levels].astype(np.int64) + 1}
+
+    def reset(self, *, seed: int | None = None,
+              options: dict[str, Any] | None = None) -> tuple[dict[str, Any], dict[str, Any]]:
+        """Reset the environment and start a new episode of the tracker."""
+        obs, info = self.env.reset(seed=seed, options=options)
+        self._tracker.reset()
+        return self._with_context(obs), info
+
+    def step(self, action: Any) -> tuple[dict[str, Any], Any, bool, bool, dict[str, Any]]:
+        """Step the environment and the tracker."""
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        return self._with_context(obs), reward, terminated, truncated, info
 
 
 def _register() -> None:
