@@ -19,6 +19,8 @@ EXPECTED = {
     "custom_map_with_rooms.py": r"^level 2: 2 units, purity \d\.\d{3}",
     "gymnasium_loop.py": r"^top level: 4 units; accuracy against the four rooms \d\.\d{3}",
     "read_a_report.py": r"^ARI of the 4 spectral clusters against the rooms: \d\.\d{3}",
+    "context_aware_policy.py": r"^context in the policy's input: top unit vs the true room, "
+                               r"accuracy \d\.\d{3}; [\d,]+ wrapped steps/s$",
 }
 
 
@@ -28,7 +30,7 @@ def test_every_example_is_run() -> None:
 
 @pytest.mark.parametrize("script", sorted(EXPECTED))
 def test_example_runs(script: str, tmp_path: Path) -> None:
-    if script == "gymnasium_loop.py":
+    if script in ("gymnasium_loop.py", "context_aware_policy.py"):
         pytest.importorskip("gymnasium")
     env = {**os.environ, "MPLBACKEND": "Agg"}
     done = subprocess.run(

@@ -35,6 +35,8 @@ from ..files import atomic_write
 from ..validation import as_int_array, is_integer
 from .levels import Level, units_dtype
 
+__all__ = ["ContextTracker"]
+
 
 class ContextTracker:
     """The units of every level of a fitted model, updated step by step.
@@ -75,7 +77,7 @@ class ContextTracker:
 
         Returns
         -------
-        units : ndarray of shape (n_levels,), dtype :attr:`dtype`
+        units : ndarray of shape (n_levels,), dtype ``self.dtype``
             The unit active at every level after this step (a new array).
         """
         if not is_integer(observation):
@@ -94,7 +96,7 @@ class ContextTracker:
 
         Returns
         -------
-        units : ndarray of shape (n_levels, n), dtype :attr:`dtype`
+        units : ndarray of shape (n_levels, n), dtype ``self.dtype``
             ``units[l, t]``: the unit of level ``l`` after step ``t`` of the
             chunk, shaped like ``transform``'s output.
         """

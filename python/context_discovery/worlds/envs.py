@@ -91,6 +91,7 @@ __all__ = [
     "GridWorldEnv",
     "FourRoomsEnv",
     "RoomsEnv",
+    "ContextObservation",
     "ACTIONS",
     "collect_observations",
     "fit_on_env",
