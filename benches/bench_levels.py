@@ -1,8 +1,9 @@
 """Timings of the hierarchy's native stages on a rooms-world walk: the fit,
-``transform`` (the core's one-pass chain over all levels), the fit-side level
-step between levels (``next_level``), and two walkers filled on one thread
-against two threads (medians of a few runs; quote ratios from one run, the
-machine is shared):
+``transform`` (the core's one-pass chain over all levels), online tracking
+(``ContextTracker.update`` per call, ``update_many`` in steps per second), the
+fit-side level step between levels (``next_level``), and two walkers filled
+on one thread against two threads (medians of a few runs; quote ratios from
+one run, the machine is shared):
 
     python benches/bench_levels.py [n_steps]      # default 10,000,000
 """
@@ -12,6 +13,7 @@ from __future__ import annotations
 import statistics
 import sys
 import time
+import timeit
 from collections.abc import Callable
 
 import numpy as np
@@ -47,6 +49,18 @@ def level_steps(model: cd.HierarchicalTransitionModel, train: np.ndarray) -> flo
     return total
 
 
+def tracker_speed(model: cd.HierarchicalTransitionModel, test: np.ndarray) -> tuple[float, float]:
+    """Microseconds per ``ContextTracker.update`` call from Python (best of
+    five runs of 200,000 calls) and ``update_many`` steps per second over
+    ``test`` in one chunk."""
+    tracker = model.tracker()
+    update, x = tracker.update, int(test[0])
+    calls = 200_000
+    single = min(timeit.repeat(lambda: update(x), number=calls, repeat=5)) / calls
+    many = median_time(lambda: tracker.update_many(test))
+    return single * 1e6, test.shape[0] / many
+
+
 def walkers(world: cd.RoomsWorld, seeds: tuple[int, ...]) -> list[_native.Walker]:
     return [_native.Walker.rooms(world.size, world.corridor_length,
                                  [list(s) for s in world.shapes], list(world.room_types),
@@ -80,6 +94,8 @@ def main(n: int) -> None:
     transform = median_time(lambda: model.transform(test))
     print(f"transform, {n:,} steps, {model.n_levels_} levels: {transform:.3f} s "
           f"({model.transform(test[:10]).dtype} output)")
+    single, steps = tracker_speed(model, test)
+    print(f"tracker: update {single:.2f} us per call; update_many {steps / 1e6:.0f}M steps/s")
     print(f"next_level over all levels of the training walk: {level_steps(model, train):.3f} s")
     serial, parallel = walker_ratio(world, n)
     print(f"2 walkers x {n:,} steps: one thread {serial:.3f} s, two threads {parallel:.3f} s, "
