@@ -21,9 +21,11 @@
 //!   event's unit and that does not start an episode is merged into it.
 //!
 //! Every step of this is causal, so [`Chain`] keeps a few words of state per
-//! level and is fed the original sequence in chunks: one pass, no memory per
-//! step beyond the output, and the bindings check for Ctrl-C between chunks.
-//! Every input element is read once.
+//! level and is fed the original sequence in chunks, each writing its own
+//! columns of the output: one pass, no memory per step beyond the output,
+//! and the bindings check for Ctrl-C between chunks. Every input element is
+//! read once. The same chain, fed one step or one chunk per call, is the
+//! online tracker ([`crate::tracking`]).
 
 use crate::alloc::{self, try_push};
 use crate::counting::{symbol, PairIndex, Symbol};

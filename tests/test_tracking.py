@@ -70,6 +70,9 @@ def test_no_reset_is_one_episode(model: cd.HierarchicalTransitionModel,
                          axis=1)
     np.testing.assert_array_equal(got, model.transform(stream))
     assert tracker.update(int(stream[0])).shape == (model.n_levels_,)
+    # a uint16 walk (as simulate writes it) is read in its own dtype
+    small = model.tracker()
+    np.testing.assert_array_equal(small.update_many(stream.astype(np.uint16)), got)
 
 
 def test_state_continues_exactly(model: cd.HierarchicalTransitionModel, stream: np.ndarray,
