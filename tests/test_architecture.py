@@ -26,9 +26,9 @@ ALLOWED: dict[str, set[str]] = {
     "__main__": {"cli"},
     "__init__": LEAVES | {"learning", "worlds", "reproduction", "cli"},
 }
-#: Single modules allowed an extra part: the Gymnasium environments fit the
-#: estimator on what they collect.
-EXCEPTIONS: dict[str, set[str]] = {f"{PACKAGE}.worlds.envs": {"learning"}}
+#: Single modules allowed an extra part: experience from Gymnasium environments
+#: fits the estimator on it and tracks its context.
+EXCEPTIONS: dict[str, set[str]] = {f"{PACKAGE}.worlds.envs.experience": {"learning"}}
 
 
 def _module_name(path: Path) -> str:
