@@ -444,3 +444,29 @@ def test_room_area_bound_accepts_the_tightest_fit():
     assert world.n_objects == 12
     # The paper's rooms pass it with room to spare.
     assert RoomsWorld(size=20, n_objects=20).size == 20
+
+
+def test_simulate_many_equals_simulate_per_seed():
+    world = cd.RoomsWorld(size=16, n_objects=4)
+    walks = cd.simulate_many(world, 30_000, seeds=[3, 4, 5], n_threads=2)
+    for seed, walk in zip([3, 4, 5], walks, strict=True):
+        alone = cd.simulate(world, 30_000, seed=seed)
+        assert walk.seed == seed
+        for name in ("observations", "positions", "context", "room_ids"):
+            np.testing.assert_array_equal(getattr(walk, name), getattr(alone, name))
+    # the walks are episodes for fit
+    model = cd.HierarchicalTransitionModel(n_clusters=(8, 2), n_restarts=1)
+    model.fit([w.observations for w in walks])
+    assert model.n_levels_ == 2
+
+
+@pytest.mark.parametrize(("kwargs", "error", "match"), [
+    ({"seeds": []}, ValueError, "at least one walk"),
+    ({"seeds": [1, -1]}, ValueError, r"seeds\[1\] must be an integer in \[0, "),
+    ({"seeds": [1], "n_threads": 0}, ValueError, "n_threads must be a positive integer"),
+    ({"seeds": [1], "n_steps": 0}, ValueError, "n_steps must be a positive integer"),
+])
+def test_simulate_many_bad_inputs(kwargs, error, match):
+    args = {"n_steps": 10, **kwargs}
+    with pytest.raises(error, match=match):
+        cd.simulate_many(cd.FourRooms(), **args)

@@ -29,11 +29,20 @@ from typing import Any as _Any
 from . import errors, worlds
 from ._native import __version__
 from .learning import counting
-from .worlds import FourRooms, GridWorld, RoomsWorld, Trajectory, simulate, simulation
+from .worlds import (
+    FourRooms,
+    GridWorld,
+    RoomsWorld,
+    Trajectory,
+    simulate,
+    simulate_many,
+    simulation,
+)
 
 __all__ = [
     "__version__",
     "simulate",
+    "simulate_many",
     "Trajectory",
     "GridWorld",
     "FourRooms",

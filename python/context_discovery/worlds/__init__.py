@@ -15,7 +15,7 @@
 from .grids import OBSERVATION_MODELS, FourRooms, GridWorld, neighborhood_codes, parse_shape
 from .rooms import DEFAULT_OBJECT_SETS, RoomsWorld
 from .sensors import RangeSensorWorld, SensorEpisodes
-from .simulation import Trajectory, World, simulate
+from .simulation import Trajectory, World, simulate, simulate_many
 
 __all__ = [
     "DEFAULT_OBJECT_SETS",
@@ -30,4 +30,5 @@ __all__ = [
     "neighborhood_codes",
     "parse_shape",
     "simulate",
+    "simulate_many",
 ]

@@ -9,6 +9,7 @@ plain Python and the tests check that both agree exactly.
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
@@ -23,7 +24,8 @@ from ..validation import check_bool, check_choice, check_int, check_seed, is_int
 from .grids import MAX_SIDE, OBSERVATION_MODELS, GridWorld
 from .rooms import RoomsWorld
 
-__all__ = ["Trajectory", "World", "simulate", "check_walk", "check_start", "BYTES_PER_STEP"]
+__all__ = ["Trajectory", "World", "simulate", "simulate_many", "check_walk", "check_start",
+           "BYTES_PER_STEP"]
 
 #: Anything :func:`simulate` accepts.
 World = GridWorld | RoomsWorld
@@ -251,10 +253,9 @@ def simulate(
     n_steps, seed, observation, start = check_walk(world, n_steps, seed, observation, start)
     progress = check_bool("progress", progress)
     walker = _walker(world, observation, start, seed)
-    observations = np.empty(n_steps, dtype=np.uint16)
-    positions = np.empty((n_steps, 2), dtype=np.int16)
-    context = np.empty(n_steps, dtype=np.int8)
-    room_ids = np.empty(n_steps, dtype=np.int32)
+    traj = _empty_trajectory(world, n_steps, seed, observation)
+    observations, positions, context, room_ids = (traj.observations, traj.positions,
+                                                  traj.context, traj.room_ids)
     bar = None
     if progress:
         from tqdm.auto import tqdm
@@ -269,12 +270,65 @@ def simulate(
     finally:
         if bar is not None:
             bar.close()
+    return traj
+
+
+def _empty_trajectory(world: World, n_steps: int, seed: int, observation: str) -> Trajectory:
+    """A trajectory of ``n_steps`` uninitialised steps, for a walker to fill."""
     return Trajectory(
-        observations=observations,
-        positions=positions,
-        context=context,
-        room_ids=room_ids,
+        observations=np.empty(n_steps, dtype=np.uint16),
+        positions=np.empty((n_steps, 2), dtype=np.int16),
+        context=np.empty(n_steps, dtype=np.int8),
+        room_ids=np.empty(n_steps, dtype=np.int32),
         observation=observation,
         seed=seed,
         world=getattr(world, "name", type(world).__name__),
     )
+
+
+def simulate_many(
+    world: World,
+    n_steps: int,
+    seeds: Sequence[int],
+    observation: str = "neighborhood",
+    start: tuple[int, int] | None = None,
+    n_threads: int | None = None,
+) -> list[Trajectory]:
+    """Several walks at once, one per seed, on native threads.
+
+    Each walk is bit for bit :func:`simulate` with its own seed; the list of
+    their ``observations`` is what :meth:`HierarchicalTransitionModel.fit
+    <context_discovery.learning.hierarchy.HierarchicalTransitionModel.fit>`
+    takes as episodes.
+
+    Parameters
+    ----------
+    world, n_steps, observation, start
+        As for :func:`simulate` (every walk has ``n_steps`` steps).
+    seeds : sequence of int
+        One walk per seed, in this order.
+    n_threads : int, optional
+        Native threads to walk on; default ``os.cpu_count()``.
+
+    Returns
+    -------
+    list of Trajectory
+
+    Notes
+    -----
+    Two walkers on two cores fill 10M steps each about 1.8 times faster than
+    one after the other (``benches/bench_levels.py``). Memory: 11 bytes per
+    step of every walk, checked against the memory available first.
+    """
+    seeds = [check_seed(s, f"seeds[{i}]") for i, s in enumerate(seeds)]
+    if not seeds:
+        raise InvalidParameterError("seeds must name at least one walk")
+    n_threads = check_int("n_threads", (os.cpu_count() or 1) if n_threads is None else n_threads, 1)
+    n_steps, _, observation, start = check_walk(world, n_steps, seeds[0], observation, start)
+    check_memory("n_steps", n_steps, len(seeds) * n_steps * BYTES_PER_STEP,
+                 f"{BYTES_PER_STEP} bytes per step, {len(seeds)} walks")
+    walkers = [_walker(world, observation, start, seed) for seed in seeds]
+    trajs = [_empty_trajectory(world, n_steps, seed, observation) for seed in seeds]
+    _native.fill_many(walkers, [t.observations for t in trajs], [t.positions for t in trajs],
+                      [t.context for t in trajs], [t.room_ids for t in trajs], n_threads)
+    return trajs
