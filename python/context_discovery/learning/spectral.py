@@ -246,7 +246,7 @@ def embed(
     random_state: object = 0,
 ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
     """Map the nodes of a transition graph into an ``n_components``-dimensional
-    spectral space (DESIGN.md step 3; the module docstring says exactly which
+    spectral space (the module docstring says exactly which
     eigenvectors each variant uses).
 
     Parameters
