@@ -148,10 +148,8 @@ def as_int_array(values: object, name: str, ndim: int = 1) -> np.ndarray:
 
 
 def check_bool_mask(name: str, mask: object, shape: tuple[int, ...]) -> np.ndarray:
-    """A boolean array of exactly ``shape``."""
-    arr = np.asarray(mask)
-    if arr.dtype != bool:
-        raise InvalidTypeError(f"{name} must be a bool array, got dtype {arr.dtype}")
+    """A boolean array (:func:`as_bool_array`) of exactly ``shape``."""
+    arr = as_bool_array(mask, name, len(shape))
     if arr.shape != shape:
         raise InvalidParameterError(f"{name} must have shape {shape}, got {arr.shape}")
     return arr

@@ -19,7 +19,7 @@ import numpy as np
 from scipy import sparse
 
 from .. import _native
-from ..errors import SequenceError
+from ..errors import InvalidParameterError, SequenceError
 from ..validation import as_int_array, check_int
 
 __all__ = [
@@ -50,7 +50,8 @@ def as_sequence(
     if isinstance(seq, list | tuple) and seq and all(np.ndim(e) == 1 for e in seq):
         episodes = [as_int_array(e, f"episode {i}") for i, e in enumerate(seq)]
         if starts is not None:
-            raise ValueError("give either a list of episodes or a starts mask, not both")
+            raise InvalidParameterError("give either a list of episodes or a starts mask, "
+                                        "not both")
         lengths = np.array([len(e) for e in episodes])
         flat = np.concatenate(episodes)
         if not np.issubdtype(flat.dtype, np.integer):
@@ -64,7 +65,7 @@ def as_sequence(
     if starts is not None:
         starts = np.asarray(starts)
         if starts.dtype != bool or starts.shape != flat.shape:
-            raise ValueError(
+            raise SequenceError(
                 f"starts must be a bool array of the sequence's shape {flat.shape}, got "
                 f"{starts.dtype} {starts.shape}"
             )
@@ -141,7 +142,7 @@ def _pair_table(pairs: object) -> np.ndarray:
     Rust (uint64 values above ``2**63 - 1`` wrap negative and are rejected)."""
     arr = np.asarray(pairs)
     if arr.ndim != 2 or arr.shape[1] != 2:
-        raise ValueError(f"pairs must have shape (m, 2), got shape {arr.shape}")
+        raise SequenceError(f"pairs must have shape (m, 2), got shape {arr.shape}")
     if arr.size and not np.issubdtype(arr.dtype, np.integer):
         raise TypeError(f"pairs must hold integers, got dtype {arr.dtype}")
     return np.ascontiguousarray(arr, dtype=np.int64)

@@ -43,21 +43,20 @@ __all__ = [
 def _scored(
     units: np.ndarray, context: np.ndarray, mask: np.ndarray | None
 ) -> tuple[np.ndarray, np.ndarray]:
-    u = np.asarray(units)
-    c = np.asarray(context)
-    if u.ndim != 1 or c.ndim != 1 or u.shape != c.shape:
-        raise ValueError(f"units and context must be 1-D of equal length, got {u.shape}, {c.shape}")
-    for name, a in (("units", u), ("context", c)):
-        if a.size and not np.issubdtype(a.dtype, np.integer):
-            raise TypeError(f"{name} must hold integers, got dtype {a.dtype}")
+    u = as_int_array(units, "units")
+    c = as_int_array(context, "context")
+    if u.shape != c.shape:
+        raise InvalidParameterError(
+            f"units and context must be 1-D of equal length, got {u.shape}, {c.shape}")
     ok = (u >= 0) & (c >= 0)
     if mask is not None:
         m = np.asarray(mask)
         if m.dtype != bool or m.shape != u.shape:
-            raise ValueError(f"mask must be a bool array of shape {u.shape}")
+            raise InvalidParameterError(f"mask must be a bool array of shape {u.shape}")
         ok &= m
     if not ok.any():
-        raise ValueError("no step to score: every step is masked out or has unit/context -1")
+        raise InvalidParameterError(
+            "no step to score: every step is masked out or has unit/context -1")
     return u[ok].astype(np.int64), c[ok].astype(np.int64)
 
 
@@ -305,7 +304,8 @@ def bits_per_step(
     train_units = np.asarray(train_units)
     test_units = np.asarray(test_units)
     if train_units.ndim != 1 or test_units.ndim != 1:
-        raise ValueError("observations and units must be 1-D arrays of matching shapes")
+        raise InvalidParameterError("observations and units must be 1-D arrays of matching "
+                                    "shapes")
     return bits_per_level(
         train_obs, train_units[None], test_obs, test_units[None],
         alpha=alpha, beta=beta, mask=mask,
@@ -333,17 +333,19 @@ def bits_per_level(
     if (xtr.ndim != 1 or xte.ndim != 1 or utr_all.ndim != 2 or ute_all.ndim != 2
             or utr_all.shape[1:] != xtr.shape or ute_all.shape[1:] != xte.shape
             or utr_all.shape[0] != ute_all.shape[0]):
-        raise ValueError("observations and units must be 1-D arrays of matching shapes")
+        raise InvalidParameterError("observations and units must be 1-D arrays of matching "
+                                    "shapes")
     if xtr.shape[0] < 2 or xte.shape[0] < 2:
-        raise ValueError("need at least two training and two test steps")
+        raise InvalidParameterError("need at least two training and two test steps")
     if alpha <= 0 or beta <= 0:
-        raise ValueError("alpha and beta must be positive")
+        raise InvalidParameterError("alpha and beta must be positive")
     if mask is not None:
         mask = np.asarray(mask)
         if mask.dtype != bool or mask.shape != (xte.shape[0] - 1,):
-            raise ValueError(f"mask must be a bool array of shape ({xte.shape[0] - 1},)")
+            raise InvalidParameterError(
+                f"mask must be a bool array of shape ({xte.shape[0] - 1},)")
         if not mask.any():
-            raise ValueError("mask selects no test step")
+            raise InvalidParameterError("mask selects no test step")
 
     model = NextObservationModel(alpha, beta).fit(xtr, utr_all)
     probas = model.proba_of_levels(xte, ute_all)
