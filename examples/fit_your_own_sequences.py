@@ -44,7 +44,7 @@ test_obs, test_ctx = episode(30_000)
 # A short schedule: 12 units, then 6, then the two we hope are the sources.
 model = cd.HierarchicalTransitionModel(n_clusters=(12, 6, 2), n_restarts=1, min_count=5)
 model.fit(train)
-units = model.transform(test_obs)  # int64 (n_levels, n_steps); -1: no event yet
+units = model.transform(test_obs)  # (n_levels, n_steps), the smallest int dtype; -1: no event yet
 
 print(f"levels: {model.n_levels_}, units per level: {[lv.n_units for lv in model.levels_]}")
 for level, row in enumerate(units):

@@ -22,7 +22,6 @@ import os
 import sys
 import tempfile
 import time
-import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -199,7 +198,7 @@ def _load_trajectory(path: str) -> Trajectory:
 def _is_trajectory(path: str) -> bool:
     try:
         _load_trajectory(path)
-    except (ValueError, OSError, zipfile.BadZipFile):
+    except (ValueError, OSError):
         return False
     return True
 

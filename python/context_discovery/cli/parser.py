@@ -2,7 +2,7 @@
 
 ::
 
-    context-discovery reproduce [fourrooms|fourrooms-partial|rooms|rooms-alt|all] [--quick]
+    context-discovery reproduce [EXPERIMENT|all] [--quick]    # EXPERIMENT: see --help
     context-discovery simulate WORLD --steps N --out FILE.npz
     context-discovery fit FILE.npz --out MODEL.npz
     context-discovery evaluate MODEL.npz FILE.npz

@@ -74,5 +74,3 @@ def draw_map(ax: Any, layout: np.ndarray, contexts: np.ndarray | None = None,
     if title:
         ax.set_title(title, fontsize=9)
 
-
-# ------------------------------------------------------------ four rooms

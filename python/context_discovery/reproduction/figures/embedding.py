@@ -168,5 +168,3 @@ def fourrooms_figure(
     fig.subplots_adjust(left=0.02, right=0.99, bottom=0.16, top=0.86)
     return save_png(fig, path)
 
-
-# ------------------------------------------------------------ rooms world

@@ -414,5 +414,3 @@ def trajectory_heatmaps(
         levels=levels, units_per_level=units_per_level, title=title, n_units=n_units,
     )
 
-
-# ------------------------------------------------------------ metrics

@@ -116,7 +116,8 @@ def level_metrics_figure(
     Parameters
     ----------
     result : dict
-        The output of :func:`context_discovery.experiments.rooms`
+        The JSON form (``to_json()``) of the result of
+        :func:`context_discovery.experiments.rooms`
         (``result["configs"][name]["runs"][i]["levels"][l]``).
     path : str or path-like
     """

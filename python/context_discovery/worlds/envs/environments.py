@@ -273,9 +273,6 @@ class RoomsEnv(_GridEnvBase):
         return self._obs(), self._info()
 
 
-# ----------------------------------------------------------------- collecting
-
-
 def _register() -> None:
     registry = gym.envs.registration.registry
     specs = (

@@ -52,7 +52,6 @@ def _sequence(seq: Any, starts: Any) -> tuple[list[int], list[bool]]:
         return values, [False] * len(values)
     starts_array = np.asarray(starts)
     if starts_array.dtype != bool or starts_array.shape != (len(values),):
-        # One class for dtype and shape, as the native counting.
         raise SequenceError(
             f"starts must be a bool array of the sequence's shape ({len(values)},), got "
             f"{starts_array.dtype} {starts_array.shape}"
@@ -126,7 +125,6 @@ def transition_counts(nodes: Any, n_nodes: int) -> scipy.sparse.csr_array:
     """Counts of ``nodes[t] -> nodes[t + 1]`` for the ``t`` where both are ``>= 0``
     (-1 marks a gap): a canonical ``(n_nodes, n_nodes)`` int64 CSR array."""
     if isinstance(n_nodes, bool) or not isinstance(n_nodes, int | np.integer) or n_nodes < 0:
-        # A ValueError for any type, as the native counting says.
         raise InvalidParameterError(f"n_nodes must be a non-negative integer, got {n_nodes!r}")
     n_nodes = int(n_nodes)
     ids = [int(v) for v in as_int_array(nodes, "nodes").tolist()]
