@@ -28,11 +28,10 @@ from typing import Any
 import numpy as np
 
 from ..errors import FileFormatError, InvalidParameterError
-from ..files import write_json
+from ..files import to_jsonable, write_json
 from ..learning import metrics
 from ..learning.evaluation import evaluate_levels
 from ..learning.hierarchy import HierarchicalTransitionModel
-from ..learning.persistence import read_metadata
 from ..reproduction import figures as plots
 from ..reproduction import reproduce as repro
 from ..reproduction.experiments import ALTERNATIVE_OBJECT_SETS
@@ -308,7 +307,7 @@ def evaluate(args: argparse.Namespace) -> int:
     report = {
         "command": "evaluate", "model": os.fspath(args.model),
         "trajectory": os.fspath(args.trajectory), "train": args.train, "seed": args.seed,
-        "model_params": read_metadata(args.model).get("params"), "versions": repro.versions(),
+        "model_params": to_jsonable(model.get_params()), "versions": repro.versions(),
         "n_steps": len(traj), "world": traj.world, "observation": traj.observation,
         "trajectory_seed": int(traj.seed),
         "n_observations": int(np.unique(traj.observations).shape[0]),

@@ -439,10 +439,9 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         """
         self._check_fitted()
         symbols, starts = checked_symbols(observations)
-        chosen = list(range(self.n_levels_)) if levels is None else [
-            check_int(f"levels[{i}]", v, -self.n_levels_, self.n_levels_ - 1)
-            for i, v in enumerate(check_int_tuple("levels", levels, low=None))
-        ]
+        n = self.n_levels_
+        chosen = list(range(n) if levels is None
+                      else check_int_tuple("levels", levels, low=-n, high=n - 1))
         return self._units(symbols, starts, chosen)
 
     def _units(self, symbols: np.ndarray, starts: np.ndarray | None,

@@ -57,6 +57,7 @@ from ..learning.discretize import ObservationCodebook
 from ..learning.hierarchy import HierarchicalTransitionModel
 from ..validation import check_bool, check_int, check_seed
 from ..worlds.sensors import RangeSensorWorld, SensorEpisodes
+from .results import median_min_max
 
 __all__ = ["continuous", "ContinuousRun", "ContinuousResult", "CONFIGURATIONS",
            "CONFIGURATION_PARAMETERS",
@@ -118,14 +119,6 @@ class ContinuousResult:
     def to_json(self) -> dict[str, Any]:
         """The result as strictly JSON-compatible data."""
         return dict(to_jsonable(asdict(self)))
-
-
-def _median_range(values: Sequence[float | None]) -> dict[str, float | None]:
-    """Median, min and max of the values that are not None."""
-    arr = np.asarray([v for v in values if v is not None], dtype=np.float64)
-    if arr.size == 0:
-        return {"median": None, "min": None, "max": None}
-    return {"median": float(np.median(arr)), "min": float(arr.min()), "max": float(arr.max())}
 
 
 def score_top_level(model: HierarchicalTransitionModel, codes: list[np.ndarray],
@@ -243,8 +236,8 @@ def continuous(
                     log(f"{name} seed {seed}: top accuracy {runs[-1].accuracy}, coverage "
                         f"{runs[-1].coverage:.3f}")
     summary = {
-        name: {"accuracy": _median_range([r.accuracy for r in runs if r.configuration == name]),
-               "coverage": _median_range([r.coverage for r in runs if r.configuration == name])}
+        name: {"accuracy": median_min_max([r.accuracy for r in runs if r.configuration == name]),
+               "coverage": median_min_max([r.coverage for r in runs if r.configuration == name])}
         for name in configurations
     }
     return ContinuousResult(quick=quick, n_steps=n_steps, test_steps=test_steps, seeds=seeds,

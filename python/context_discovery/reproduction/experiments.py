@@ -147,12 +147,14 @@ def fourrooms_full(
     truth = world.contexts[cells[:, 0], cells[:, 1]].astype(np.int64)
     variants: dict[str, ClusteringScore] = {}
     for variant in ("njw", "paper"):
+        t1 = time.perf_counter()
+        emb = spectral.embed(counts, n_components, variant=variant)
+        t_embed = time.perf_counter() - t1
         for method in ("kmeans", "agglomerative"):
             t1 = time.perf_counter()
-            emb = spectral.embed(counts, n_components, variant=variant)
-            assert isinstance(emb, np.ndarray)  # no eigenvalues asked for
             lab = spectral.cluster(emb, n_clusters, method=method, random_state=seed)
-            seconds = time.perf_counter() - t1
+            # each variant/method is timed as if it ran alone: its embedding and clustering
+            seconds = t_embed + time.perf_counter() - t1
             variants[f"{variant}/{method}"] = ClusteringScore(
                 metrics.adjusted_rand(lab, truth),
                 metrics.adjusted_rand(lab[obs], traj.context.astype(np.int64)), seconds,

@@ -19,7 +19,7 @@ from ..worlds.simulation import Trajectory
 
 __all__ = ["StageSeconds", "ClusteringScore", "FourRoomsFullResult", "FlatScore",
            "FourRoomsPartialResult", "RoomsRun", "RoomsConfig", "RoomsResult",
-           "PAPER_FOURROOMS_FULL", "PAPER_FOURROOMS_PARTIAL", "PAPER_ROOMS"]
+           "PAPER_FOURROOMS_FULL", "PAPER_FOURROOMS_PARTIAL", "PAPER_ROOMS", "median_min_max"]
 
 
 @dataclass
@@ -209,7 +209,9 @@ class RoomsRun:
         }
 
 
-def _summary(values: Sequence[float | None]) -> dict[str, float | None]:
+def median_min_max(values: Sequence[float | None]) -> dict[str, float | None]:
+    """Median, min and max of the values that are not None (all None when
+    every value is None): the ``[min, max]`` summaries of the reports."""
     arr = np.asarray([v for v in values if v is not None], dtype=np.float64)
     if arr.size == 0:
         return {"median": None, "min": None, "max": None}
@@ -228,16 +230,17 @@ class RoomsConfig:
         per step and fit time."""
         tops = [r.top for r in self.runs]
         out: dict[str, Any] = {
-            "top_accuracy_informed": _summary([t.accuracy_informed for t in tops]),
-            "top_accuracy_inroom": _summary([t.accuracy for t in tops]),
-            "top_accuracy_informed_strict": _summary([t.accuracy_informed_strict for t in tops]),
-            "top_coverage_informed": _summary([t.coverage_informed for t in tops]),
-            "fit_seconds": _summary([r.seconds.fit for r in self.runs]),
+            "top_accuracy_informed": median_min_max([t.accuracy_informed for t in tops]),
+            "top_accuracy_inroom": median_min_max([t.accuracy for t in tops]),
+            "top_accuracy_informed_strict": median_min_max(
+                [t.accuracy_informed_strict for t in tops]),
+            "top_coverage_informed": median_min_max([t.coverage_informed for t in tops]),
+            "fit_seconds": median_min_max([r.seconds.fit for r in self.runs]),
             "n_levels": len(self.runs[0].levels),
         }
         if self.bits:
             for key in ("flat", "conditioned"):
-                out[f"top_bits_{key}"] = _summary([(t.bits or {}).get(key) for t in tops])
+                out[f"top_bits_{key}"] = median_min_max([(t.bits or {}).get(key) for t in tops])
         return out
 
     def to_json(self) -> dict[str, Any]:

@@ -30,12 +30,17 @@ __all__ = [
     "GridWorld",
     "FourRooms",
     "OBSERVATION_MODELS",
+    "MOVES",
     "parse_shape",
     "neighborhood_codes",
 ]
 
 #: The observation models every world supports.
 OBSERVATION_MODELS = ("neighborhood", "position")
+
+#: The moves, in the order the walk lists them (the action numbers of the
+#: environments): up, down, left, right, as (row, column) offsets.
+MOVES: tuple[tuple[int, int], ...] = ((-1, 0), (1, 0), (0, -1), (0, 1))
 
 #: Largest map side the native core accepts (positions are stored as int16).
 MAX_SIDE: int = _native.MAX_SIDE

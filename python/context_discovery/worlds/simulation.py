@@ -157,20 +157,23 @@ class Trajectory:
 
 
 def check_walk(
-    world: object, n_steps: object, seed: object, observation: object, start: object
+    world: object, n_steps: object, seed: object, observation: object, start: object,
+    n_walks: int = 1,
 ) -> tuple[int, int, str, tuple[int, int] | None]:
-    """The arguments of a walk, checked: a world, ``n_steps`` >= 1 whose output fits in
-    the memory available (:class:`~context_discovery.errors.CapacityError`
-    otherwise), a seed in ``[0, 2**64 - 1]``, a known observation model and a
-    ``(row, column)`` start (or None). Shared by :func:`simulate` and the
+    """The arguments of a walk, checked: a world, ``n_steps`` >= 1 whose output
+    (for ``n_walks`` walks) fits in the memory available
+    (:class:`~context_discovery.errors.CapacityError` otherwise), a seed in
+    ``[0, 2**64 - 1]``, a known observation model and a ``(row, column)``
+    start (or None). Shared by :func:`simulate`, :func:`simulate_many` and the
     reference."""
     if not isinstance(world, GridWorld | RoomsWorld):
         raise InvalidTypeError(
             f"world must be a GridWorld, FourRooms or RoomsWorld, got {type(world).__name__}"
         )
     n_steps = check_int("n_steps", n_steps, 1)
-    check_memory("n_steps", n_steps, n_steps * BYTES_PER_STEP,
-                 f"{BYTES_PER_STEP} bytes per step")
+    walks = "" if n_walks == 1 else f", {n_walks} walks"
+    check_memory("n_steps", n_steps, n_walks * n_steps * BYTES_PER_STEP,
+                 f"{BYTES_PER_STEP} bytes per step{walks}")
     return (
         n_steps,
         check_seed(seed),
@@ -324,9 +327,8 @@ def simulate_many(
     if not seeds:
         raise InvalidParameterError("seeds must name at least one walk")
     n_threads = check_int("n_threads", (os.cpu_count() or 1) if n_threads is None else n_threads, 1)
-    n_steps, _, observation, start = check_walk(world, n_steps, seeds[0], observation, start)
-    check_memory("n_steps", n_steps, len(seeds) * n_steps * BYTES_PER_STEP,
-                 f"{BYTES_PER_STEP} bytes per step, {len(seeds)} walks")
+    n_steps, _, observation, start = check_walk(world, n_steps, seeds[0], observation, start,
+                                                n_walks=len(seeds))
     walkers = [_walker(world, observation, start, seed) for seed in seeds]
     trajs = [_empty_trajectory(world, n_steps, seed, observation) for seed in seeds]
     _native.fill_many(walkers, [t.observations for t in trajs], [t.positions for t in trajs],

@@ -83,14 +83,14 @@ def _draw_bits(ax: Any, name: str, runs: Sequence[Mapping[str, Any]], colour: st
     if np.isnan(cond).all():
         return
     x = np.arange(cond.shape[1])
-    ax.plot(x, np.nanmedian(cond, axis=0), "-", color=colour, marker="o",
-            markersize=3, label=f"{name}: P(x'|x, unit)")
+    med, lo, hi = _median_range(cond)
+    ax.plot(x, med, "-", color=colour, marker="o", markersize=3,
+            label=f"{name}: P(x'|x, unit)")
     if cond.shape[0] > 1:
-        ax.fill_between(x, np.nanmin(cond, axis=0), np.nanmax(cond, axis=0),
-                        color=colour, alpha=0.12, linewidth=0)
+        ax.fill_between(x, lo, hi, color=colour, alpha=0.12, linewidth=0)
     # the flat model does not depend on the configuration (same walks):
     # drawn once, in black, unless the configurations used other walks
-    flat_med = np.nanmedian(flat, axis=0)
+    flat_med = _median_range(flat)[0]
     drawn = [ln for ln in ax.lines if ln.get_label().startswith("flat")]
     if not drawn or not np.allclose(drawn[0].get_ydata()[0], flat_med[0]):
         ax.axhline(float(flat_med[0]), color="k" if not drawn else colour,

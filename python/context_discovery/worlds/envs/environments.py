@@ -17,14 +17,14 @@ except ImportError as _err:  # pragma: no cover - exercised only without gymnasi
 
 from ...errors import InvalidParameterError, InvalidTypeError, WorldError
 from ...validation import check_choice
-from ..grids import OBSERVATION_MODELS, FourRooms, GridWorld, neighborhood_codes
+from ..grids import MOVES, OBSERVATION_MODELS, FourRooms, GridWorld, neighborhood_codes
 from ..rooms import RoomsWorld
 from ..simulation import check_start
 
 __all__ = ["GridWorldEnv", "FourRoomsEnv", "RoomsEnv", "ACTIONS", "ENV_IDS"]
 
-#: (row, column) offset of each action: 0 up, 1 down, 2 left, 3 right.
-ACTIONS: tuple[tuple[int, int], ...] = ((-1, 0), (1, 0), (0, -1), (0, 1))
+#: (row, column) offset of each action: 0 up, 1 down, 2 left, 3 right (the walk's moves).
+ACTIONS: tuple[tuple[int, int], ...] = MOVES
 
 #: The ids registered on import.
 ENV_IDS: tuple[str, ...] = ("context_discovery/FourRooms-v0", "context_discovery/Rooms-v0")

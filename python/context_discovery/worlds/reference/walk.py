@@ -7,15 +7,13 @@ import numpy as np
 
 from ...errors import InvalidTypeError, WorldError
 from ...validation import check_seed
-from ..grids import GridWorld
+from ..grids import MOVES, GridWorld
 from ..rooms import RoomsWorld
 from ..simulation import Trajectory, check_walk
 from .rng import Xoshiro256StarStar
 
 __all__ = ["MOVES", "neighborhood_code", "generate_room", "simulate"]
 
-#: The moves, in the order they are listed: up, down, left, right.
-MOVES: tuple[tuple[int, int], ...] = ((-1, 0), (1, 0), (0, -1), (0, 1))
 
 
 # --------------------------------------------------------------------------------------
