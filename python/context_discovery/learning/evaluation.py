@@ -160,11 +160,14 @@ def evaluate_levels(
     informed: np.ndarray | None = None,
     train_observations: np.ndarray | None = None,
     ari_nmi: bool = True,
+    bits: bool = False,
 ) -> Evaluation:
     """Transform ``observations`` with a fitted ``model`` and score every
     level (:func:`score_level`); with ``train_observations`` (the training
     walk) also bits per step of next-observation prediction, flat against
-    conditioned on the level's unit (:func:`metrics.bits_per_level`).
+    conditioned on the level's unit (:func:`metrics.bits_per_level`); with
+    ``bits`` instead, the same from the counts the model kept of its own
+    training walk (:func:`metrics.bits_of`; no second pass over that walk).
 
     Parameters
     ----------
@@ -176,6 +179,9 @@ def evaluate_levels(
     informed : ndarray of bool, shape (n,), optional
     train_observations : ndarray of int, shape (m,), optional
     ari_nmi : bool, default True
+    bits : bool, default False
+        Bits per step from the model's own training counts (ignored when
+        ``train_observations`` is given).
     """
     t0 = time.perf_counter()
     units = model.transform(observations)
@@ -187,6 +193,9 @@ def evaluate_levels(
             metrics.bits_per_level, train_observations, model.transform(train_observations),
             observations, units,
         )
+    elif bits:
+        level_bits = metrics.score_or_none(metrics.bits_of, model.next_observation_model_,
+                                           observations, units)
     t1 = time.perf_counter()
     levels = [
         score_level(li, size, units[li], context, informed,

@@ -36,6 +36,7 @@ __all__ = [
     "informed_mask",
     "bits_per_step",
     "bits_per_level",
+    "bits_of",
     "score_or_none",
 ]
 
@@ -348,7 +349,23 @@ def bits_per_level(
             raise InvalidParameterError("mask selects no test step")
 
     model = NextObservationModel(alpha, beta).fit(xtr, utr_all)
-    probas = model.proba_of_levels(xte, ute_all)
+    return bits_of(model, xte, ute_all, mask)
+
+
+def bits_of(
+    model: NextObservationModel,
+    test_obs: np.ndarray,
+    test_units: np.ndarray,
+    mask: np.ndarray | None = None,
+) -> list[dict[str, float]]:
+    """:func:`bits_per_level` of a fitted
+    :class:`~context_discovery.learning.prediction.NextObservationModel`
+    (such as a fitted estimator's ``next_observation_model_``, the counts of
+    its own training walk) on test observations and their units, shaped as
+    :meth:`HierarchicalTransitionModel.transform
+    <context_discovery.learning.hierarchy.HierarchicalTransitionModel.transform>`
+    returns them; ``mask`` as for :func:`bits_per_step`."""
+    probas = model.proba_of_levels(test_obs, test_units)
     scored = probas if mask is None else probas[:, mask]
     flat = float(-np.mean(np.log2(scored[0])))
     n_steps = int(scored.shape[1])

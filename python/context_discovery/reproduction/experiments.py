@@ -256,8 +256,9 @@ def evaluate_rooms(
     model.fit(train.observations)
     t_fit = time.perf_counter() - t1
     informed = metrics.informed_mask(test, specific)
+    # bits per step from the counts fit kept of this very training walk
     scored = evaluate_levels(model, test.observations, test.context, informed,
-                             train.observations if bits else None, ari_nmi=False)
+                             ari_nmi=False, bits=bits)
     in_room = int(np.count_nonzero(test.context >= 0))
     return RoomsRun(
         train_seed=int(train_seed), test_seed=int(test_seed), n_steps=int(n_steps),
@@ -300,8 +301,8 @@ def rooms(
         Default: ``{"default": HierarchicalTransitionModel,
         "paper": HierarchicalTransitionModel.paper}``.
     bits : bool, default True
-        Also compute bits per step per level (needs a transform of the
-        training walk).
+        Also compute bits per step per level (from the counts each fit keeps
+        of its training walk).
     quick : bool
         Small walks (500k training, 200k test steps, two seeds), a few seconds.
     progress : callable(str), optional
