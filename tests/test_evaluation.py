@@ -70,3 +70,14 @@ def test_evaluate_levels_on_a_fitted_model() -> None:
         assert lv.accuracy_informed == metrics.context_accuracy(
             result.units[lv.level], test.context.astype(np.int64), informed)
     assert result.seconds_transform >= 0 and result.seconds_score >= 0
+
+
+def test_bits_from_the_models_own_counts_equal_a_refit_on_its_training_walk():
+    world = cd.RoomsWorld(size=16, n_objects=4)
+    train = cd.simulate(world, 40_000, seed=5).observations
+    test = cd.simulate(world, 10_000, seed=6).observations
+    model = cd.HierarchicalTransitionModel(n_clusters=(12, 2), n_restarts=1).fit(train)
+    units = model.transform(test)
+    refit = cd.metrics.bits_per_level(train, model.transform(train), test, units)
+    own = cd.metrics.bits_of(model.next_observation_model_, test, units)
+    assert own == refit
