@@ -333,7 +333,7 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
                 if best is None or scores[-1] < min(scores[:-1]):
                     best = levels
         assert best is not None
-        self._set_fitted(best, _n_distinct(seq0.symbols), np.asarray(scores, dtype=np.float64))
+        self._set_fitted(best, np.asarray(scores, dtype=np.float64))
         # the training walk's units become the prediction counts (a few MB;
         # the walk itself is not kept)
         units = self._units(seq0.symbols, seq0.starts, list(range(self.n_levels_)))
@@ -341,17 +341,18 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
                                                         starts=seq0.starts))
         return self
 
-    def _set_fitted(self, levels: list[Level], n_observations: int, scores: np.ndarray) -> None:
+    def _set_fitted(self, levels: list[Level], scores: np.ndarray) -> None:
         self.levels_ = levels
         self.n_levels_ = len(levels)
         self.n_events_ = np.array([lv.n_events for lv in levels], dtype=np.int64)
-        self.n_observations_ = n_observations
         self.restart_scores_ = scores
         self.best_restart_ = int(np.argmin(scores))
 
     def _set_prediction(self, model: NextObservationModel) -> None:
         self.next_observation_model_ = model
         self.vocabulary_ = model.vocabulary_
+        # the distinct training observations, counted once (by the prediction model)
+        self.n_observations_ = len(model.vocabulary_)
 
     def _settings(self, k: int, n_components: int | None, min_count: int,
                   seed: int) -> LevelSettings:
@@ -529,9 +530,9 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
             model.check_params()
         except (InvalidParameterError, InvalidTypeError) as err:
             raise FileFormatError(f"{where} holds an invalid parameter: {err}") from None
-        levels, n_observations, scores, prediction = model_file.restore_fitted(
+        levels, _, scores, prediction = model_file.restore_fitted(
             arrays, where, n_levels=len(model._schedule()[0]), n_restarts=model.n_restarts)
-        model._set_fitted(levels, n_observations, scores)
+        model._set_fitted(levels, scores)
         model._set_prediction(prediction)
         return model
 
@@ -541,9 +542,3 @@ def _one_step_each(seq: LevelSequence) -> LevelSequence:
     return LevelSequence(seq.symbols, seq.times, seq.starts,
                          np.ones(seq.symbols.shape[0], dtype=np.float64))
 
-
-def _n_distinct(symbols: np.ndarray) -> int:
-    """The number of distinct symbols (a bincount for small alphabets)."""
-    if symbols.max() < 2**24:
-        return int(np.count_nonzero(np.bincount(symbols)))
-    return int(np.unique(symbols).shape[0])
