@@ -63,6 +63,9 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from sklearn.utils import check_random_state
 
+from ..errors import InvalidParameterError, InvalidTypeError
+from ..validation import check_choice, check_int
+
 __all__ = [
     "DENSE_LIMIT",
     "embed",
@@ -87,17 +90,18 @@ def _as_square_csr(counts: object) -> sp.csr_array:
     else:
         arr = np.asarray(counts)
         if arr.dtype == object or not np.issubdtype(arr.dtype, np.number):
-            raise TypeError(f"counts must be a numeric matrix, got dtype {arr.dtype}")
+            raise InvalidTypeError(f"counts must be a numeric matrix, got dtype {arr.dtype}")
         if arr.ndim != 2:
-            raise ValueError(f"counts must be a 2-D square matrix, got shape {arr.shape}")
+            raise InvalidParameterError(
+                f"counts must be a 2-D square matrix, got shape {arr.shape}")
         mat = sp.csr_array(arr.astype(np.float64))
     if mat.shape[0] != mat.shape[1]:
-        raise ValueError(f"counts must be square, got shape {mat.shape}")
+        raise InvalidParameterError(f"counts must be square, got shape {mat.shape}")
     if mat.nnz:
         if not np.all(np.isfinite(mat.data)):
-            raise ValueError("counts must be finite")
+            raise InvalidParameterError("counts must be finite")
         if mat.data.min() < 0:
-            raise ValueError("counts must be non-negative")
+            raise InvalidParameterError("counts must be non-negative")
     return mat
 
 
@@ -273,12 +277,10 @@ def embed(
     eigenvalues : ndarray of shape (n_components,)
         Only when ``return_eigenvalues`` is true.
     """
-    if isinstance(n_components, bool) or not isinstance(n_components, int | np.integer):
-        raise TypeError(f"n_components must be an integer, got {type(n_components).__name__}")
+    n_components = check_int("n_components", n_components)
     if n_components < 1:
-        raise ValueError(f"n_components must be at least 1, got {n_components}")
-    if variant not in ("njw", "paper"):
-        raise ValueError(f"variant must be 'njw' or 'paper', got {variant!r}")
+        raise InvalidParameterError(f"n_components must be at least 1, got {n_components}")
+    check_choice("variant", variant, ("njw", "paper"))
     c = _as_square_csr(counts)
     n = c.shape[0]
     k = int(n_components)
@@ -408,24 +410,23 @@ def cluster(
     """
     x = np.asarray(embedding, dtype=np.float64)
     if x.ndim != 2:
-        raise ValueError(f"embedding must be 2-D (n_points, n_dims), got shape {x.shape}")
+        raise InvalidParameterError(
+            f"embedding must be 2-D (n_points, n_dims), got shape {x.shape}")
     if not np.all(np.isfinite(x)):
-        raise ValueError("embedding must be finite")
-    if isinstance(n_clusters, bool) or not isinstance(n_clusters, int | np.integer):
-        raise TypeError(f"n_clusters must be an integer, got {type(n_clusters).__name__}")
+        raise InvalidParameterError("embedding must be finite")
+    n_clusters = check_int("n_clusters", n_clusters)
     if n_clusters < 1:
-        raise ValueError(f"n_clusters must be at least 1, got {n_clusters}")
-    if method not in ("kmeans", "agglomerative"):
-        raise ValueError(f"method must be 'kmeans' or 'agglomerative', got {method!r}")
+        raise InvalidParameterError(f"n_clusters must be at least 1, got {n_clusters}")
+    check_choice("method", method, ("kmeans", "agglomerative"))
     n = x.shape[0]
     if weights is not None:
         w = np.asarray(weights, dtype=np.float64)
         if w.shape != (n,):
-            raise ValueError(f"weights must have shape ({n},), got {w.shape}")
+            raise InvalidParameterError(f"weights must have shape ({n},), got {w.shape}")
         if not np.all(np.isfinite(w)) or (w < 0).any():
-            raise ValueError("weights must be finite and non-negative")
+            raise InvalidParameterError("weights must be finite and non-negative")
         if n and w.sum() <= 0:
-            raise ValueError("weights must not all be zero")
+            raise InvalidParameterError("weights must not all be zero")
     else:
         w = None
     if n == 0:
