@@ -61,27 +61,11 @@ def tracker_speed(model: cd.HierarchicalTransitionModel, test: np.ndarray) -> tu
     return single * 1e6, test.shape[0] / many
 
 
-def walkers(world: cd.RoomsWorld, seeds: tuple[int, ...]) -> list[_native.Walker]:
-    return [_native.Walker.rooms(world.size, world.corridor_length,
-                                 [list(s) for s in world.shapes], list(world.room_types),
-                                 world.n_objects, world.max_attempts, "neighborhood", None, seed)
-            for seed in seeds]
-
-
 def walker_ratio(world: cd.RoomsWorld, n: int) -> tuple[float, float]:
-    """Seconds of two walkers of ``n`` steps filled one after the other, and
-    on two threads."""
-    bufs = [(np.empty(n, np.uint16), np.empty((n, 2), np.int16), np.empty(n, np.int8),
-             np.empty(n, np.int32)) for _ in range(2)]
-
-    def serial() -> None:
-        for walker, b in zip(walkers(world, (0, 1)), bufs, strict=True):
-            _native.fill_many([walker], *([x] for x in b), 1)
-
-    def parallel() -> None:
-        _native.fill_many(walkers(world, (0, 1)), *(list(x) for x in zip(*bufs, strict=True)), 2)
-
-    return median_time(serial, 5), median_time(parallel, 5)
+    """Seconds of ``simulate_many`` of two walks of ``n`` steps on one thread
+    and on two (output arrays allocated in each run, as a user gets them)."""
+    return (median_time(lambda: cd.simulate_many(world, n, (0, 1), n_threads=1), 5),
+            median_time(lambda: cd.simulate_many(world, n, (0, 1), n_threads=2), 5))
 
 
 def main(n: int) -> None:
