@@ -202,7 +202,10 @@ def test_error_bad_number(tmp_path, capsys, value):
 
 @pytest.mark.parametrize("args", [["--seed", "-1"], ["--seed", "x"], ["--n-clusters", "3,a"]])
 def test_error_bad_number_fit(tmp_path, capsys, args):
-    _error(["fit", str(tmp_path / "t.npz"), "--out", str(tmp_path / "m.npz"), *args], capsys)
+    # the option is refused (by the parser, before the missing trajectory matters)
+    msg = _error(["fit", str(tmp_path / "t.npz"), "--out", str(tmp_path / "m.npz"), *args],
+                 capsys)
+    assert args[0] in msg and "no trajectory file" not in msg
 
 
 def test_error_missing_files(tmp_path, capsys):
