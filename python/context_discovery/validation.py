@@ -208,16 +208,19 @@ def as_float_array(values: object, name: str, ndim: int) -> np.ndarray:
     return arr
 
 
-def check_float(name: str, value: object, low: float | None = None) -> float:
+def check_float(name: str, value: object, low: float | None = None,
+                high: float | None = None) -> float:
     """``value`` (a Python or numpy real number, not a bool) as a finite
-    ``float`` >= ``low`` (None: no bound)."""
+    ``float`` in ``[low, high]`` (None: no bound)."""
     if isinstance(value, bool | np.bool_) or not isinstance(value, int | float | np.integer
                                                              | np.floating):
         raise InvalidTypeError(f"{name} must be a real number, got {type(value).__name__} "
                                f"{value!r}")
     number = float(value)
-    if not np.isfinite(number) or (low is not None and number < low):
-        bound = "" if low is None else f" >= {low}"
+    if (not np.isfinite(number) or (low is not None and number < low)
+            or (high is not None and number > high)):
+        bound = ("" if low is None else f" >= {low}") + (
+            "" if high is None else f"{' and' if low is not None else ''} <= {high}")
         raise InvalidParameterError(f"{name} must be a finite number{bound}, got {number}")
     return number
 

@@ -1,0 +1,322 @@
+"""The world suite: named worlds with hidden contexts, each with a fixed seed
+split, in two sets: a *development* set, on which methods and defaults are
+chosen, and a *held-out* set, written down once and never tuned on.
+
+Every world is a source of labelled walks: :meth:`SuiteWorld.walk` gives the
+episodes a model is fitted on or transforms, the true context of every step
+and the *informed* steps, at which the context can be known from what was
+seen so far (in-room steps at or after the first observation specific to the
+room's type in the current visit; for the Markov sources, steps at or after
+the first symbol specific to the active chain in the current segment).
+
+The suite (:data:`SUITE`) holds grid worlds of the rooms kind (the paper's
+world and variations: shared and rare cues, three and four room types, sparse
+and dense furniture, small and large rooms, noisy sensors), static ASCII maps
+whose rooms are the contexts, switching Markov chains (a non-grid source),
+and two sources without any hidden context (for which a method should find
+one context). ``docs/suite.md`` describes each world.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Literal, Protocol
+
+import numpy as np
+
+from ..errors import InvalidParameterError
+from ..validation import check_choice, check_float, check_int, check_seed
+from .grids import FourRooms, GridWorld, neighborhood_codes
+from .markov import SourceWalk, SwitchingMarkovSource
+from .rooms import DEFAULT_OBJECT_SETS, RoomsWorld
+from .simulation import simulate
+
+__all__ = [
+    "SUITE",
+    "SPLITS",
+    "GridSource",
+    "SuiteWorld",
+    "Source",
+    "flip_bits",
+    "suite_worlds",
+]
+
+Split = Literal["development", "held-out"]
+
+#: The two sets of worlds.
+SPLITS: tuple[Split, ...] = ("development", "held-out")
+
+#: Bits of a ``"neighborhood"`` code that a noisy sensor may flip: the eight
+#: neighbours (bit 4, the robot's own free cell, is always 0).
+_NEIGHBOUR_BITS = (0, 1, 2, 3, 5, 6, 7, 8)
+
+
+class Source(Protocol):
+    """What the suite needs of a world: labelled walks and a context count."""
+
+    @property
+    def n_contexts(self) -> int: ...
+
+    def walk(self, n_steps: int, seed: int = 0) -> SourceWalk: ...
+
+
+def flip_bits(observations: np.ndarray, p: float, seed: int) -> np.ndarray:
+    """``"neighborhood"`` observations seen through a noisy sensor: each of the
+    eight neighbour bits flipped independently with probability ``p``.
+
+    Parameters
+    ----------
+    observations : ndarray of int, shape (n,)
+    p : float in [0, 1]
+    seed : int
+        Seeds the noise (numpy's PCG64), apart from the walk's own seed.
+
+    Returns
+    -------
+    ndarray of uint16, shape (n,)
+    """
+    p = check_float("p", p, 0.0, 1.0)
+    rng = np.random.default_rng(check_seed(seed))
+    noisy = np.asarray(observations).astype(np.uint16)
+    for bit in _NEIGHBOUR_BITS:
+        flip = rng.random(noisy.shape[0]) < p
+        noisy ^= flip.astype(np.uint16) << bit
+    return noisy
+
+
+class GridSource:
+    """A grid world as a suite source.
+
+    Parameters
+    ----------
+    world : RoomsWorld or GridWorld
+        For a :class:`RoomsWorld`, a visit is one generated room (its
+        ``room_ids``) and the specific observations are the world's
+        :meth:`~RoomsWorld.type_specific_observations`; for a static
+        :class:`GridWorld`, a visit is a stretch of steps in one context and
+        an observation is specific to a context when no free cell of another
+        context shows it.
+    noise : float, default 0.0
+        Bit-flip probability of the sensor (:func:`flip_bits`); the informed
+        steps are those of the noiseless walk.
+    """
+
+    def __init__(self, world: RoomsWorld | GridWorld, noise: float = 0.0) -> None:
+        self.world = world
+        self.noise = check_float("noise", noise, 0.0, 1.0)
+
+    @property
+    def n_contexts(self) -> int:
+        if isinstance(self.world, RoomsWorld):
+            return len(self.world.room_types)
+        return int(self.world.contexts.max()) + 1
+
+    @cached_property
+    def specific(self) -> dict[int, np.ndarray]:
+        """Context -> its specific (noiseless) observations."""
+        if isinstance(self.world, RoomsWorld):
+            return self.world.type_specific_observations()
+        codes = neighborhood_codes(self.world.layout)
+        free = ~self.world.layout & (self.world.contexts >= 0)
+        seen = [set(np.unique(codes[free & (self.world.contexts == k)]).tolist())
+                for k in range(self.n_contexts)]
+        return {k: np.array(sorted(own - set().union(*(s for j, s in enumerate(seen) if j != k))),
+                            dtype=np.int64) for k, own in enumerate(seen)}
+
+    def walk(self, n_steps: int, seed: int = 0) -> SourceWalk:
+        """One random walk of ``n_steps`` (one episode)."""
+        trajectory = simulate(self.world, n_steps, seed=seed)
+        context = trajectory.context
+        if isinstance(self.world, RoomsWorld):
+            visits = trajectory.room_ids.astype(np.int64)
+        else:
+            visits = np.cumsum(np.r_[True, context[1:] != context[:-1]]) - 1
+        informed = _informed(trajectory.observations, context, visits, self.specific)
+        observations = trajectory.observations
+        if self.noise > 0:
+            # the noise is seeded apart from the walk, by the same seed
+            observations = flip_bits(observations, self.noise, seed=seed + 2**32)
+        return SourceWalk(episodes=[observations], context=context, segment_ids=visits,
+                          informed=informed)
+
+
+def _informed(observations: np.ndarray, context: np.ndarray, visits: np.ndarray,
+              specific: Mapping[int, np.ndarray]) -> np.ndarray:
+    """Steps with a context at or after the first observation specific to
+    that context in the current visit."""
+    obs = observations.astype(np.int64)
+    size = max(int(obs.max()) + 1, 1)
+    table = np.zeros((len(specific) + 1, size), dtype=bool)
+    for k, values in specific.items():
+        table[k, values[values < size]] = True
+    row = np.where(context >= 0, context, len(specific)).astype(np.int64)
+    hit = table[row, obs]
+    first = np.r_[True, visits[1:] != visits[:-1]]
+    csum = np.cumsum(hit)
+    before = (csum - hit)[first][np.cumsum(first) - 1]
+    return (context >= 0) & (csum - before > 0)
+
+
+@dataclass(frozen=True)
+class SuiteWorld:
+    """One world of the suite.
+
+    Attributes
+    ----------
+    name : str
+    split : {"development", "held-out"}
+    description : str
+    n_contexts : int
+        The true number of hidden contexts (1: none).
+    make : callable
+        Builds the source (called once, on first use).
+    train_seeds, validation_seeds, test_seeds : tuple of int
+        The fixed seed split: models are trained on walks of ``train_seeds``,
+        defaults are chosen on walks of ``validation_seeds`` (of development
+        worlds only), results are reported on walks of ``test_seeds``.
+    """
+
+    name: str
+    split: Split
+    description: str
+    n_contexts: int
+    make: Callable[[], Source] = field(repr=False, compare=False)
+    train_seeds: tuple[int, ...] = (0, 1, 2, 3, 4)
+    validation_seeds: tuple[int, ...] = (100, 101, 102, 103, 104)
+    test_seeds: tuple[int, ...] = (1000, 1001, 1002, 1003, 1004)
+
+    @cached_property
+    def source(self) -> Source:
+        """The world's source, built on first use."""
+        return self.make()
+
+    def walk(self, n_steps: int, seed: int) -> SourceWalk:
+        """A labelled walk of ``n_steps`` steps drawn with ``seed``."""
+        return self.source.walk(check_int("n_steps", n_steps, 2), seed=seed)
+
+
+def _rooms(noise: float = 0.0, **kwargs: object) -> Callable[[], Source]:
+    return lambda: GridSource(RoomsWorld(**kwargs), noise=noise)  # type: ignore[arg-type]
+
+
+def _grid(text: str, name: str) -> Callable[[], Source]:
+    return lambda: GridSource(GridWorld.from_ascii(text, name=name))
+
+
+def _chains(**kwargs: object) -> Callable[[], Source]:
+    return lambda: SwitchingMarkovSource(**kwargs)  # type: ignore[arg-type]
+
+
+#: y/s rooms in which half the objects are one-cell or two-cell shapes that
+#: both room types have: most views are shared, type-specific ones rarer.
+SHARED_SMALL = {"y": (*DEFAULT_OBJECT_SETS["y"], "#", "##"),
+                "s": (*DEFAULT_OBJECT_SETS["s"], "#", "##")}
+#: As :data:`SHARED_SMALL` with three shared shapes of four: rarer cues still.
+SHARED_RARE = {"y": (*DEFAULT_OBJECT_SETS["y"], "#", "##", "#/#"),
+               "s": (*DEFAULT_OBJECT_SETS["s"], "#", "##", "#/#")}
+#: Three and four room types, one shape each.
+THREE_TYPES = {**DEFAULT_OBJECT_SETS, "t": ("###/.#.",)}
+FOUR_TYPES = {**THREE_TYPES, "l": ("#./#./##",)}
+#: Two room types with two shapes each, one of them small.
+TWO_SHAPES = {"p": ("##/##", "#.#"), "x": ("#.#/.#./#.#", "#/./#")}
+
+
+def _rooms_in_a_row(furniture: Sequence[Sequence[str]], side: int = 14) -> str:
+    """An ASCII map: rooms ``a``, ``b``, ... of ``side`` x ``side`` free cells
+    in a row, a door (``.``) in the middle of each wall between two rooms;
+    ``furniture[i]`` is a tile (rows of ``#``/``.``) repeated over room i with
+    a free margin of one cell."""
+    width = len(furniture) * (side + 1) + 1
+    rows = [["#"] * width for _ in range(side + 2)]
+    for i, tile in enumerate(furniture):
+        letter = chr(ord("a") + i)
+        left = 1 + i * (side + 1)
+        for r in range(side):
+            for c in range(side):
+                inner = 1 <= r < side - 1 and 1 <= c < side - 1
+                mark = tile[(r - 1) % len(tile)][(c - 1) % len(tile[0])] if inner else "."
+                rows[1 + r][left + c] = "#" if mark == "#" else letter
+        if i:
+            rows[1 + side // 2][left - 1] = "."
+    return "\n".join("".join(r) for r in rows)
+
+
+_MAP_DEV = _rooms_in_a_row([["#...", "....", "....", "...."],       # pillars
+                            ["###..", ".....", "....."],              # bars
+                            [".#...", "###..", ".#...", "....."]])    # crosses
+_MAP_HELD_OUT = _rooms_in_a_row([["#....", ".....", "..#..", "....."],  # staggered pillars
+                                 ["#...", "#...", "...."],              # vertical bars
+                                 ["##...", "##...", "....."],           # blocks
+                                 ["###..", ".#...", "....."]])          # tees
+
+
+def _suite() -> dict[str, SuiteWorld]:
+    dev: Split = "development"
+    held: Split = "held-out"
+    worlds = [
+        SuiteWorld("paper", dev, "the paper's world: y and s rooms, 20 objects, 50 x 50", 2,
+                   _rooms()),
+        SuiteWorld("shared-small", dev, "y and s rooms, half the objects small shapes both "
+                   "types have (rare cues)", 2, _rooms(object_sets=SHARED_SMALL)),
+        SuiteWorld("three-types", dev, "y, s and t rooms", 3, _rooms(object_sets=THREE_TYPES)),
+        SuiteWorld("sparse", dev, "the paper's rooms with 8 objects", 2, _rooms(n_objects=8)),
+        SuiteWorld("small-rooms", dev, "the paper's rooms, 30 x 30 with 8 objects", 2,
+                   _rooms(size=30, n_objects=8)),
+        SuiteWorld("noisy-0.01", dev, "the paper's world, each sensor bit flipped with "
+                   "p = 0.01", 2, _rooms(noise=0.01)),
+        SuiteWorld("map-three", dev, "an ASCII map of three rooms of different furniture in "
+                   "a row", 3, _grid(_MAP_DEV, "map-three")),
+        SuiteWorld("chains-2", dev, "two Markov chains over 24 shared symbols, 2 own symbols "
+                   "each, switching every 1000 steps on average", 2, _chains(n_contexts=2)),
+        SuiteWorld("chain-1", dev, "one Markov chain (no hidden context)", 1,
+                   _chains(n_contexts=1, n_specific=0)),
+        SuiteWorld("tl", held, "t and l rooms (the alternative shapes)", 2,
+                   _rooms(object_sets={"t": ("###\n.#.",), "l": ("#.\n#.\n##",)})),
+        SuiteWorld("shared-rare", held, "y and s rooms, three of four shapes shared small ones "
+                   "(rarer cues)", 2, _rooms(object_sets=SHARED_RARE)),
+        SuiteWorld("two-shapes", held, "p and x rooms, two shapes per type", 2,
+                   _rooms(object_sets=TWO_SHAPES)),
+        SuiteWorld("four-types", held, "y, s, t and l rooms", 4, _rooms(object_sets=FOUR_TYPES)),
+        SuiteWorld("dense", held, "the paper's rooms with 40 objects", 2, _rooms(n_objects=40)),
+        SuiteWorld("large-rooms", held, "the paper's rooms, 100 x 100 with 40 objects", 2,
+                   _rooms(size=100, n_objects=40)),
+        SuiteWorld("noisy-0.05", held, "the paper's world, each sensor bit flipped with "
+                   "p = 0.05", 2, _rooms(noise=0.05)),
+        SuiteWorld("map-four", held, "an ASCII map of four rooms of different furniture in a "
+                   "row", 4, _grid(_MAP_HELD_OUT, "map-four")),
+        SuiteWorld("fourrooms", held, "the four-room map, 3x3 observations, the rooms as "
+                   "contexts", 4, lambda: GridSource(FourRooms())),
+        SuiteWorld("chains-4", held, "four Markov chains over 32 shared symbols, switching "
+                   "every 2000 steps on average", 4,
+                   _chains(n_contexts=4, n_shared=32, switch_rate=0.0005, structure_seed=7)),
+        SuiteWorld("iid", held, "i.i.d. symbols (no hidden context)", 1,
+                   _chains(n_contexts=1, n_specific=0, successors=24, concentration=100.0,
+                           structure_seed=3)),
+    ]
+    return {w.name: w for w in worlds}
+
+
+#: Every world of the suite by name, development worlds first.
+SUITE: dict[str, SuiteWorld] = _suite()
+
+
+def suite_worlds(split: str | None = None, names: Sequence[str] | None = None) -> list[SuiteWorld]:
+    """The suite's worlds of one split (None: both), or the ones named.
+
+    Raises
+    ------
+    InvalidParameterError
+        For an unknown split or world name.
+    """
+    if names is not None:
+        unknown = [n for n in names if n not in SUITE]
+        if unknown:
+            raise InvalidParameterError(f"unknown suite world(s) {unknown}; the suite has "
+                                        f"{list(SUITE)}")
+        return [SUITE[n] for n in names]
+    if split is None:
+        return list(SUITE.values())
+    check_choice("split", split, SPLITS)
+    return [w for w in SUITE.values() if w.split == split]
