@@ -19,6 +19,7 @@ use crate::counting::{self, Symbol};
 use crate::labels::{self, CsrIndex};
 use crate::rng::Xoshiro256StarStar;
 use crate::rooms::{RoomsSpec, Shape};
+use crate::sticky;
 use crate::tracking::{Tracker, STATE_VERSION};
 use crate::walk::{self, Job, Outputs, Walker};
 use crate::world::{self, Grid, Observation};
@@ -682,6 +683,103 @@ fn transform_levels<'py>(
     }
 }
 
+/// `(gamma, transitions, firsts, log_likelihood)` of [`sticky::forward_backward`].
+type PosteriorArrays<'py> = (
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray1<f64>>,
+    f64,
+);
+
+/// The context chain's inputs: likelihoods `(n, k)` float64, `starts` (n,)
+/// bool, `transmat` `(k, k)` and `start` `(k,)` float64, as slices.
+struct ChainArrays<'py> {
+    lik: PyReadonlyArray2<'py, f64>,
+    starts: PyReadonlyArray1<'py, bool>,
+    transmat: PyReadonlyArray2<'py, f64>,
+    start: PyReadonlyArray1<'py, f64>,
+}
+
+impl<'py> ChainArrays<'py> {
+    fn new(
+        lik: &Bound<'py, PyAny>,
+        starts: &Bound<'py, PyAny>,
+        transmat: &Bound<'py, PyAny>,
+        start: &Bound<'py, PyAny>,
+    ) -> PyResult<Self> {
+        Ok(ChainArrays {
+            lik: array::<f64, Ix2>(lik, "likelihoods", "a 2-D float64 array")?,
+            starts: array::<bool, Ix1>(starts, "starts", "a 1-D bool array")?,
+            transmat: array::<f64, Ix2>(transmat, "transmat", "a 2-D float64 array")?,
+            start: array::<f64, Ix1>(start, "start", "a 1-D float64 array")?,
+        })
+    }
+
+    fn k(&self) -> usize {
+        self.lik.shape()[1]
+    }
+}
+
+/// Forward-backward of the context chain: `(gamma (n, k), transitions
+/// (k, k), firsts (k,), log_likelihood)` (see `rust/sticky.rs`).
+#[pyfunction]
+fn context_posterior<'py>(
+    py: Python<'py>,
+    likelihoods: &Bound<'py, PyAny>,
+    starts: &Bound<'py, PyAny>,
+    transmat: &Bound<'py, PyAny>,
+    start: &Bound<'py, PyAny>,
+) -> PyResult<(
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray1<f64>>,
+    f64,
+)> {
+    let a = ChainArrays::new(likelihoods, starts, transmat, start)?;
+    let k = a.k();
+    let (lik, st) = (
+        seq_slice(&a.lik, "likelihoods")?,
+        seq_slice(&a.starts, "starts")?,
+    );
+    let (tm, s0) = (
+        seq_slice(&a.transmat, "transmat")?,
+        seq_slice(&a.start, "start")?,
+    );
+    let post = detached(py, || sticky::forward_backward(lik, k, st, tm, s0))?;
+    let n = st.len();
+    let shape = |v: Vec<f64>, rows: usize| {
+        Array2::from_shape_vec((rows, k), v).map_err(|e| InternalError::new_err(e.to_string()))
+    };
+    Ok((
+        shape(post.gamma, n)?.into_pyarray(py),
+        shape(post.transitions, k)?.into_pyarray(py),
+        post.firsts.into_pyarray(py),
+        post.log_likelihood,
+    ))
+}
+
+/// The filtered (causal) most probable context of every event, int64 (n,).
+#[pyfunction]
+fn context_filter<'py>(
+    py: Python<'py>,
+    likelihoods: &Bound<'py, PyAny>,
+    starts: &Bound<'py, PyAny>,
+    transmat: &Bound<'py, PyAny>,
+    start: &Bound<'py, PyAny>,
+) -> PyResult<Ids<'py>> {
+    let a = ChainArrays::new(likelihoods, starts, transmat, start)?;
+    let k = a.k();
+    let (lik, st) = (
+        seq_slice(&a.lik, "likelihoods")?,
+        seq_slice(&a.starts, "starts")?,
+    );
+    let (tm, s0) = (
+        seq_slice(&a.transmat, "transmat")?,
+        seq_slice(&a.start, "start")?,
+    );
+    Ok(detached(py, || sticky::filter(lik, k, st, tm, s0))?.into_pyarray(py))
+}
+
 /// The next level's `(seq, times, starts, durations)` from a level's nodes:
 /// `_relabel(_node_stream(nodes, times, starts, collapse, durations), units,
 /// collapse)` of `learning/hierarchy.py` (see `rust/chain.rs`).
@@ -1077,6 +1175,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(transform_levels, m)?)?;
     m.add_function(wrap_pyfunction!(next_level, m)?)?;
     m.add_function(wrap_pyfunction!(fill_many, m)?)?;
+    m.add_function(wrap_pyfunction!(context_posterior, m)?)?;
+    m.add_function(wrap_pyfunction!(context_filter, m)?)?;
     m.add("MAX_SIDE", MAX_SIDE)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

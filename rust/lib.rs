@@ -6,7 +6,8 @@
 //! value-stable generator), [`counting`] (sparse transition counting),
 //! [`chain`] (the hierarchy's levels: transform chain and fit-side step),
 //! [`tracking`] (the chain step by step, with a state saved as bytes),
-//! [`labels`] (rare-node label propagation) and [`alloc`] (fallible,
+//! [`labels`] (rare-node label propagation), [`sticky`] (the context
+//! layer's hidden chain: forward-backward and filtering) and [`alloc`] (fallible,
 //! guarded allocation of every table whose size depends on the input).
 //! The `python` feature adds [`bindings`], the only module that knows PyO3.
 //! `docs/simulation.md` is the exact contract shared with the pure-Python
@@ -18,6 +19,7 @@ pub mod counting;
 pub mod labels;
 pub mod rng;
 pub mod rooms;
+pub mod sticky;
 pub mod tracking;
 pub mod walk;
 pub mod world;
