@@ -29,6 +29,7 @@ from typing import Any as _Any
 from . import errors, worlds
 from ._native import __version__
 from .learning import counting
+from .learning.chunks import Chunks
 from .worlds import (
     FourRooms,
     GridWorld,
@@ -48,6 +49,7 @@ __all__ = [
     "FourRooms",
     "RoomsWorld",
     "HierarchicalTransitionModel",
+    "Chunks",
     "errors",
     "worlds",
     "learning",

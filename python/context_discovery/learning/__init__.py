@@ -9,5 +9,10 @@ that scikit-learn loads only when it is needed.
 * :mod:`.spectral`: spectral embedding and clustering of a transition graph;
 * :mod:`.hierarchy`: :class:`HierarchicalTransitionModel`, the estimator;
 * :mod:`.metrics`: context accuracy, purity, ARI/NMI, bits per step;
-* :mod:`.persistence`: model files without pickle.
+* :mod:`.persistence`: model files without pickle;
+* :mod:`.chunks`: :class:`Chunks`, one long sequence given in pieces.
 """
+
+from .chunks import Chunks
+
+__all__ = ["Chunks"]

@@ -57,7 +57,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, cast
+from typing import Any, cast, overload
 
 import numpy as np
 from sklearn.base import BaseEstimator
@@ -82,13 +82,15 @@ from ..validation import (
     check_random_state_param,
 )
 from . import model_file, persistence, spectral
+from .chunks import Chunks
 from .levels import (
     Level,
     LevelData,
     LevelSequence,
     LevelSettings,
-    NodeStream,
     checked_symbols,
+    chunked_level0,
+    chunked_next_sequence,
     fit_level,
     level0_sequence,
     level_data,
@@ -269,7 +271,7 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
 
     def fit(
         self,
-        observations: np.ndarray | Sequence[np.ndarray],
+        observations: np.ndarray | Sequence[np.ndarray] | Chunks,
         y: None = None,
         progress: ProgressCallback | None = None,
     ) -> HierarchicalTransitionModel:
@@ -277,9 +279,18 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
 
         Parameters
         ----------
-        observations : array_like of int, shape (n,), or list of such arrays
+        observations : array_like of int, shape (n,), list of such arrays, or Chunks
             Non-negative integer symbols; a list is a set of episodes (no
             transition is counted across episodes).
+            :class:`~context_discovery.learning.chunks.Chunks` are one
+            sequence in pieces, fitted exactly as their concatenation (same
+            levels, restart scores and prediction counts) without ever joining
+            them: level 0 is counted in one pass over the chunks, and each
+            restart reads them once more to make level 1's sequence (about a
+            seventh of the steps in the rooms world), which is kept in memory
+            from there on; one last pass takes the prediction counts.
+            Memory then grows with the longest chunk and level 1's length,
+            not with the number of steps.
         y : None
             Ignored (scikit-learn convention).
         progress : callable(done, total), optional
@@ -302,20 +313,13 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
             level, so a shorter schedule or more data can be used.
         """
         sched, comps = self._schedule()
-        seq0 = level0_sequence(observations)
-        n = seq0.symbols.shape[0]
-        if n < 2:
-            raise FitError(f"need at least 2 observations to fit, got {n}")
+        data0, lift0, seq0 = self._level0(observations)
         total = self.n_restarts * len(sched)
         if progress is not None:
             progress(0, total)
         seeds = check_random_state(self.random_state).randint(
             0, 2**31 - 1, size=(self.n_restarts, len(sched))
         )
-        # level 0's nodes, counts and events do not depend on the seed:
-        # computed once for all restarts
-        data0 = level_data(seq0.symbols, seq0.starts, None)
-        stream0 = node_stream(data0.nodes, _one_step_each(seq0), bool(self.collapse_repeats))
         best: list[Level] | None = None
         scores: list[float] = []
         # the eigenproblems and k-means of a level are small (a few hundred
@@ -326,7 +330,7 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
                     if progress is not None:
                         progress(r * len(sched) + done, total)
 
-                levels = self._fit_levels(data0, stream0, sched, comps, seeds[r], tick)
+                levels = self._fit_levels(data0, lift0, sched, comps, seeds[r], tick)
                 scores.append(normalized_cut(levels[-1].counts, levels[-1].units))
                 # keep the restart whose top level is the cleanest cut (strictly
                 # better, so ties keep the earliest restart)
@@ -336,10 +340,36 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         self._set_fitted(best, np.asarray(scores, dtype=np.float64))
         # the training walk's units become the prediction counts (a few MB;
         # the walk itself is not kept)
-        units = self._units(seq0.symbols, seq0.starts, list(range(self.n_levels_)))
-        self._set_prediction(NextObservationModel().fit(seq0.symbols, units,
-                                                        starts=seq0.starts))
+        if seq0 is None:  # chunks: their units, one chunk at a time
+            tracker = self.tracker()
+            chunks = cast(Chunks, observations)
+            prediction = NextObservationModel().fit_chunks(
+                (chunk, tracker.update_many(chunk)) for chunk in chunks)
+        else:
+            units = self._units(seq0.symbols, seq0.starts, list(range(self.n_levels_)))
+            prediction = NextObservationModel().fit(seq0.symbols, units, starts=seq0.starts)
+        self._set_prediction(prediction)
         return self
+
+    def _level0(self, observations: object) -> tuple[
+            LevelData, Callable[[np.ndarray], LevelSequence], LevelSequence | None]:
+        """Level 0's data (which does not depend on the seed: computed once
+        for all restarts), the function making level 1's sequence from level
+        0's units, and level 0's sequence (None for chunks, read again for
+        each restart instead of kept)."""
+        collapse = bool(self.collapse_repeats)
+        if isinstance(observations, Chunks):
+            chunks = observations
+            data0, n = chunked_level0(chunks)
+            _check_length(n)
+            return (data0, lambda units: chunked_next_sequence(chunks, data0.pairs, units,
+                                                               collapse), None)
+        seq0 = level0_sequence(observations)
+        _check_length(seq0.symbols.shape[0])
+        data0 = level_data(seq0.symbols, seq0.starts, None)
+        assert data0.nodes is not None
+        stream0 = node_stream(data0.nodes, _one_step_each(seq0), collapse)
+        return data0, lambda units: next_sequence(stream0, units, collapse), seq0
 
     def _set_fitted(self, levels: list[Level], scores: np.ndarray) -> None:
         self.levels_ = levels
@@ -367,7 +397,7 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
     def _fit_levels(
         self,
         data0: LevelData,
-        stream0: NodeStream,
+        lift0: Callable[[np.ndarray], LevelSequence],
         sched: tuple[int, ...],
         comps: list[int | None],
         level_seeds: np.ndarray,
@@ -391,9 +421,12 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
             levels.append(fit_level(data, settings))
             if li + 1 < len(sched):
                 units = levels[-1].units
-                # level 0's stream is shared by the restarts; above, one native pass
-                seq = (next_sequence(stream0, units, collapse) if seq is None
-                       else level_sequence_of(data.nodes, seq, units, collapse))
+                # level 0 is lifted by _level0's function; above, one native pass
+                if seq is None:
+                    seq = lift0(units)
+                else:
+                    assert data.nodes is not None
+                    seq = level_sequence_of(data.nodes, seq, units, collapse)
                 data = level_data(seq.symbols, seq.starts, seq.durations)
             tick(li + 1)
         return levels
@@ -405,19 +438,29 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
                 "This HierarchicalTransitionModel is not fitted yet: call fit() first"
             )
 
+    @overload
+    def transform(self, observations: Chunks,
+                  levels: Sequence[int] | None = None) -> list[np.ndarray]: ...
+
+    @overload
+    def transform(self, observations: np.ndarray | Sequence[np.ndarray],
+                  levels: Sequence[int] | None = None) -> np.ndarray: ...
+
     def transform(
         self,
-        observations: np.ndarray | Sequence[np.ndarray],
+        observations: np.ndarray | Sequence[np.ndarray] | Chunks,
         levels: Sequence[int] | None = None,
-    ) -> np.ndarray:
+    ) -> np.ndarray | list[np.ndarray]:
         """The unit active at every level and step.
 
         Parameters
         ----------
-        observations : array_like of int, shape (n,), or list of episodes
+        observations : array_like of int, shape (n,), list of episodes, or Chunks
             Any sequence of non-negative integers; transitions never seen in
             ``fit`` emit no event (the unit stays the last known one). A 1-D
             integer array is read in place, in its own dtype (no copy).
+            :class:`~context_discovery.learning.chunks.Chunks` are one
+            sequence, read one chunk at a time.
         levels : sequence of int, optional
             The levels to return, in this order (negative values count from
             the top: ``[-1]`` is the top level only); default all. Only the
@@ -432,6 +475,13 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
             smallest signed integer type that holds every unit of the model
             and -1: ``int8`` for at most 128 units per level (the defaults),
             so a 10M-step walk of 9 levels takes 90 MB.
+        units : list of ndarray of shape (len(levels), n_i), for Chunks
+            One array per chunk (empty chunks included), in order, in the same
+            dtype: ``np.concatenate(units, axis=1)`` is bit for bit the
+            transform of the concatenated chunks. They are all kept, so ask for
+            the levels needed (``levels=[-1]``: 1 byte per step with the
+            defaults), or feed the chunks to :meth:`tracker` to handle each
+            chunk's units as they come.
 
         Notes
         -----
@@ -439,10 +489,15 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         with the interpreter released (Ctrl-C works between chunks).
         """
         self._check_fitted()
-        symbols, starts = checked_symbols(observations)
         n = self.n_levels_
         chosen = list(range(n) if levels is None
                       else check_int_tuple("levels", levels, low=-n, high=n - 1))
+        if isinstance(observations, Chunks):
+            tracker = self.tracker()
+            every = chosen == list(range(n))
+            return [tracker.update_many(chunk) if every else tracker.update_many(chunk)[chosen]
+                    for chunk in observations]
+        symbols, starts = checked_symbols(observations)
         return self._units(symbols, starts, chosen)
 
     def _units(self, symbols: np.ndarray, starts: np.ndarray | None,
@@ -535,6 +590,11 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         model._set_fitted(levels, scores)
         model._set_prediction(prediction)
         return model
+
+
+def _check_length(n: int) -> None:
+    if n < 2:
+        raise FitError(f"need at least 2 observations to fit, got {n}")
 
 
 def _one_step_each(seq: LevelSequence) -> LevelSequence:

@@ -29,6 +29,7 @@ from .. import _native
 from ..errors import FileFormatError, InvalidTypeError, SequenceError
 from ..files import npz_array, npz_int
 from . import counting, spectral
+from .chunks import Chunks, concatenated, next_level_of_chunks, transition_tables
 
 __all__ = [
     "Level",
@@ -37,6 +38,8 @@ __all__ = [
     "NodeStream",
     "LevelSequence",
     "level_data",
+    "chunked_level0",
+    "chunked_next_sequence",
     "fit_level",
     "node_stream",
     "next_sequence",
@@ -172,8 +175,10 @@ class LevelData:
 
     Attributes
     ----------
-    nodes : ndarray of int64, shape (n - 1,)
-        The node of each transition of the sequence, -1 across a gap.
+    nodes : ndarray of int64, shape (n - 1,), or None
+        The node of each transition of the sequence, -1 across a gap; None
+        for level 0 of :class:`~context_discovery.learning.chunks.Chunks`
+        (read chunk by chunk instead).
     pairs : ndarray of int64, shape (m, 2)
         The node table (:func:`context_discovery.counting.transitions`).
     counts : scipy.sparse.csr_array, shape (m, m)
@@ -183,17 +188,16 @@ class LevelData:
     durations : ndarray of float64, shape (n,) or None
         Steps each element of the sequence covers; None when every element
         is one step (level 0).
+    n_events : int
+        Events (valid nodes) in the sequence.
     """
 
-    nodes: np.ndarray
+    nodes: np.ndarray | None
     pairs: np.ndarray
     counts: sp.csr_array
     occurrences: np.ndarray
     durations: np.ndarray | None
-
-    @property
-    def n_events(self) -> int:
-        return int(np.count_nonzero(self.nodes >= 0))
+    n_events: int
 
 
 def level_data(seq: np.ndarray, starts: np.ndarray, durations: np.ndarray | None) -> LevelData:
@@ -202,7 +206,24 @@ def level_data(seq: np.ndarray, starts: np.ndarray, durations: np.ndarray | None
     nodes, pairs = counting.transitions(seq, starts)
     m = pairs.shape[0]
     occurrences = np.bincount(nodes[nodes >= 0], minlength=m).astype(np.float64)
-    return LevelData(nodes, pairs, counting.transition_counts(nodes, m), occurrences, durations)
+    return LevelData(nodes, pairs, counting.transition_counts(nodes, m), occurrences, durations,
+                     int(np.count_nonzero(nodes >= 0)))
+
+
+def chunked_level0(chunks: Chunks) -> tuple[LevelData, int]:
+    """Level 0's :class:`LevelData` of one sequence given as chunks, in one
+    pass over them (no nodes kept), and the sequence's length."""
+    tables = transition_tables(chunks)
+    return LevelData(None, tables.pairs, tables.counts, tables.occurrences, None,
+                     max(tables.n - 1, 0)), tables.n
+
+
+def chunked_next_sequence(chunks: Chunks, pairs: np.ndarray, units: np.ndarray,
+                          collapse: bool) -> LevelSequence:
+    """Level 1's sequence from level 0 given as chunks: what
+    :func:`next_sequence` of level 0's :func:`node_stream` gives for the
+    concatenated chunks, one chunk at a time."""
+    return LevelSequence(*next_level_of_chunks(chunks, pairs, units, collapse))
 
 
 @dataclass(frozen=True)
@@ -230,6 +251,7 @@ def _weights(data: LevelData, weighting: str) -> np.ndarray:
         return data.occurrences  # no durations: every element lasts one step (level 0)
     if weighting == "duration":
         assert data.durations is not None
+        assert data.nodes is not None  # durations come with the nodes (levels above 0)
         valid = data.nodes >= 0
         # node t -> t+1 is active while its target element lasts
         return np.bincount(data.nodes[valid], weights=data.durations[1:][valid],
@@ -390,9 +412,12 @@ def normalized_cut(counts: sp.csr_array, units: np.ndarray) -> float:
 
 
 def checked_symbols(observations: object) -> tuple[np.ndarray, np.ndarray | None]:
-    """Observations (an array or a list of episodes) validated as one 1-D
-    integer array, without a copy when they already are one, plus the
-    episode-start mask (None for a single array)."""
+    """Observations (an array, a list of episodes, or
+    :class:`~context_discovery.learning.chunks.Chunks`) validated as one 1-D
+    integer array, without a copy when they already are one (chunks are
+    joined: a copy), plus the episode-start mask (None for one sequence)."""
+    if isinstance(observations, Chunks):
+        return concatenated(observations), None
     if sp.issparse(observations):
         raise InvalidTypeError("observations must be a dense sequence of integer symbols, got "
                                f"a sparse {type(observations).__name__}")

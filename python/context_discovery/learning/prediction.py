@@ -22,7 +22,8 @@ Transitions across an episode boundary are neither counted nor predicted.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping, Sequence
+import itertools
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
 import scipy.sparse as sp
@@ -31,7 +32,7 @@ from ..errors import FileFormatError, InvalidParameterError
 from ..files import npz_array, npz_int
 from ..memory import check_memory
 from ..validation import as_bool_array, as_int_array, check_int
-from . import counting
+from . import chunks, counting
 from .levels import LevelSequence, level0_sequence
 
 __all__ = ["NextObservationMixin", "NextObservationModel"]
@@ -80,6 +81,23 @@ def _counts_of(sorted_keys: np.ndarray, counts: np.ndarray, keys: np.ndarray) ->
     pos = _index(sorted_keys, keys)
     found = np.append(counts, 0)[pos]  # pos -1 reads the appended 0
     return found.astype(np.float64)
+
+
+def _checked_pieces(pieces: Iterable[tuple[object, object]]
+                    ) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+    """The pieces of :meth:`NextObservationModel.fit_chunks`, each checked."""
+    n_levels: int | None = None
+    for i, (observations, units) in enumerate(pieces):
+        x = NextObservationModel._symbols(observations, f"observations of piece {i}")
+        u = as_int_array(units, f"units of piece {i}", 2)
+        n_levels = u.shape[0] if n_levels is None else n_levels
+        if u.shape != (n_levels, x.shape[0]):
+            raise InvalidParameterError(f"units of piece {i} must have shape ({n_levels}, "
+                                        f"{x.shape[0]}), got {u.shape}")
+        if u.size and u.min() < -1:
+            raise InvalidParameterError(f"units of piece {i} must be units >= -1 (-1 = no "
+                                        f"unit), got {u.min()}")
+        yield x, u
 
 
 def _unit_row(units: object, name: str, n: int) -> np.ndarray:
@@ -144,17 +162,12 @@ class NextObservationModel:
         if x.shape[0] < 2:
             raise InvalidParameterError(f"need at least two training steps, got {x.shape[0]}")
         self._inside(starts, x.shape[0])  # checks the mask
-        self.vocabulary_ = _distinct(x)
-        v1 = len(self.vocabulary_) + 1
         # the pairs within episodes and the pair of each step (-1 across an
-        # episode boundary), in one pass in the core; pairs come sorted, and
-        # so do their keys (the vocabulary is sorted)
+        # episode boundary), in one pass in the core
         pair_of_step, pairs = counting.transitions(
             x, None if starts is None else np.ascontiguousarray(starts, dtype=bool))
-        codes = self._encode(pairs.reshape(-1)).reshape(-1, 2)
-        self.pair_keys_ = codes[:, 0] * v1 + codes[:, 1]
-        self.pair_counts_ = np.bincount(pair_of_step[pair_of_step >= 0],
-                                        minlength=len(pairs)).astype(np.int64)
+        self._set_pairs(_distinct(x), pairs, np.bincount(pair_of_step[pair_of_step >= 0],
+                                                         minlength=len(pairs)))
         self.level_units_: list[int] = []
         self.level_keys_: list[np.ndarray] = []
         self.level_counts_: list[np.ndarray] = []
@@ -167,6 +180,54 @@ class NextObservationModel:
             self.level_units_.append(n_units)
             self.level_keys_.append(keys)
             self.level_counts_.append(counts)
+        self._derive()
+        return self
+
+    def _set_pairs(self, vocabulary: np.ndarray, pairs: np.ndarray,
+                   pair_counts: np.ndarray) -> None:
+        """The vocabulary and the sorted pair table with its counts; pairs come
+        sorted, and so do their keys (the vocabulary is sorted)."""
+        self.vocabulary_ = vocabulary
+        v1 = len(vocabulary) + 1
+        codes = self._encode(pairs.reshape(-1)).reshape(-1, 2)
+        self.pair_keys_ = codes[:, 0] * v1 + codes[:, 1]
+        self.pair_counts_ = pair_counts.astype(np.int64)
+
+    def fit_chunks(self, pieces: Iterable[tuple[object, object]]) -> NextObservationModel:
+        """:meth:`fit` of one walk given in consecutive pieces, never joined.
+
+        Parameters
+        ----------
+        pieces : iterable of (observations, units)
+            In walk order: a piece's observations (array_like of int, shape
+            (n_i,)) and the units active at its steps (array_like of int,
+            shape (n_levels, n_i), the same ``n_levels`` for every piece; 0
+            rows for the flat model only). The step from a piece's last
+            observation to the next piece's first is counted as any other.
+
+        Returns
+        -------
+        self
+            With counts identical to :meth:`fit` of the concatenated
+            observations and units (without ``starts``).
+        """
+        checked = _checked_pieces(pieces)
+        first = next(checked, None)
+        n_levels = 0 if first is None else first[1].shape[0]
+        counts = chunks.piece_counts(itertools.chain([] if first is None else [first], checked),
+                                     n_levels)
+        if counts.n < 2:
+            raise InvalidParameterError(f"need at least two training steps, got {counts.n}")
+        # a walk of two or more steps has every observation in a pair
+        self._set_pairs(_distinct(counts.pairs.reshape(-1)), counts.pairs, counts.pair_counts)
+        pair_keys = chunks.symbol_pair_keys(counts.pairs)
+        self.level_units_, self.level_keys_, self.level_counts_ = [], [], []
+        for (triples, triple_counts), highest in zip(counts.triples, counts.highest,
+                                                     strict=True):
+            pair = np.searchsorted(pair_keys, chunks.symbol_pair_keys(triples[:, :2]))
+            self.level_units_.append(highest + 1)
+            self.level_keys_.append(pair * (highest + 1) + triples[:, 2])
+            self.level_counts_.append(triple_counts)
         self._derive()
         return self
 
