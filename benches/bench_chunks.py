@@ -8,8 +8,9 @@ of 100M steps takes several GB)::
     python benches/bench_chunks.py --mode oneshot --chunks 10 --chunk-steps 10000000
 
 The walk is ``--chunks`` rooms-world walks of ``--chunk-steps`` steps, chunk
-``i`` simulated with seed ``i`` from the cell where chunk ``i - 1`` ended
-(uint16 observations, as :func:`~context_discovery.simulate` returns them).
+``i`` simulated with seed ``i`` (from the world's start cell: the rooms
+regenerate with the seed, so the previous chunk's last cell may be taken; uint16
+observations, as :func:`~context_discovery.simulate` returns them).
 ``chunks`` fits :class:`~context_discovery.Chunks` of a function that
 simulates each chunk again whenever the chunks are read (the walk is never
 held whole); ``oneshot`` joins the chunks into one array and fits that.
@@ -36,11 +37,8 @@ import context_discovery as cd
 def walk(n_chunks: int, chunk_steps: int) -> Iterator[np.ndarray]:
     """The chunks of the walk, simulated one after the other."""
     world = cd.RoomsWorld()
-    start = None
     for i in range(n_chunks):
-        traj = cd.simulate(world, chunk_steps, seed=i, start=start)
-        start = (int(traj.positions[-1, 0]), int(traj.positions[-1, 1]))
-        yield traj.observations
+        yield cd.simulate(world, chunk_steps, seed=i).observations
 
 
 def main(argv: list[str] | None = None) -> None:

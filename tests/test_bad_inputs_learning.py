@@ -8,7 +8,7 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
-from context_discovery import counting, metrics
+from context_discovery import Chunks, counting, metrics
 from context_discovery.errors import (
     FitError,
     InvalidParameterError,
@@ -18,6 +18,7 @@ from context_discovery.errors import (
 from context_discovery.learning.hierarchy import HierarchicalTransitionModel as H
 
 X = np.tile(np.arange(6), 50)
+FITTED = H(n_clusters=(3, 2), min_count=0, n_restarts=1).fit(X)
 
 
 def _fit(**params: object) -> Callable[[], object]:
@@ -57,6 +58,31 @@ BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
     ("float observations", lambda: H().fit(np.array([0.5, 1.0])), InvalidTypeError, r"dtype"),
     ("schedule too long", lambda: H(n_clusters=(2, 2), min_count=0).fit(np.zeros(50, int)),
      FitError, r"supports only 1 level"),
+    ("chunk of floats", lambda: H().fit(Chunks([X[:10], np.array([0.5, 1.0])])),
+     InvalidTypeError, r"chunk 1 must hold integers, got dtype float64"),
+    ("2-D chunk", lambda: H().fit(Chunks([np.zeros((2, 3), int)])), InvalidParameterError,
+     r"chunk 0 must be 1-D, got shape \(2, 3\)"),
+    ("negative chunk", lambda: H().fit(Chunks([X, np.array([1, -2])])), SequenceError,
+     r"chunk 1 must hold non-negative integers, got -2"),
+    ("chunks of nothing", lambda: Chunks([]), SequenceError, r"empty sequence"),
+    ("chunk source giving nothing", lambda: H().fit(Chunks(lambda: iter([]))), SequenceError,
+     r"the chunk source gave no chunk"),
+    ("chunk source returning an int", lambda: H().fit(Chunks(lambda: 5)),  # type: ignore[arg-type,return-value]
+     InvalidTypeError, r"chunk source must return an iterable of arrays, got int"),
+    ("chunk source returning scalars", lambda: H().fit(Chunks(lambda: [1, 2, 3])),
+     InvalidParameterError, r"chunk 0 must be 1-D, got shape \(\)"),
+    ("chunk source returning an array", lambda: H().fit(Chunks(lambda: X)),
+     InvalidTypeError, r"chunk source must return an iterable of arrays, got ndarray"),
+    ("chunks from a generator", lambda: Chunks(c for c in [X]),  # type: ignore[arg-type]
+     InvalidTypeError, r"Chunks must be re-readable: .* not a one-shot generator"),
+    ("chunks of one array", lambda: Chunks(X), InvalidTypeError,
+     r"Chunks needs a sequence of arrays or a callable, got a single ndarray"),
+    ("chunks of an int", lambda: Chunks(3), InvalidTypeError,  # type: ignore[arg-type]
+     r"Chunks needs a sequence of arrays or a callable, got int"),
+    ("chunks of one step", lambda: H().fit(Chunks([X[:1], X[:0]])), FitError,
+     r"need at least 2 observations to fit, got 1"),
+    ("transform of a float chunk", lambda: FITTED.transform(Chunks([X, X * 0.5])),
+     InvalidTypeError, r"chunk 1 must hold integers"),
     ("symbol_counts n_symbols float",
      lambda: counting.symbol_counts(np.array([0, 1]), 2.0), InvalidTypeError, r"n_symbols"),
     ("transition_counts n_nodes 2**64",

@@ -53,6 +53,19 @@ def _version(name: str, version: int) -> Path:
 
 
 BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
+    ("fit_chunks units of the wrong length",
+     lambda: N().fit_chunks([(np.arange(4), np.zeros((1, 3), int))]), InvalidParameterError,
+     r"units of piece 0 must have shape \(1, 4\), got \(1, 3\)"),
+    ("fit_chunks levels changing between pieces",
+     lambda: N().fit_chunks([(np.arange(4), np.zeros((1, 4), int)),
+                             (np.arange(2), np.zeros((2, 2), int))]),
+     InvalidParameterError, r"units of piece 1 must have shape \(1, 2\), got \(2, 2\)"),
+    ("fit_chunks units below -1", lambda: N().fit_chunks([(np.arange(3), [[0, -2, 0]])]),
+     InvalidParameterError, r"units of piece 0 must be units >= -1 .*got -2"),
+    ("fit_chunks one step", lambda: N().fit_chunks([(np.arange(1), np.zeros((0, 1), int))]),
+     InvalidParameterError, r"need at least two training steps, got 1"),
+    ("fit_chunks negative symbols", lambda: N().fit_chunks([([0, -1], [[0, 0]])]),
+     InvalidParameterError, r"observations of piece 0 must be non-negative integers, got -1"),
     # the estimator
     ("predict_proba before fit", lambda: H().predict_proba(WALK), NotFittedError, "not fitted"),
     ("score before fit", lambda: H().score(WALK), NotFittedError, "not fitted"),

@@ -98,13 +98,10 @@ def test_score_of_chunks_is_that_of_the_walk(walk: np.ndarray, fitted: tuple[
 
 
 def test_a_callable_simulating_chunks_fits_like_the_joined_walk() -> None:
-    """Chunks made on the fly, each walk continued from the last cell."""
+    """Chunks made on the fly: a walk per seed, of uneven lengths."""
     def simulated() -> Iterator[np.ndarray]:
-        start = None
         for seed in range(6):
-            traj = cd.simulate(cd.RoomsWorld(), 7_000 + 1_000 * seed, seed=seed, start=start)
-            start = (int(traj.positions[-1, 0]), int(traj.positions[-1, 1]))
-            yield traj.observations
+            yield cd.simulate(cd.RoomsWorld(), 7_000 + 1_000 * seed, seed=seed).observations
 
     walk = np.concatenate(list(simulated()))
     model = cd.HierarchicalTransitionModel(**QUICK)

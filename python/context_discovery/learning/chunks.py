@@ -49,10 +49,10 @@ class Chunks:
         including 0 and 1): a re-iterable sequence (a list or tuple), or a
         zero-argument callable returning a fresh iterable of chunks on every
         call, so chunks can be made on the fly (loaded from disk, or simulated
-        with :func:`~context_discovery.simulate`, each chunk's walk started at
-        the previous chunk's last position). ``fit`` reads the chunks several
-        times (once to count, once per restart, once for the prediction
-        counts), so the callable must give the same chunks every time.
+        with :func:`~context_discovery.simulate`, one seed per chunk). ``fit``
+        reads the chunks several times (once to count, once per restart, once
+        for the prediction counts), so the callable must give the same chunks
+        every time.
 
     Raises
     ------
