@@ -89,14 +89,10 @@ from .levels import (
     LevelSequence,
     LevelSettings,
     checked_symbols,
-    chunked_level0,
-    chunked_next_sequence,
     fit_level,
-    level0_sequence,
+    level0,
     level_data,
     level_sequence_of,
-    next_sequence,
-    node_stream,
     normalized_cut,
     units_dtype,
 )
@@ -313,7 +309,7 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
             level, so a shorter schedule or more data can be used.
         """
         sched, comps = self._schedule()
-        data0, lift0, seq0 = self._level0(observations)
+        data0, lift0, seq0 = level0(observations, bool(self.collapse_repeats))
         total = self.n_restarts * len(sched)
         if progress is not None:
             progress(0, total)
@@ -350,26 +346,6 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
             prediction = NextObservationModel().fit(seq0.symbols, units, starts=seq0.starts)
         self._set_prediction(prediction)
         return self
-
-    def _level0(self, observations: object) -> tuple[
-            LevelData, Callable[[np.ndarray], LevelSequence], LevelSequence | None]:
-        """Level 0's data (which does not depend on the seed: computed once
-        for all restarts), the function making level 1's sequence from level
-        0's units, and level 0's sequence (None for chunks, read again for
-        each restart instead of kept)."""
-        collapse = bool(self.collapse_repeats)
-        if isinstance(observations, Chunks):
-            chunks = observations
-            data0, n = chunked_level0(chunks)
-            _check_length(n)
-            return (data0, lambda units: chunked_next_sequence(chunks, data0.pairs, units,
-                                                               collapse), None)
-        seq0 = level0_sequence(observations)
-        _check_length(seq0.symbols.shape[0])
-        data0 = level_data(seq0.symbols, seq0.starts, None)
-        assert data0.nodes is not None
-        stream0 = node_stream(data0.nodes, _one_step_each(seq0), collapse)
-        return data0, lambda units: next_sequence(stream0, units, collapse), seq0
 
     def _set_fitted(self, levels: list[Level], scores: np.ndarray) -> None:
         self.levels_ = levels
@@ -590,15 +566,3 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         model._set_fitted(levels, scores)
         model._set_prediction(prediction)
         return model
-
-
-def _check_length(n: int) -> None:
-    if n < 2:
-        raise FitError(f"need at least 2 observations to fit, got {n}")
-
-
-def _one_step_each(seq: LevelSequence) -> LevelSequence:
-    """Level 0's sequence with its durations: every element is one step."""
-    return LevelSequence(seq.symbols, seq.times, seq.starts,
-                         np.ones(seq.symbols.shape[0], dtype=np.float64))
-

@@ -19,14 +19,14 @@ for that level); it is a pure function. :func:`node_stream` and
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
 
 from .. import _native
-from ..errors import FileFormatError, InvalidTypeError, SequenceError
+from ..errors import FileFormatError, FitError, InvalidTypeError, SequenceError
 from ..files import npz_array, npz_int
 from . import counting, spectral
 from .chunks import Chunks, concatenated, next_level_of_chunks, transition_tables
@@ -38,8 +38,7 @@ __all__ = [
     "NodeStream",
     "LevelSequence",
     "level_data",
-    "chunked_level0",
-    "chunked_next_sequence",
+    "level0",
     "fit_level",
     "node_stream",
     "next_sequence",
@@ -208,22 +207,6 @@ def level_data(seq: np.ndarray, starts: np.ndarray, durations: np.ndarray | None
     occurrences = np.bincount(nodes[nodes >= 0], minlength=m).astype(np.float64)
     return LevelData(nodes, pairs, counting.transition_counts(nodes, m), occurrences, durations,
                      int(np.count_nonzero(nodes >= 0)))
-
-
-def chunked_level0(chunks: Chunks) -> tuple[LevelData, int]:
-    """Level 0's :class:`LevelData` of one sequence given as chunks, in one
-    pass over them (no nodes kept), and the sequence's length."""
-    tables = transition_tables(chunks)
-    return LevelData(None, tables.pairs, tables.counts, tables.occurrences, None,
-                     max(tables.n - 1, 0)), tables.n
-
-
-def chunked_next_sequence(chunks: Chunks, pairs: np.ndarray, units: np.ndarray,
-                          collapse: bool) -> LevelSequence:
-    """Level 1's sequence from level 0 given as chunks: what
-    :func:`next_sequence` of level 0's :func:`node_stream` gives for the
-    concatenated chunks, one chunk at a time."""
-    return LevelSequence(*next_level_of_chunks(chunks, pairs, units, collapse))
 
 
 @dataclass(frozen=True)
@@ -445,3 +428,42 @@ def units_dtype(levels: Sequence[Level]) -> str:
         if largest <= np.iinfo(name).max:
             return name
     return "int64"
+
+
+def level0(observations: object, collapse: bool) -> tuple[
+        LevelData, Callable[[np.ndarray], LevelSequence], LevelSequence | None]:
+    """Level 0 of ``fit``: its :class:`LevelData` (which does not depend on
+    the seed: computed once for all restarts), the function making level 1's
+    sequence from level 0's units (what :func:`next_sequence` of level 0's
+    :func:`node_stream` gives), and level 0's sequence.
+
+    For :class:`~context_discovery.learning.chunks.Chunks` the data is
+    counted in one pass over the chunks, no node is kept, each call of the
+    function reads the chunks once more, and the sequence is None.
+
+    Raises
+    ------
+    FitError
+        For fewer than two observations.
+    """
+    if isinstance(observations, Chunks):
+        chunks = observations
+        tables = transition_tables(chunks)
+        _check_length(tables.n)
+        data = LevelData(None, tables.pairs, tables.counts, tables.occurrences, None,
+                         tables.n - 1)
+        return data, lambda units: LevelSequence(
+            *next_level_of_chunks(chunks, data.pairs, units, collapse)), None
+    seq = level0_sequence(observations)
+    _check_length(seq.symbols.shape[0])
+    data = level_data(seq.symbols, seq.starts, None)
+    assert data.nodes is not None
+    one_step_each = LevelSequence(seq.symbols, seq.times, seq.starts,
+                                  np.ones(seq.symbols.shape[0], dtype=np.float64))
+    stream = node_stream(data.nodes, one_step_each, collapse)
+    return data, lambda units: next_sequence(stream, units, collapse), seq
+
+
+def _check_length(n: int) -> None:
+    if n < 2:
+        raise FitError(f"need at least 2 observations to fit, got {n}")
