@@ -113,12 +113,17 @@ def test_a_callable_simulating_chunks_fits_like_the_joined_walk() -> None:
 
 def test_counts_added_up_in_small_batches_are_the_same(
         walk: np.ndarray, monkeypatch: pytest.MonkeyPatch) -> None:
-    """The row counters add up their buffers many times over: same result."""
+    """The row counters add up their buffers many times over, and the chunks
+    come in different dtypes (uint64 next to signed types): same result."""
     part = walk[:20_000]
     want = cd.HierarchicalTransitionModel(**QUICK).fit(part)
     monkeypatch.setattr(chunks_module, "_BUFFER_ROWS", 16)
-    assert_same_fit(cd.HierarchicalTransitionModel(**QUICK).fit(
-        cd.Chunks(np.array_split(part, 37))), want)
+    dtypes = [np.uint16, np.int64, np.uint64, np.int32]
+    parts = [c.astype(dtypes[i % 4]) for i, c in enumerate(np.array_split(part, 37))]
+    model = cd.HierarchicalTransitionModel(**QUICK).fit(cd.Chunks(parts))
+    assert_same_fit(model, want)
+    np.testing.assert_array_equal(np.concatenate(model.transform(cd.Chunks(parts)), axis=1),
+                                  want.transform(part))
 
 
 def test_prediction_counts_fed_piece_by_piece(walk: np.ndarray) -> None:

@@ -124,10 +124,15 @@ def with_tail(chunks: Iterable[np.ndarray], k: int) -> Iterator[tuple[int, int, 
 
 
 def _joined(tail: np.ndarray, chunk: np.ndarray) -> np.ndarray:
-    dtype = np.result_type(tail.dtype, chunk.dtype)
-    if not np.issubdtype(dtype, np.integer):  # uint64 with a signed type: float64
-        dtype = np.dtype(np.int64)
-    return np.concatenate([tail.astype(dtype), chunk.astype(dtype, copy=False)])
+    return np.concatenate([tail, chunk], dtype=_common_dtype([tail, chunk]))
+
+
+def _common_dtype(arrays: Sequence[np.ndarray]) -> np.dtype[Any]:
+    """The integer dtype that holds every array's values (symbols are below
+    ``2**32``, so int64 where uint64 meets a signed type)."""
+    dtype: np.dtype[Any] = functools.reduce(np.promote_types, (a.dtype for a in arrays),
+                                            np.dtype(np.uint8))
+    return dtype if np.issubdtype(dtype, np.integer) else np.dtype(np.int64)
 
 
 class RowCounter:
@@ -247,11 +252,7 @@ def next_level_of_chunks(chunks: Iterable[np.ndarray], pairs: np.ndarray, units:
 def concatenated(chunks: Iterable[np.ndarray]) -> np.ndarray:
     """The chunks as one array (a copy), in their common integer dtype."""
     arrays = list(chunks)
-    dtype: np.dtype[Any] = functools.reduce(np.promote_types, (a.dtype for a in arrays),
-                                            np.dtype(np.uint8))
-    if not np.issubdtype(dtype, np.integer):  # uint64 with a signed type: float64
-        dtype = np.dtype(np.int64)
-    return np.concatenate(arrays, dtype=dtype)
+    return np.concatenate(arrays, dtype=_common_dtype(arrays))
 
 
 class PieceCounts(NamedTuple):
