@@ -57,7 +57,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, cast
+from typing import Any, cast, overload
 
 import numpy as np
 from sklearn.base import BaseEstimator
@@ -82,19 +82,17 @@ from ..validation import (
     check_random_state_param,
 )
 from . import model_file, persistence, spectral
+from .chunks import Chunks
 from .levels import (
     Level,
     LevelData,
     LevelSequence,
     LevelSettings,
-    NodeStream,
     checked_symbols,
     fit_level,
-    level0_sequence,
+    level0,
     level_data,
     level_sequence_of,
-    next_sequence,
-    node_stream,
     normalized_cut,
     units_dtype,
 )
@@ -269,7 +267,7 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
 
     def fit(
         self,
-        observations: np.ndarray | Sequence[np.ndarray],
+        observations: np.ndarray | Sequence[np.ndarray] | Chunks,
         y: None = None,
         progress: ProgressCallback | None = None,
     ) -> HierarchicalTransitionModel:
@@ -277,9 +275,18 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
 
         Parameters
         ----------
-        observations : array_like of int, shape (n,), or list of such arrays
+        observations : array_like of int, shape (n,), list of such arrays, or Chunks
             Non-negative integer symbols; a list is a set of episodes (no
             transition is counted across episodes).
+            :class:`~context_discovery.learning.chunks.Chunks` are one
+            sequence in pieces, fitted exactly as their concatenation (same
+            levels, restart scores and prediction counts) without ever joining
+            them: level 0 is counted in one pass over the chunks, and each
+            restart reads them once more to make level 1's sequence (about a
+            seventh of the steps in the rooms world), which is kept in memory
+            from there on; one last pass takes the prediction counts.
+            Memory then grows with the longest chunk and level 1's length,
+            not with the number of steps.
         y : None
             Ignored (scikit-learn convention).
         progress : callable(done, total), optional
@@ -302,20 +309,13 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
             level, so a shorter schedule or more data can be used.
         """
         sched, comps = self._schedule()
-        seq0 = level0_sequence(observations)
-        n = seq0.symbols.shape[0]
-        if n < 2:
-            raise FitError(f"need at least 2 observations to fit, got {n}")
+        data0, lift0, seq0 = level0(observations, bool(self.collapse_repeats))
         total = self.n_restarts * len(sched)
         if progress is not None:
             progress(0, total)
         seeds = check_random_state(self.random_state).randint(
             0, 2**31 - 1, size=(self.n_restarts, len(sched))
         )
-        # level 0's nodes, counts and events do not depend on the seed:
-        # computed once for all restarts
-        data0 = level_data(seq0.symbols, seq0.starts, None)
-        stream0 = node_stream(data0.nodes, _one_step_each(seq0), bool(self.collapse_repeats))
         best: list[Level] | None = None
         scores: list[float] = []
         # the eigenproblems and k-means of a level are small (a few hundred
@@ -326,7 +326,7 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
                     if progress is not None:
                         progress(r * len(sched) + done, total)
 
-                levels = self._fit_levels(data0, stream0, sched, comps, seeds[r], tick)
+                levels = self._fit_levels(data0, lift0, sched, comps, seeds[r], tick)
                 scores.append(normalized_cut(levels[-1].counts, levels[-1].units))
                 # keep the restart whose top level is the cleanest cut (strictly
                 # better, so ties keep the earliest restart)
@@ -336,9 +336,15 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         self._set_fitted(best, np.asarray(scores, dtype=np.float64))
         # the training walk's units become the prediction counts (a few MB;
         # the walk itself is not kept)
-        units = self._units(seq0.symbols, seq0.starts, list(range(self.n_levels_)))
-        self._set_prediction(NextObservationModel().fit(seq0.symbols, units,
-                                                        starts=seq0.starts))
+        if seq0 is None:  # chunks: their units, one chunk at a time
+            tracker = self.tracker()
+            chunks = cast(Chunks, observations)
+            prediction = NextObservationModel().fit_chunks(
+                (chunk, tracker.update_many(chunk)) for chunk in chunks)
+        else:
+            units = self._units(seq0.symbols, seq0.starts, list(range(self.n_levels_)))
+            prediction = NextObservationModel().fit(seq0.symbols, units, starts=seq0.starts)
+        self._set_prediction(prediction)
         return self
 
     def _set_fitted(self, levels: list[Level], scores: np.ndarray) -> None:
@@ -367,7 +373,7 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
     def _fit_levels(
         self,
         data0: LevelData,
-        stream0: NodeStream,
+        lift0: Callable[[np.ndarray], LevelSequence],
         sched: tuple[int, ...],
         comps: list[int | None],
         level_seeds: np.ndarray,
@@ -391,9 +397,12 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
             levels.append(fit_level(data, settings))
             if li + 1 < len(sched):
                 units = levels[-1].units
-                # level 0's stream is shared by the restarts; above, one native pass
-                seq = (next_sequence(stream0, units, collapse) if seq is None
-                       else level_sequence_of(data.nodes, seq, units, collapse))
+                # level 0 is lifted by _level0's function; above, one native pass
+                if seq is None:
+                    seq = lift0(units)
+                else:
+                    assert data.nodes is not None
+                    seq = level_sequence_of(data.nodes, seq, units, collapse)
                 data = level_data(seq.symbols, seq.starts, seq.durations)
             tick(li + 1)
         return levels
@@ -405,19 +414,29 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
                 "This HierarchicalTransitionModel is not fitted yet: call fit() first"
             )
 
+    @overload
+    def transform(self, observations: Chunks,
+                  levels: Sequence[int] | None = None) -> list[np.ndarray]: ...
+
+    @overload
+    def transform(self, observations: np.ndarray | Sequence[np.ndarray],
+                  levels: Sequence[int] | None = None) -> np.ndarray: ...
+
     def transform(
         self,
-        observations: np.ndarray | Sequence[np.ndarray],
+        observations: np.ndarray | Sequence[np.ndarray] | Chunks,
         levels: Sequence[int] | None = None,
-    ) -> np.ndarray:
+    ) -> np.ndarray | list[np.ndarray]:
         """The unit active at every level and step.
 
         Parameters
         ----------
-        observations : array_like of int, shape (n,), or list of episodes
+        observations : array_like of int, shape (n,), list of episodes, or Chunks
             Any sequence of non-negative integers; transitions never seen in
             ``fit`` emit no event (the unit stays the last known one). A 1-D
             integer array is read in place, in its own dtype (no copy).
+            :class:`~context_discovery.learning.chunks.Chunks` are one
+            sequence, read one chunk at a time.
         levels : sequence of int, optional
             The levels to return, in this order (negative values count from
             the top: ``[-1]`` is the top level only); default all. Only the
@@ -432,6 +451,13 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
             smallest signed integer type that holds every unit of the model
             and -1: ``int8`` for at most 128 units per level (the defaults),
             so a 10M-step walk of 9 levels takes 90 MB.
+        units : list of ndarray of shape (len(levels), n_i), for Chunks
+            One array per chunk (empty chunks included), in order, in the same
+            dtype: ``np.concatenate(units, axis=1)`` is bit for bit the
+            transform of the concatenated chunks. They are all kept, so ask for
+            the levels needed (``levels=[-1]``: 1 byte per step with the
+            defaults), or feed the chunks to :meth:`tracker` to handle each
+            chunk's units as they come.
 
         Notes
         -----
@@ -439,10 +465,15 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         with the interpreter released (Ctrl-C works between chunks).
         """
         self._check_fitted()
-        symbols, starts = checked_symbols(observations)
         n = self.n_levels_
         chosen = list(range(n) if levels is None
                       else check_int_tuple("levels", levels, low=-n, high=n - 1))
+        if isinstance(observations, Chunks):
+            tracker = self.tracker()
+            every = chosen == list(range(n))
+            return [tracker.update_many(chunk) if every else tracker.update_many(chunk)[chosen]
+                    for chunk in observations]
+        symbols, starts = checked_symbols(observations)
         return self._units(symbols, starts, chosen)
 
     def _units(self, symbols: np.ndarray, starts: np.ndarray | None,
@@ -535,10 +566,3 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         model._set_fitted(levels, scores)
         model._set_prediction(prediction)
         return model
-
-
-def _one_step_each(seq: LevelSequence) -> LevelSequence:
-    """Level 0's sequence with its durations: every element is one step."""
-    return LevelSequence(seq.symbols, seq.times, seq.starts,
-                         np.ones(seq.symbols.shape[0], dtype=np.float64))
-

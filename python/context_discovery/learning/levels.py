@@ -19,16 +19,17 @@ for that level); it is a pure function. :func:`node_stream` and
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
 
 from .. import _native
-from ..errors import FileFormatError, InvalidTypeError, SequenceError
+from ..errors import FileFormatError, FitError, InvalidTypeError, SequenceError
 from ..files import npz_array, npz_int
 from . import counting, spectral
+from .chunks import Chunks, concatenated, next_level_of_chunks, transition_tables
 
 __all__ = [
     "Level",
@@ -37,6 +38,7 @@ __all__ = [
     "NodeStream",
     "LevelSequence",
     "level_data",
+    "level0",
     "fit_level",
     "node_stream",
     "next_sequence",
@@ -172,8 +174,10 @@ class LevelData:
 
     Attributes
     ----------
-    nodes : ndarray of int64, shape (n - 1,)
-        The node of each transition of the sequence, -1 across a gap.
+    nodes : ndarray of int64, shape (n - 1,), or None
+        The node of each transition of the sequence, -1 across a gap; None
+        for level 0 of :class:`~context_discovery.learning.chunks.Chunks`
+        (read chunk by chunk instead).
     pairs : ndarray of int64, shape (m, 2)
         The node table (:func:`context_discovery.counting.transitions`).
     counts : scipy.sparse.csr_array, shape (m, m)
@@ -183,17 +187,16 @@ class LevelData:
     durations : ndarray of float64, shape (n,) or None
         Steps each element of the sequence covers; None when every element
         is one step (level 0).
+    n_events : int
+        Events (valid nodes) in the sequence.
     """
 
-    nodes: np.ndarray
+    nodes: np.ndarray | None
     pairs: np.ndarray
     counts: sp.csr_array
     occurrences: np.ndarray
     durations: np.ndarray | None
-
-    @property
-    def n_events(self) -> int:
-        return int(np.count_nonzero(self.nodes >= 0))
+    n_events: int
 
 
 def level_data(seq: np.ndarray, starts: np.ndarray, durations: np.ndarray | None) -> LevelData:
@@ -202,7 +205,8 @@ def level_data(seq: np.ndarray, starts: np.ndarray, durations: np.ndarray | None
     nodes, pairs = counting.transitions(seq, starts)
     m = pairs.shape[0]
     occurrences = np.bincount(nodes[nodes >= 0], minlength=m).astype(np.float64)
-    return LevelData(nodes, pairs, counting.transition_counts(nodes, m), occurrences, durations)
+    return LevelData(nodes, pairs, counting.transition_counts(nodes, m), occurrences, durations,
+                     int(np.count_nonzero(nodes >= 0)))
 
 
 @dataclass(frozen=True)
@@ -230,6 +234,7 @@ def _weights(data: LevelData, weighting: str) -> np.ndarray:
         return data.occurrences  # no durations: every element lasts one step (level 0)
     if weighting == "duration":
         assert data.durations is not None
+        assert data.nodes is not None  # durations come with the nodes (levels above 0)
         valid = data.nodes >= 0
         # node t -> t+1 is active while its target element lasts
         return np.bincount(data.nodes[valid], weights=data.durations[1:][valid],
@@ -390,9 +395,12 @@ def normalized_cut(counts: sp.csr_array, units: np.ndarray) -> float:
 
 
 def checked_symbols(observations: object) -> tuple[np.ndarray, np.ndarray | None]:
-    """Observations (an array or a list of episodes) validated as one 1-D
-    integer array, without a copy when they already are one, plus the
-    episode-start mask (None for a single array)."""
+    """Observations (an array, a list of episodes, or
+    :class:`~context_discovery.learning.chunks.Chunks`) validated as one 1-D
+    integer array, without a copy when they already are one (chunks are
+    joined: a copy), plus the episode-start mask (None for one sequence)."""
+    if isinstance(observations, Chunks):
+        return concatenated(observations), None
     if sp.issparse(observations):
         raise InvalidTypeError("observations must be a dense sequence of integer symbols, got "
                                f"a sparse {type(observations).__name__}")
@@ -420,3 +428,42 @@ def units_dtype(levels: Sequence[Level]) -> str:
         if largest <= np.iinfo(name).max:
             return name
     return "int64"
+
+
+def level0(observations: object, collapse: bool) -> tuple[
+        LevelData, Callable[[np.ndarray], LevelSequence], LevelSequence | None]:
+    """Level 0 of ``fit``: its :class:`LevelData` (which does not depend on
+    the seed: computed once for all restarts), the function making level 1's
+    sequence from level 0's units (what :func:`next_sequence` of level 0's
+    :func:`node_stream` gives), and level 0's sequence.
+
+    For :class:`~context_discovery.learning.chunks.Chunks` the data is
+    counted in one pass over the chunks, no node is kept, each call of the
+    function reads the chunks once more, and the sequence is None.
+
+    Raises
+    ------
+    FitError
+        For fewer than two observations.
+    """
+    if isinstance(observations, Chunks):
+        chunks = observations
+        tables = transition_tables(chunks)
+        _check_length(tables.n)
+        data = LevelData(None, tables.pairs, tables.counts, tables.occurrences, None,
+                         tables.n - 1)
+        return data, lambda units: LevelSequence(
+            *next_level_of_chunks(chunks, data.pairs, units, collapse)), None
+    seq = level0_sequence(observations)
+    _check_length(seq.symbols.shape[0])
+    data = level_data(seq.symbols, seq.starts, None)
+    assert data.nodes is not None
+    one_step_each = LevelSequence(seq.symbols, seq.times, seq.starts,
+                                  np.ones(seq.symbols.shape[0], dtype=np.float64))
+    stream = node_stream(data.nodes, one_step_each, collapse)
+    return data, lambda units: next_sequence(stream, units, collapse), seq
+
+
+def _check_length(n: int) -> None:
+    if n < 2:
+        raise FitError(f"need at least 2 observations to fit, got {n}")
