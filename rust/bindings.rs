@@ -729,12 +729,7 @@ fn context_posterior<'py>(
     starts: &Bound<'py, PyAny>,
     transmat: &Bound<'py, PyAny>,
     start: &Bound<'py, PyAny>,
-) -> PyResult<(
-    Bound<'py, PyArray2<f64>>,
-    Bound<'py, PyArray2<f64>>,
-    Bound<'py, PyArray1<f64>>,
-    f64,
-)> {
+) -> PyResult<PosteriorArrays<'py>> {
     let a = ChainArrays::new(likelihoods, starts, transmat, start)?;
     let k = a.k();
     let (lik, st) = (
