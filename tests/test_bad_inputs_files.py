@@ -108,7 +108,7 @@ BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
      FileFormatError, r"format_version must be an integer, got '1'"),
     ("model: version 1", lambda: H.load(_variant(
         MODEL_PATH, "v1.npz", _meta(lambda m: m.update(format_version=1)))),
-     FileFormatError, r"format version 1 .*reads format version 3 only"),
+     FileFormatError, r"format version 1 .*reads format version 4 only"),
     ("model: unknown class", lambda: H.load(_variant(
         MODEL_PATH, "cls.npz", _meta(lambda m: m.update({"class": "os:system"})))),
      FileFormatError, r"holds a 'os:system'"),

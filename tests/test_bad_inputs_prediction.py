@@ -77,10 +77,10 @@ BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
      r"observations"),
     ("2-D observations", lambda: MODEL.predict_proba(np.zeros((3, 2), dtype=int)),
      InvalidParameterError, r"observations"),
-    ("level above the top", lambda: MODEL.predict_proba(WALK, level=2),
-     InvalidParameterError, r"level must be an integer in \[-2, 1\], got 2"),
-    ("level below -n_levels", lambda: MODEL.score(WALK, level=-3),
-     InvalidParameterError, r"level must be an integer in \[-2, 1\], got -3"),
+    ("level above the top", lambda: MODEL.predict_proba(WALK, level=3),
+     InvalidParameterError, r"level must be an integer in \[-3, 2\], got 3"),
+    ("level below -n_outputs", lambda: MODEL.score(WALK, level=-4),
+     InvalidParameterError, r"level must be an integer in \[-3, 2\], got -4"),
     ("level a float", lambda: MODEL.log_likelihood(WALK, level=1.0),  # type: ignore[arg-type]
      InvalidTypeError, r"level must be .*got float 1.0"),
     ("level a string", lambda: MODEL.score(WALK, level="top"),  # type: ignore[arg-type]
@@ -128,7 +128,7 @@ BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
      InvalidParameterError, r"observations must be non-negative integers, got -1"),
     # model files
     ("model file of version 2", lambda: H.load(_version("v2.npz", 2)), FileFormatError,
-     r"format version 2 .*reads format version 3 only"),
+     r"format version 2 .*reads format version 4 only"),
     ("prediction arrays missing", lambda: H.load(_variant(
         "no-vocab.npz", "prediction/vocabulary", None)), FileFormatError,
      r"incomplete: missing arrays \[.prediction/vocabulary.\]"),

@@ -19,7 +19,9 @@ from context_discovery.worlds.envs import (  # noqa: E402
 @pytest.fixture(scope="module")
 def model() -> cd.HierarchicalTransitionModel:
     episodes = collect_observations(gym.make("context_discovery/FourRooms-v0"), 20_000, seed=0)
-    return cd.HierarchicalTransitionModel(n_clusters=(12, 4), n_restarts=1).fit(episodes)
+    # the environment tracks the levels (not the context layer)
+    return cd.HierarchicalTransitionModel(n_clusters=(12, 4), n_restarts=1,
+                                          n_contexts=None).fit(episodes)
 
 
 @pytest.mark.filterwarnings("ignore:.*different from the unwrapped version")

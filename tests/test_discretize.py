@@ -74,7 +74,7 @@ def test_pipeline_with_the_hierarchy_end_to_end() -> None:
     pipe = Pipeline([("codes", ObservationCodebook(n_codes=4)),
                      ("hierarchy", HierarchicalTransitionModel(**SMALL_HIERARCHY))])
     units = pipe.fit(episodes).transform(episodes)
-    assert units.shape == (2, 3000) and units.dtype == np.int8  # the smallest that holds them
+    assert units.shape == (3, 3000) and units.dtype == np.int8  # 2 levels and the contexts;  # the smallest that holds them
     codes = pipe.named_steps["codes"].transform(episodes)
     direct = HierarchicalTransitionModel(**SMALL_HIERARCHY).fit(codes).transform(codes)
     np.testing.assert_array_equal(units, direct)

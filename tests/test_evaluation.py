@@ -58,8 +58,9 @@ def test_evaluate_levels_on_a_fitted_model() -> None:
     informed = metrics.informed_mask(test, metrics.type_specific_observations(world))
     result = evaluate_levels(model, test.observations, test.context, informed,
                              train.observations)
-    assert len(result.levels) == model.n_levels_ == 2
-    assert result.units.shape == (2, len(test))
+    # two levels and the context layer
+    assert len(result.levels) == model.n_outputs_ == model.n_levels_ + 1 == 3
+    assert result.units.shape == (3, len(test))
     assert [lv.size for lv in result.levels] == level_sizes(model)
     assert result.levels[0].size.n_events == int(model.n_events_[0])
     expected_bits = metrics.bits_per_level(train.observations,

@@ -20,7 +20,8 @@ from context_discovery.learning.hierarchy import (
     normalized_cut,
 )
 
-SMALL = dict(n_clusters=(6, 4, 2), min_count=0)
+#: Levels only: the context layer has its own tests (test_contexts.py).
+SMALL = dict(n_clusters=(6, 4, 2), min_count=0, n_contexts=None)
 
 
 @pytest.fixture(scope="module")

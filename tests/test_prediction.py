@@ -65,7 +65,7 @@ def test_score_agrees_with_bits_per_step(rooms: Rooms) -> None:
     model, train, test = rooms
     train_units, test_units = model.transform(train.observations), model.transform(
         test.observations)
-    for level in range(model.n_levels_):
+    for level in range(model.n_outputs_):
         bits = metrics.bits_per_step(train.observations, train_units[level],
                                      test.observations, test_units[level])
         assert -model.score(test.observations, level=level) / LN2 == pytest.approx(
@@ -73,7 +73,7 @@ def test_score_agrees_with_bits_per_step(rooms: Rooms) -> None:
         assert -model.score(test.observations, level=None) / LN2 == pytest.approx(
             bits["flat"], rel=1e-12)
     assert model.score(test.observations) == model.score(test.observations,
-                                                         level=model.n_levels_ - 1)
+                                                         level=model.n_outputs_ - 1)
 
 
 def test_conditioned_beats_flat_on_the_rooms_world(rooms: Rooms) -> None:

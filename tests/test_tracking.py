@@ -24,8 +24,10 @@ UNSEEN = 9_999
 @pytest.fixture(scope="module", params=[True, False], ids=["collapse", "no-collapse"])
 def model(request: pytest.FixtureRequest) -> cd.HierarchicalTransitionModel:
     walk = cd.simulate(cd.RoomsWorld(), 30_000, seed=0).observations
+    # the tracker follows the levels (not the context layer)
     return cd.HierarchicalTransitionModel(n_clusters=(12, 6, 3, 2), n_restarts=1,
-                                          collapse_repeats=request.param).fit(walk)
+                                          collapse_repeats=request.param,
+                                          n_contexts=None).fit(walk)
 
 
 @pytest.fixture(scope="module")

@@ -34,9 +34,15 @@ class LevelSize:
 
 
 def level_sizes(model: HierarchicalTransitionModel) -> list[LevelSize]:
-    """The :class:`LevelSize` of every fitted level of ``model``."""
-    return [LevelSize(int(level.n_units), int(level.pairs.shape[0]), int(events))
-            for level, events in zip(model.levels_, model.n_events_, strict=True)]
+    """The :class:`LevelSize` of every fitted level of ``model``, and of its
+    context layer when it has one (its units: the contexts; its nodes: the
+    units of the level it reads; its events: that level's)."""
+    sizes = [LevelSize(int(level.n_units), int(level.pairs.shape[0]), int(events))
+             for level, events in zip(model.levels_, model.n_events_, strict=True)]
+    layer = model.context_layer_
+    if layer is not None:
+        sizes.append(LevelSize(layer.n_contexts, layer.n_units, sizes[layer.level].n_events))
+    return sizes
 
 
 @dataclass(frozen=True)

@@ -8,6 +8,10 @@ The estimator's ``save`` / ``load`` put these arrays in a pickle-free archive
   ``restart_scores`` (per restart), ``best_restart``;
 * ``level<i>/...``: each level's arrays (:meth:`Level.to_arrays
   <context_discovery.learning.levels.Level.to_arrays>`);
+* ``contexts/...``: the context layer's arrays, when the model has one
+  (:meth:`ContextLayer.to_arrays
+  <context_discovery.learning.contexts.ContextLayer.to_arrays>`), and
+  ``contexts/selection``: why it has that many contexts (JSON text);
 * ``prediction/...``: the next-observation counts
   (:meth:`NextObservationModel.to_arrays
   <context_discovery.learning.prediction.NextObservationModel.to_arrays>`).
@@ -22,10 +26,13 @@ import numpy as np
 
 from ..errors import FileFormatError
 from ..files import npz_array, npz_int
+import json
+
+from .contexts import ContextCandidate, ContextLayer, ContextSelection
 from .levels import Level
 from .prediction import NextObservationModel
 
-__all__ = ["fitted_arrays", "restore_fitted"]
+__all__ = ["fitted_arrays", "restore_contexts", "restore_fitted"]
 
 
 def _prefixed(arrays: Mapping[str, np.ndarray], prefix: str) -> dict[str, np.ndarray]:
@@ -44,17 +51,58 @@ def fitted_arrays(model: Any) -> dict[str, np.ndarray]:
     }
     for i, lv in enumerate(model.levels_):
         out.update({f"level{i}/{name}": arr for name, arr in lv.to_arrays().items()})
+    if model.context_layer_ is not None:
+        out.update({f"contexts/{name}": arr for name, arr in model.context_layer_.to_arrays().items()})
+        out["contexts/selection"] = np.array(json.dumps(_selection_json(model.context_selection_)))
     out.update({f"prediction/{name}": arr
                 for name, arr in model.next_observation_model_.to_arrays().items()})
     return out
 
 
+def _selection_json(selection: ContextSelection) -> dict[str, Any]:
+    return {"n_contexts": selection.n_contexts, "rule": selection.rule,
+            "reason": selection.reason,
+            "candidates": [{"n_contexts": c.n_contexts, "dwell": list(c.dwell),
+                            "share": list(c.share), "log_likelihood": c.log_likelihood,
+                            "accepted": c.accepted} for c in selection.candidates]}
+
+
+def restore_contexts(arrays: Mapping[str, np.ndarray], where: str,
+                     n_levels: int) -> tuple[ContextLayer, ContextSelection] | None:
+    """The context layer and its selection record, or None when the file has
+    none.
+
+    Raises
+    ------
+    FileFormatError
+    """
+    found = _prefixed(arrays, "contexts/")
+    if not found:
+        return None
+    layer = ContextLayer.from_arrays(found, f"{where}: contexts", n_levels)
+    try:
+        raw = json.loads(str(found["selection"][()]))
+        selection = ContextSelection(
+            int(raw["n_contexts"]), str(raw["rule"]),
+            tuple(ContextCandidate(int(c["n_contexts"]), tuple(map(float, c["dwell"])),
+                                   tuple(map(float, c["share"])), float(c["log_likelihood"]),
+                                   bool(c["accepted"])) for c in raw["candidates"]),
+            str(raw["reason"]))
+    except (KeyError, TypeError, ValueError) as err:
+        raise FileFormatError(f"{where}: contexts/selection is malformed ({err})") from None
+    if selection.n_contexts != layer.n_contexts:
+        raise FileFormatError(f"{where}: contexts/selection does not match the context layer")
+    return layer, selection
+
+
 def restore_fitted(
-    arrays: Mapping[str, np.ndarray], where: str, n_levels: int, n_restarts: int
+    arrays: Mapping[str, np.ndarray], where: str, n_levels: int, n_restarts: int,
+    n_outputs: int | None = None,
 ) -> tuple[list[Level], int, np.ndarray, NextObservationModel]:
-    """Inverse of :func:`fitted_arrays`, for a model of ``n_levels`` levels
-    fitted with ``n_restarts`` restarts: ``(levels, n_observations,
-    restart_scores, prediction)``.
+    """Inverse of :func:`fitted_arrays` (but the context layer:
+    :func:`restore_contexts`), for a model of ``n_levels`` levels fitted with
+    ``n_restarts`` restarts and ``n_outputs`` rows of ``transform`` (default
+    ``n_levels``): ``(levels, n_observations, restart_scores, prediction)``.
 
     Raises
     ------
@@ -76,7 +124,8 @@ def restore_fitted(
     n_observations = npz_int(arrays, "n_observations", where, 1)
     prediction = NextObservationModel.from_arrays(_prefixed(arrays, "prediction/"),
                                                   f"{where}: prediction")
-    if prediction.n_levels_ != n_levels or len(prediction.vocabulary_) != n_observations:
+    rows = n_levels if n_outputs is None else n_outputs
+    if prediction.n_levels_ != rows or len(prediction.vocabulary_) != n_observations:
         raise FileFormatError(f"{where}: the prediction counts do not match the levels "
                               f"or the number of observations")
     return levels, n_observations, scores, prediction

@@ -485,25 +485,26 @@ class NextObservationMixin:
     """``predict_proba``, ``log_likelihood`` and ``score`` for an estimator
     that keeps a fitted :class:`NextObservationModel` of its training walk in
     ``next_observation_model_`` and gives the units of a level with
-    ``_units(symbols, starts, levels)``
+    ``_rows(symbols, starts, levels)`` (its levels and, as row ``n_levels_``,
+    its context layer; ``n_outputs_`` rows in all)
     (:class:`~context_discovery.learning.hierarchy.HierarchicalTransitionModel`)."""
 
-    n_levels_: int
+    n_outputs_: int
     next_observation_model_: NextObservationModel
 
     def _check_fitted(self) -> None:  # the host estimator's
         raise NotImplementedError
 
-    def _units(self, symbols: np.ndarray, starts: np.ndarray | None,
-               levels: list[int]) -> np.ndarray:  # the host estimator's
+    def _rows(self, symbols: np.ndarray, starts: np.ndarray | None,
+              chosen: list[int]) -> np.ndarray:  # the host estimator's
         raise NotImplementedError
 
     def _level_index(self, level: int | None) -> int | None:
         """``level`` checked and made non-negative (None: the flat model)."""
         if level is None:
             return None
-        li = check_int("level", level, -self.n_levels_, self.n_levels_ - 1)
-        return li % self.n_levels_
+        li = check_int("level", level, -self.n_outputs_, self.n_outputs_ - 1)
+        return li % self.n_outputs_
 
     def _prediction_input(
         self, observations: np.ndarray | Sequence[np.ndarray], level: int | None
@@ -515,7 +516,7 @@ class NextObservationMixin:
         seq = level0_sequence(observations)
         if li is None:
             return seq, None, None
-        return seq, self._units(seq.symbols, seq.starts, [li])[0], li
+        return seq, self._rows(seq.symbols, seq.starts, [li])[0], li
 
     def predict_proba(
         self, observations: np.ndarray | Sequence[np.ndarray], level: int | None = -1

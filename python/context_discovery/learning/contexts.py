@@ -1,0 +1,320 @@
+"""The context layer: a sticky hidden context filtered over one level's events.
+
+A level's units summarise the recent past only as far back as its latest
+node; a context (a kind of room, a regime of a source) lasts much longer. The
+context layer integrates the evidence of every event since the context
+began:
+
+* the *events* are the changes of the unit active at one level of the
+  hierarchy (``level``), as ``transform`` gives them;
+* a hidden context ``z`` follows a Markov chain over the events (``transmat``,
+  fitted: contexts that last long get a diagonal close to 1), and each
+  context has its own Markov chain over the level's units: the likelihood of
+  event ``e`` is ``P(u_e | u_{e-1}, z_e)`` (``emission``);
+* the parameters are fitted by EM (Baum-Welch, the E-step in the Rust core),
+  started from the hierarchy's top level clustered into as many units as
+  contexts;
+* the context reported at a step is the most probable one given the events
+  up to that step (forward filtering), so the layer is causal as the levels
+  are.
+
+The number of contexts. A context is something that *persists*: when the
+data is explained by ``K + 1`` contexts of which one lasts only a few events
+on average, that split describes the level's own short-range structure, not
+a hidden context. :func:`select_contexts` therefore takes ``K = 1, 2, ...``
+in turn and keeps the largest ``K`` before the first whose least persistent
+context lasts fewer than ``min_dwell`` events on average (mean dwell
+``1 / (1 - transmat[k, k])``), or whose rarest context holds less than
+``min_share`` of the events. A source without hidden context gets ``K = 1``.
+The record of every candidate is kept (:class:`ContextCandidate`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import _native
+from ..errors import FileFormatError
+from ..files import npz_array, npz_int
+
+__all__ = [
+    "ContextCandidate",
+    "ContextLayer",
+    "ContextSelection",
+    "UnitEvents",
+    "fit_context_layer",
+    "select_contexts",
+    "unit_events",
+]
+
+
+@dataclass(frozen=True, eq=False)
+class UnitEvents:
+    """The changes of a level's active unit over a walk.
+
+    Attributes
+    ----------
+    units : ndarray of int64, shape (e,)
+        The new unit at each event.
+    previous : ndarray of int64, shape (e,)
+        The unit before it; ``n_units`` for the first event of an episode.
+    starts : ndarray of bool, shape (e,)
+        First event of an episode.
+    steps : ndarray of int64, shape (e,)
+        The step of each event.
+    n_steps : int
+        Steps of the walk.
+    step_starts : ndarray of bool, shape (n_steps,) or None
+        The walk's episode starts (None: one episode).
+    """
+
+    units: np.ndarray
+    previous: np.ndarray
+    starts: np.ndarray
+    steps: np.ndarray
+    n_steps: int
+    step_starts: np.ndarray | None
+
+
+def unit_events(units: np.ndarray, starts: np.ndarray | None, n_units: int) -> UnitEvents:
+    """The :class:`UnitEvents` of one level's row of ``transform``.
+
+    Parameters
+    ----------
+    units : ndarray of int, shape (n,)
+        The unit active at each step, -1 before the level's first node of the
+        episode.
+    starts : ndarray of bool, shape (n,), or None
+        Episode starts (None: one episode).
+    n_units : int
+        Units of the level (the "no previous unit" code).
+    """
+    u = np.asarray(units, dtype=np.int64)
+    n = u.shape[0]
+    new_episode = np.zeros(n, dtype=bool) if starts is None else np.asarray(starts, dtype=bool)
+    if n:
+        new_episode = new_episode.copy()
+        new_episode[0] = True
+    changed = np.r_[True, u[1:] != u[:-1]] if n else np.zeros(0, dtype=bool)
+    steps = np.flatnonzero((changed | new_episode) & (u >= 0))
+    episode = np.cumsum(new_episode) - 1
+    first = np.r_[True, episode[steps[1:]] != episode[steps[:-1]]] if steps.size else \
+        np.zeros(0, dtype=bool)
+    values = u[steps]
+    previous = np.where(first, n_units, np.r_[n_units, values[:-1]])
+    return UnitEvents(values, previous.astype(np.int64), first, steps, n, starts)
+
+
+@dataclass(frozen=True)
+class ContextCandidate:
+    """One number of contexts tried by :func:`select_contexts`.
+
+    Attributes
+    ----------
+    n_contexts : int
+    dwell : tuple of float
+        Mean events per stay in each context, ``1 / (1 - transmat[k, k])``
+        (``inf`` for one context).
+    share : tuple of float
+        Share of the events in each context (posterior mass).
+    log_likelihood : float
+        Training log-likelihood per event.
+    accepted : bool
+        Whether it passed the persistence test.
+    """
+
+    n_contexts: int
+    dwell: tuple[float, ...]
+    share: tuple[float, ...]
+    log_likelihood: float
+    accepted: bool
+
+
+@dataclass(frozen=True)
+class ContextSelection:
+    """Why the context layer has the number of contexts it has.
+
+    Attributes
+    ----------
+    n_contexts : int
+    rule : str
+        "given" (``n_contexts`` was an int) or "persistence".
+    candidates : tuple of ContextCandidate
+    reason : str
+        One line for the report and ``evaluate``'s table.
+    """
+
+    n_contexts: int
+    rule: str
+    candidates: tuple[ContextCandidate, ...]
+    reason: str
+
+
+@dataclass(frozen=True, eq=False)
+class ContextLayer:
+    """A fitted context layer.
+
+    Attributes
+    ----------
+    level : int
+        The hierarchy level whose unit changes are the events.
+    emission : ndarray of float64, shape (n_contexts, n_units + 1, n_units)
+        ``emission[k, a, b] = P(b | a, k)``; row ``n_units`` is the first
+        event of an episode.
+    transmat : ndarray of float64, shape (n_contexts, n_contexts)
+    start : ndarray of float64, shape (n_contexts,)
+    """
+
+    level: int
+    emission: np.ndarray
+    transmat: np.ndarray
+    start: np.ndarray
+
+    @property
+    def n_contexts(self) -> int:
+        return int(self.transmat.shape[0])
+
+    @property
+    def n_units(self) -> int:
+        return int(self.emission.shape[2])
+
+    def likelihoods(self, events: UnitEvents) -> np.ndarray:
+        """``P(event | context)``: float64, shape (e, n_contexts). A unit the
+        level does not have (a corrupt input) is impossible under no context."""
+        return np.ascontiguousarray(self.emission[:, events.previous, events.units].T)
+
+    def labels(self, units: np.ndarray, starts: np.ndarray | None) -> np.ndarray:
+        """The context active at every step (causal), int64 of shape (n,):
+        -1 before the level's first event of the episode."""
+        events = unit_events(units, starts, self.n_units)
+        if events.steps.size == 0:
+            return np.full(events.n_steps, -1, dtype=np.int64)
+        at_events = _native.context_filter(self.likelihoods(events), events.starts,
+                                           self.transmat, self.start)
+        return _fill_steps(at_events, events)
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """The layer as plain arrays (the inverse of :meth:`from_arrays`)."""
+        return {"level": np.array(self.level, dtype=np.int64), "emission": self.emission,
+                "transmat": self.transmat, "start": self.start}
+
+    @classmethod
+    def from_arrays(cls, arrays: Mapping[str, np.ndarray], where: str,
+                    n_levels: int) -> ContextLayer:
+        """The layer from :meth:`to_arrays`' arrays, checked (probabilities
+        finite, in [0, 1], rows summing to 1).
+
+        Raises
+        ------
+        FileFormatError
+        """
+        level = npz_int(arrays, "level", where, 0, n_levels - 1)
+        transmat = npz_array(arrays, "transmat", where, "f", (None, None)).astype(np.float64)
+        k = transmat.shape[0]
+        emission = npz_array(arrays, "emission", where, "f", (k, None, None)).astype(np.float64)
+        start = npz_array(arrays, "start", where, "f", (k,)).astype(np.float64)
+        v = emission.shape[2]
+        ok = (k >= 1 and transmat.shape == (k, k) and emission.shape[1] == v + 1
+              and all(_stochastic(a) for a in (transmat, start, emission)))
+        if not ok:
+            raise FileFormatError(f"{where}: the context layer's probabilities are malformed")
+        return cls(level, emission, transmat, start)
+
+
+def _stochastic(p: np.ndarray) -> bool:
+    """Finite, in [0, 1], and summing to 1 along the last axis."""
+    return bool(np.all(np.isfinite(p)) and p.min() >= 0 and p.max() <= 1
+                and np.allclose(p.sum(axis=-1), 1.0))
+
+
+def _fill_steps(at_events: np.ndarray, events: UnitEvents) -> np.ndarray:
+    """Each event's label held until the next event, -1 before the first
+    event of an episode."""
+    n = events.n_steps
+    marks = np.full(n, -1, dtype=np.int64)
+    marks[events.steps] = np.arange(events.steps.size)
+    new_episode = np.zeros(n, dtype=bool) if events.step_starts is None else \
+        np.asarray(events.step_starts, dtype=bool).copy()
+    new_episode[0] = True
+    # a fresh episode forgets the previous one's last event
+    marks[new_episode & (marks < 0)] = events.steps.size
+    latest = np.maximum.accumulate(np.where(marks >= 0, np.arange(n), 0))
+    index = marks[latest]
+    return np.where(index < events.steps.size,
+                    at_events[np.minimum(index, events.steps.size - 1)], -1)
+
+
+# ------------------------------------------------------------------ fitting
+def _m_step(events: UnitEvents, gamma: np.ndarray, transitions: np.ndarray,
+            firsts: np.ndarray, n_units: int, pseudocount: float) -> ContextLayer:
+    """The parameters that maximise the expected log-likelihood (with a
+    pseudocount on every emission)."""
+    k = gamma.shape[1]
+    cell = events.previous * n_units + events.units
+    size = (n_units + 1) * n_units
+    counts = np.stack([np.bincount(cell, weights=gamma[:, j], minlength=size)
+                       for j in range(k)]).reshape(k, n_units + 1, n_units) + pseudocount
+    emission = counts / counts.sum(axis=2, keepdims=True)
+    trans = transitions + 1e-6
+    transmat = trans / trans.sum(axis=1, keepdims=True)
+    start = (firsts + 1e-6) / (firsts + 1e-6).sum()
+    return ContextLayer(-1, emission, transmat, start)
+
+
+def fit_context_layer(events: UnitEvents, init: np.ndarray, n_contexts: int, n_units: int,
+                      n_iter: int = 16, pseudocount: float = 0.5,
+                      ) -> tuple[ContextLayer, ContextCandidate]:
+    """EM for ``n_contexts`` contexts, started from the labels ``init`` of the
+    events (int, shape (e,), values in ``[0, n_contexts)``, -1 for none).
+
+    Returns the layer (its ``level`` is -1: the caller sets it) and the
+    candidate record (``accepted`` False: :func:`select_contexts` decides).
+    """
+    e, k = events.units.shape[0], n_contexts
+    gamma = np.full((e, k), 1e-3)
+    known = (init >= 0) & (init < k)
+    gamma[np.flatnonzero(known), init[known]] = 1.0
+    gamma /= gamma.sum(axis=1, keepdims=True)
+    stay = 0.99 if k > 1 else 1.0
+    transitions = np.full((k, k), (1.0 - stay) / max(k - 1, 1) * e)
+    np.fill_diagonal(transitions, stay * e)
+    firsts = gamma[events.starts].sum(axis=0)
+    layer = _m_step(events, gamma, transitions, firsts, n_units, pseudocount)
+    log_likelihood = 0.0
+    for _ in range(n_iter if k > 1 else 1):
+        gamma, transitions, firsts, log_likelihood = _native.context_posterior(
+            layer.likelihoods(events), events.starts, layer.transmat, layer.start)
+        layer = _m_step(events, gamma, transitions, firsts, n_units, pseudocount)
+    diag = np.diag(layer.transmat)
+    dwell = tuple(float("inf") if d >= 1.0 else float(1.0 / (1.0 - d)) for d in diag)
+    share = tuple(float(s) for s in gamma.sum(axis=0) / max(e, 1))
+    return layer, ContextCandidate(k, dwell, share, float(log_likelihood) / max(e, 1), False)
+
+
+def select_contexts(fit_k: Callable[[int], tuple[ContextLayer, ContextCandidate]],
+                    max_contexts: int, min_dwell: float, min_share: float,
+                    ) -> tuple[ContextLayer, ContextSelection]:
+    """The persistence rule (module docstring): ``fit_k(K)`` for ``K = 1,
+    2, ..., max_contexts`` until a candidate has a context that lasts fewer
+    than ``min_dwell`` events or holds less than ``min_share`` of them; the
+    last accepted candidate is kept."""
+    best, cand = fit_k(1)
+    candidates = [ContextCandidate(1, cand.dwell, cand.share, cand.log_likelihood, True)]
+    reason = f"1 context: {max_contexts} allowed"
+    for k in range(2, max_contexts + 1):
+        layer, cand = fit_k(k)
+        short, rare = min(cand.dwell), min(cand.share)
+        ok = short >= min_dwell and rare >= min_share
+        candidates.append(ContextCandidate(k, cand.dwell, cand.share, cand.log_likelihood, ok))
+        if not ok:
+            why = (f"a context of {k} lasts {short:.0f} events (< {min_dwell:g})"
+                   if short < min_dwell else
+                   f"a context of {k} holds {rare:.1%} of the events (< {min_share:.0%})")
+            reason = f"{k - 1} context(s): {why}"
+            break
+        best = layer
+        reason = f"{k} contexts: every one lasts >= {min_dwell:g} events (the most allowed)"
+    return best, ContextSelection(best.n_contexts, "persistence", tuple(candidates), reason)
