@@ -51,6 +51,7 @@ from ..learning.hierarchy import HierarchicalTransitionModel
 from ..worlds.grids import FourRooms
 from ..worlds.rooms import RoomsWorld
 from ..worlds.simulation import Trajectory, simulate
+from .peers.flat import observation_clusters
 from .results import (
     PAPER_FOURROOMS_FULL,
     PAPER_FOURROOMS_PARTIAL,
@@ -171,14 +172,11 @@ def _flat_clustering(train: Trajectory, test: Trajectory, seed: int) -> dict[str
     """Cluster the 512 possible 3x3 observations by their transition graph
     (4 dimensions, 4 clusters) and score each test step's cluster."""
     counts = counting.symbol_counts(train.observations.astype(np.int64), 512)
-    present = np.asarray(counts.sum(axis=1)).ravel() + np.asarray(counts.sum(axis=0)).ravel()
-    idx = np.flatnonzero(present > 0)
     context = test.context.astype(np.int64)
-    flat = {}
+    flat: dict[str, FlatScore] = {}
+    variant: spectral.Variant
     for variant in ("njw", "paper"):
-        emb = spectral.embed(counts, 4, variant=variant)
-        lab = np.full(512, -1, dtype=np.int64)
-        lab[idx] = spectral.cluster(emb[idx], 4, method="kmeans", random_state=seed)
+        lab = observation_clusters(counts, 4, variant, random_state=seed)
         per_step = lab[test.observations.astype(np.int64)]
         flat[variant] = FlatScore(metrics.adjusted_rand(per_step, context),
                                   metrics.context_accuracy(per_step, context))

@@ -1,0 +1,77 @@
+"""Peers of the hierarchical transition model, side by side on the world
+suite (:mod:`context_discovery.worlds.suite`): each is a small estimator with
+``fit(episodes, context=None)`` and a causal ``transform(episodes)`` (the
+label at step ``t`` depends on the steps ``0 .. t`` of its episode only),
+most with ``log_likelihood(episodes)``.
+
+* :class:`.CategoricalHMMPeer`: hmmlearn's ``CategoricalHMM`` (the optional
+  extra ``peers``), one state per context or more states mapped to contexts
+  by majority on the training walk (which uses its true contexts);
+* :class:`.CloneHMMPeer`: the cloned HMM of George et al. 2021 without
+  actions, its clone graph clustered spectrally into contexts;
+* :class:`.FlatSpectralPeer`: spectral clusters of the observations;
+* :class:`.HierarchicalPeer`: the paper's settings and the defaults of
+  :class:`~context_discovery.learning.hierarchy.HierarchicalTransitionModel`.
+
+Every peer but the defaults is given the true number of contexts: none of
+them can find it from the data. :data:`PEERS` builds each by name from that
+number.
+
+``log_likelihood`` is the total natural-log probability of each symbol given
+the past of its episode, over every step but the first of each episode, so
+bits per predicted step are ``-ll / ln 2 / (n - n_episodes)``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Protocol
+
+import numpy as np
+
+from ...learning.hierarchy import HierarchicalTransitionModel
+from .categorical_hmm import UNSEEN_PROBABILITY, CategoricalHMMPeer
+from .clone_hmm import CloneHMMPeer
+from .flat import FlatSpectralPeer, observation_clusters
+from .hierarchical import HierarchicalPeer
+
+__all__ = [
+    "PEERS",
+    "Peer",
+    "PredictivePeer",
+    "CategoricalHMMPeer",
+    "CloneHMMPeer",
+    "FlatSpectralPeer",
+    "HierarchicalPeer",
+    "UNSEEN_PROBABILITY",
+    "observation_clusters",
+]
+
+
+class Peer(Protocol):
+    """What the suite runner needs of a method."""
+
+    n_contexts_: int
+
+    def fit(self, episodes: object, context: object = None) -> Peer: ...
+
+    def transform(self, episodes: object) -> np.ndarray: ...
+
+
+class PredictivePeer(Peer, Protocol):
+    """A peer that also predicts the next symbol."""
+
+    def log_likelihood(self, episodes: object) -> float: ...
+
+
+#: Name -> a new unfitted peer, from the true number of contexts (ignored by
+#: ``"defaults"``, whose schedule fixes its top level). ``"hmm-4x"`` needs the
+#: training walk's contexts in ``fit``.
+PEERS: dict[str, Callable[[int], Peer]] = {
+    "hmm": lambda k: CategoricalHMMPeer(n_states=k, n_contexts=k),
+    "hmm-4x": lambda k: CategoricalHMMPeer(n_states=4 * k, n_contexts=k),
+    "chmm": lambda k: CloneHMMPeer(n_clones=10, n_contexts=k),
+    "flat-spectral": lambda k: FlatSpectralPeer(n_contexts=k),
+    "paper": lambda k: HierarchicalPeer(HierarchicalTransitionModel.paper()),
+    "defaults": lambda k: HierarchicalPeer(HierarchicalTransitionModel()),
+}

@@ -1,0 +1,60 @@
+"""The hierarchical transition model as a peer: its top level's units are
+the contexts (-1 before the top level's first node in an episode)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...learning.hierarchy import HierarchicalTransitionModel
+from .filtering import check_episodes, check_fitted
+
+__all__ = ["HierarchicalPeer"]
+
+
+class HierarchicalPeer:
+    """A :class:`~context_discovery.learning.hierarchy.HierarchicalTransitionModel`
+    seen through the peers' interface.
+
+    Parameters
+    ----------
+    model : HierarchicalTransitionModel
+        Unfitted; e.g. ``HierarchicalTransitionModel.paper()`` or the
+        defaults. Its schedule fixes the number of top units.
+
+    Attributes
+    ----------
+    n_contexts_ : int
+        The top level's number of units.
+    """
+
+    def __init__(self, model: HierarchicalTransitionModel) -> None:
+        self.model = model
+
+    def fit(self, episodes: object, context: object = None) -> HierarchicalPeer:
+        """Fit the model.
+
+        Parameters
+        ----------
+        episodes : list of ndarray of int, shape (n_i,), or ndarray
+        context : ignored
+            Accepted so that every peer is fitted alike.
+        """
+        check_episodes(episodes)
+        self.model.fit(episodes)  # type: ignore[arg-type]
+        self.n_contexts_ = int(self.model.levels_[-1].n_units)
+        return self
+
+    def transform(self, episodes: object) -> np.ndarray:
+        """The top level's unit at every step: int64 of shape (n), in
+        ``[-1, n_contexts_)``; causal."""
+        check_fitted(self, "n_contexts_")
+        check_episodes(episodes)
+        return self.model.transform(episodes, levels=[-1])[0].astype(np.int64)  # type: ignore[arg-type]
+
+    def log_likelihood(self, episodes: object) -> float:
+        """Sum of ``log P(x_t | x_0 .. x_{t-1})`` (natural log, the model's
+        prediction from ``x_{t-1}`` and the top unit) over every step but the
+        first of each episode."""
+        check_fitted(self, "n_contexts_")
+        check_episodes(episodes)
+        return float(self.model.log_likelihood(episodes).sum())  # type: ignore[arg-type]

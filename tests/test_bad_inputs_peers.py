@@ -1,0 +1,89 @@
+"""Bad inputs of the peers (:mod:`context_discovery.reproduction.peers`):
+each raises its ``errors`` class with a message naming the argument and the
+bad value."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import pytest
+from sklearn.exceptions import NotFittedError
+
+from context_discovery.errors import InvalidParameterError, InvalidTypeError, SequenceError
+from context_discovery.learning.hierarchy import HierarchicalTransitionModel
+from context_discovery.reproduction.peers import (
+    CategoricalHMMPeer,
+    CloneHMMPeer,
+    FlatSpectralPeer,
+    HierarchicalPeer,
+)
+
+_EPISODES = [np.array([0, 1, 2, 1, 0, 2] * 20)]
+
+
+def _chmm() -> CloneHMMPeer:
+    return CloneHMMPeer(n_clones=2, n_iter=1)
+
+
+def _hmm_4x() -> CategoricalHMMPeer:
+    pytest.importorskip("hmmlearn")
+    return CategoricalHMMPeer(n_states=8, n_contexts=2, n_iter=1)
+
+
+BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
+    ("chmm-n-clones-zero", lambda: CloneHMMPeer(n_clones=0), InvalidParameterError,
+     r"^n_clones must be a positive integer, got 0$"),
+    ("chmm-n-clones-float", lambda: CloneHMMPeer(n_clones=2.5), InvalidTypeError,  # type: ignore[arg-type]
+     r"^n_clones must be a positive integer, got float 2.5$"),
+    ("chmm-n-contexts-zero", lambda: CloneHMMPeer(n_contexts=0), InvalidParameterError,
+     r"^n_contexts must be a positive integer, got 0$"),
+    ("chmm-pseudocount-zero", lambda: CloneHMMPeer(pseudocount=0.0), InvalidParameterError,
+     r"^pseudocount must be a finite number >= 1e-12, got 0.0$"),
+    ("chmm-chunk-length-one", lambda: CloneHMMPeer(chunk_length=1), InvalidParameterError,
+     r"^chunk_length must be an integer >= 2, got 1$"),
+    ("hmm-n-contexts-zero", lambda: CategoricalHMMPeer(n_contexts=0), InvalidParameterError,
+     r"^n_contexts must be a positive integer, got 0$"),
+    ("hmm-fewer-states-than-contexts", lambda: CategoricalHMMPeer(n_states=2, n_contexts=3),
+     InvalidParameterError, r"^n_states must be an integer >= 3, got 2$"),
+    ("flat-n-contexts-zero", lambda: FlatSpectralPeer(n_contexts=0), InvalidParameterError,
+     r"^n_contexts must be a positive integer, got 0$"),
+    ("flat-variant", lambda: FlatSpectralPeer(variant="spectral"), InvalidParameterError,
+     r"^variant must be one of 'njw', 'paper', got 'spectral'$"),
+    ("chmm-fit-no-episode", lambda: _chmm().fit([]), SequenceError,
+     r"^episodes must hold at least one step, got none$"),
+    ("chmm-fit-empty-episode", lambda: _chmm().fit([np.array([], dtype=np.int64)]),
+     SequenceError, r"^episodes must hold at least one step, got none$"),
+    ("chmm-fit-float-symbols", lambda: _chmm().fit([np.array([0.5, 1.5])]), InvalidTypeError,
+     r"^episode 0 must hold integers, got dtype float64$"),
+    ("chmm-fit-negative-symbol", lambda: _chmm().fit(np.array([0, -1, 2])), SequenceError,
+     r"^observations must be non-negative integers, got -1$"),
+    ("chmm-transform-unfitted", lambda: _chmm().transform(_EPISODES), NotFittedError,
+     r"^This CloneHMMPeer is not fitted yet: call fit\(\) first$"),
+    ("chmm-transform-empty", lambda: _chmm().fit(_EPISODES).transform([]), SequenceError,
+     r"^episodes must hold at least one step, got none$"),
+    ("flat-fit-strings", lambda: FlatSpectralPeer().fit([np.array(["a", "b"])]),
+     InvalidTypeError, r"^episode 0 must hold integers, got dtype <U1$"),
+    ("flat-transform-unfitted", lambda: FlatSpectralPeer().transform(_EPISODES), NotFittedError,
+     r"^This FlatSpectralPeer is not fitted yet: call fit\(\) first$"),
+    ("hierarchical-fit-empty", lambda: HierarchicalPeer(HierarchicalTransitionModel()).fit([]),
+     SequenceError, r"^episodes must hold at least one step, got none$"),
+    ("hierarchical-transform-unfitted",
+     lambda: HierarchicalPeer(HierarchicalTransitionModel()).transform(_EPISODES),
+     NotFittedError, r"^This HierarchicalPeer is not fitted yet: call fit\(\) first$"),
+    ("hmm-4x-fit-without-context", lambda: _hmm_4x().fit(_EPISODES), InvalidParameterError,
+     r"^context is needed to map n_states=8 states to n_contexts=2 contexts, got None$"),
+    ("hmm-4x-fit-context-length", lambda: _hmm_4x().fit(_EPISODES, np.zeros(5, np.int64)),
+     SequenceError, r"^context must have one label per step, shape \(120,\), got \(5,\)$"),
+    ("hmm-4x-fit-context-range", lambda: _hmm_4x().fit(_EPISODES, np.full(120, 2)),
+     InvalidParameterError, r"^context must hold integers in \[-1, 1\], got 2 at index 0$"),
+    ("hmm-fit-float-symbols", lambda: _hmm_4x().fit([np.array([0.5, 1.5])]), InvalidTypeError,
+     r"^episode 0 must hold integers, got dtype float64$"),
+]
+
+
+@pytest.mark.parametrize(("call", "error", "match"),
+                         [row[1:] for row in BAD_INPUTS], ids=[row[0] for row in BAD_INPUTS])
+def test_bad_input(call: Callable[[], object], error: type[BaseException], match: str) -> None:
+    with pytest.raises(error, match=match):
+        call()
