@@ -60,7 +60,9 @@ class CategoricalHMMPeer:
     startprob_ : ndarray of float64, shape (n_states,)
     transmat_ : ndarray of float64, shape (n_states, n_states)
     emissionprob_ : ndarray of float64, shape (n_states, V + 1)
-        hmmlearn's, with :data:`UNSEEN_PROBABILITY` for the reserved symbol.
+        hmmlearn's, with
+        :data:`~context_discovery.reproduction.peers.categorical_hmm.UNSEEN_PROBABILITY`
+        for the reserved symbol.
     state_contexts_ : ndarray of int64, shape (n_states,)
         The context of each state.
     log_likelihoods_ : ndarray of float64, shape (n_iterations,)
