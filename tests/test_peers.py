@@ -63,8 +63,11 @@ def test_small_peers_are_the_registry() -> None:
 @pytest.mark.parametrize("name", list(PEERS))
 def test_registry_builds_each_peer_from_the_number_of_contexts(name: str) -> None:
     peer = PEERS[name](3)
-    assert callable(peer.fit) and callable(peer.transform)
-    if name != "defaults" and not isinstance(peer, HierarchicalPeer):
+    if isinstance(peer, HierarchicalPeer):
+        model = (HierarchicalTransitionModel.paper() if name == "paper"
+                 else HierarchicalTransitionModel())
+        assert peer.model.get_params() == model.get_params()
+    else:
         assert peer.n_contexts == 3  # type: ignore[attr-defined]
 
 

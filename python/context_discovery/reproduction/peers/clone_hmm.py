@@ -25,7 +25,9 @@ most probable clone of ``x_t`` under the forward filter (causal).
 Speed. Each training episode is cut into pieces of ``chunk_length`` steps,
 and forward-backward runs on all pieces at once, one numpy step per time
 index; the transition across each cut (one per ``chunk_length`` steps) is
-lost to training.
+lost to training. Measured on the paper's world with 10 clones and 20
+iterations, on this project's shared 2-core machine: 35-43 s for 1M steps,
+291 s and 3.4 GB of memory (about ``35 * n_clones`` bytes per step) for 10M.
 """
 
 from __future__ import annotations
