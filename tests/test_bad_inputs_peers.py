@@ -10,7 +10,12 @@ import numpy as np
 import pytest
 from sklearn.exceptions import NotFittedError
 
-from context_discovery.errors import InvalidParameterError, InvalidTypeError, SequenceError
+from context_discovery.errors import (
+    CapacityError,
+    InvalidParameterError,
+    InvalidTypeError,
+    SequenceError,
+)
 from context_discovery.learning.hierarchy import HierarchicalTransitionModel
 from context_discovery.reproduction.peers import (
     CategoricalHMMPeer,
@@ -58,6 +63,11 @@ BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
      r"^episode 0 must hold integers, got dtype float64$"),
     ("chmm-fit-negative-symbol", lambda: _chmm().fit(np.array([0, -1, 2])), SequenceError,
      r"^observations must be non-negative integers, got -1$"),
+    ("chmm-fit-no-transition", lambda: _chmm().fit([np.array([3]), np.array([4])]),
+     SequenceError, r"^episodes must hold at least one transition \(an episode of two steps "
+     r"or more\), got 2 episode\(s\) of one step$"),
+    ("flat-fit-no-transition", lambda: FlatSpectralPeer().fit(np.array([3])), SequenceError,
+     r"^episodes must hold at least one transition"),
     ("chmm-transform-unfitted", lambda: _chmm().transform(_EPISODES), NotFittedError,
      r"^This CloneHMMPeer is not fitted yet: call fit\(\) first$"),
     ("chmm-transform-empty", lambda: _chmm().fit(_EPISODES).transform([]), SequenceError,
@@ -80,6 +90,13 @@ BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
     ("hmm-fit-float-symbols", lambda: _hmm_4x().fit([np.array([0.5, 1.5])]), InvalidTypeError,
      r"^episode 0 must hold integers, got dtype float64$"),
 ]
+
+
+def test_clone_hmm_refuses_a_walk_beyond_the_memory(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("CONTEXT_DISCOVERY_MEMORY_LIMIT", "1000000")
+    with pytest.raises(CapacityError, match=r"^n_clones=50 needs 1.2 MB \(24 bytes per pair "
+                       r"of the 200 clones and 1800 bytes per step\), more than the 1.0 MB"):
+        CloneHMMPeer(n_clones=50).fit(_EPISODES)
 
 
 @pytest.mark.parametrize(("call", "error", "match"),

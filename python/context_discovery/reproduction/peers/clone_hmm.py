@@ -27,7 +27,8 @@ and forward-backward runs on all pieces at once, one numpy step per time
 index; the transition across each cut (one per ``chunk_length`` steps) is
 lost to training. Measured on the paper's world with 10 clones and 20
 iterations, on this project's shared 2-core machine: 35-43 s for 1M steps,
-291 s and 3.4 GB of memory (about ``35 * n_clones`` bytes per step) for 10M.
+291 s and 3.4 GB of memory (about ``34 * n_clones`` bytes per step) for 10M;
+``fit`` refuses a walk whose training would not fit in the available memory.
 """
 
 from __future__ import annotations
@@ -35,11 +36,13 @@ from __future__ import annotations
 import numpy as np
 
 from ...learning import spectral
+from ...memory import check_memory
 from ...validation import check_float, check_int, check_seed
 from .filtering import (
     as_rows,
     check_episodes,
     check_fitted,
+    check_transitions,
     encode,
     forward_filter,
     predictive_log_likelihood,
@@ -47,6 +50,10 @@ from .filtering import (
 )
 
 __all__ = ["CloneHMMPeer"]
+
+#: Training memory per step and clone (the forward and backward variables
+#: and their copies sorted by block; 34 measured).
+_BYTES_PER_STEP = 36
 
 
 class CloneHMMPeer:
@@ -106,16 +113,21 @@ class CloneHMMPeer:
             Accepted so that every peer is fitted alike.
         """
         seq, starts = check_episodes(episodes)
+        check_transitions(starts)
         self.vocabulary_ = np.unique(seq)
         n_symbols = self.vocabulary_.size + 1
+        c = self.n_clones
+        n_states = n_symbols * c
+        check_memory("n_clones", c, 24 * n_states**2 + _BYTES_PER_STEP * c * seq.size,
+                     f"24 bytes per pair of the {n_states} clones and "
+                     f"{_BYTES_PER_STEP * c} bytes per step")
         rows = as_rows(encode(seq, self.vocabulary_), starts, pad=0,
                        row_length=self.chunk_length)
         pairs, ids = _pair_ids(rows.codes, rows.valid, n_symbols)
-        c = self.n_clones
         rng = np.random.default_rng(self.random_state)
-        t = rng.random((n_symbols * c, n_symbols * c))
+        t = rng.random((n_states, n_states))
         t /= t.sum(axis=1, keepdims=True)
-        first = np.full((rows.codes.shape[0], c), 1.0 / (n_symbols * c))
+        first = np.full((rows.codes.shape[0], c), 1.0 / n_states)
         order = _by_block(ids)
         lls = []
         for _ in range(self.n_iter):

@@ -22,8 +22,8 @@ from ...errors import SequenceError
 from ...learning.levels import checked_symbols
 from ...validation import as_int_array, check_array_range
 
-__all__ = ["Rows", "check_episodes", "check_context", "check_fitted", "encode", "as_rows",
-           "with_identity", "forward_filter", "predictive_log_likelihood"]
+__all__ = ["Rows", "check_episodes", "check_transitions", "check_context", "check_fitted",
+           "encode", "as_rows", "with_identity", "forward_filter", "predictive_log_likelihood"]
 
 
 def check_episodes(episodes: object) -> tuple[np.ndarray, np.ndarray]:
@@ -43,6 +43,19 @@ def check_episodes(episodes: object) -> tuple[np.ndarray, np.ndarray]:
     starts = np.zeros(seq.shape[0], dtype=bool) if starts is None else starts.copy()
     starts[0] = True
     return seq.astype(np.int64, copy=False), starts
+
+
+def check_transitions(starts: np.ndarray) -> None:
+    """At least one transition: two consecutive steps of one episode.
+
+    Raises
+    ------
+    SequenceError
+        When every episode has a single step.
+    """
+    if starts.all():
+        raise SequenceError(f"episodes must hold at least one transition (an episode of two "
+                            f"steps or more), got {starts.size} episode(s) of one step")
 
 
 def check_context(context: object, n: int, n_contexts: int) -> np.ndarray:

@@ -11,7 +11,7 @@ import scipy.sparse as sp
 from ...learning import counting, spectral
 from ...learning.spectral import Variant
 from ...validation import check_choice, check_int, check_seed
-from .filtering import check_episodes, check_fitted, encode
+from .filtering import check_episodes, check_fitted, check_transitions, encode
 
 __all__ = ["FlatSpectralPeer", "observation_clusters"]
 
@@ -86,6 +86,7 @@ class FlatSpectralPeer:
             Accepted so that every peer is fitted alike.
         """
         seq, starts = check_episodes(episodes)
+        check_transitions(starts)
         self.vocabulary_ = np.unique(seq)
         codes = encode(seq, self.vocabulary_)
         nodes, pairs = counting.transitions(codes, starts)
@@ -94,7 +95,7 @@ class FlatSpectralPeer:
         counts = sp.csr_array((weight, (pairs[:, 0], pairs[:, 1])), shape=(size, size))
         labels = observation_clusters(counts, self.n_contexts, self.variant,  # type: ignore[arg-type]
                                       self.random_state)
-        # a symbol seen only alone (one-step episodes) has no count: the largest cluster
+        # a symbol seen only in one-step episodes has no count: the largest cluster
         self.symbol_contexts_ = np.r_[np.maximum(labels, 0), 0]
         self.n_contexts_ = self.n_contexts
         return self
