@@ -144,9 +144,12 @@ def test_categorical_hmm_log_likelihood_is_hmmlearns() -> None:
 
 
 def test_categorical_hmm_maps_states_by_majority() -> None:
+    # measured: states mapped 4 and 4, accuracy 0.82 (30k steps, 8 states, 5 iterations)
     peer = _fitted("chains-2", "hmm-4x")
     contexts = peer.state_contexts_  # type: ignore[attr-defined]
-    assert contexts.shape == (8,) and set(contexts.tolist()) <= {0, 1}
+    assert contexts.shape == (8,) and set(contexts.tolist()) == {0, 1}
+    test = _walk("chains-2", "test", 20_000)
+    assert context_accuracy(peer.transform(test.episodes), test.context, test.informed) > 0.7
 
 
 def test_clone_hmm_is_deterministic() -> None:
