@@ -101,6 +101,15 @@ BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
      InvalidTypeError, r"mask must be a bool array"),
     ("coverage float units", lambda: metrics.coverage(np.array([0.5])), InvalidTypeError,
      r"units must hold integers"),
+    ("n_contexts a word", _fit(n_contexts="many"), InvalidTypeError, r"n_contexts must be"),
+    ("n_contexts zero", _fit(n_contexts=0), InvalidParameterError, r"n_contexts must be"),
+    ("n_contexts too many", _fit(n_contexts=200), InvalidParameterError, r"n_contexts must be"),
+    ("max_contexts zero", _fit(max_contexts=0), InvalidParameterError, r"max_contexts"),
+    ("context_level above the top", _fit(n_clusters=(4, 2), context_level=2),
+     InvalidParameterError, r"context_level must be an integer in \[-2, 1\], got 2"),
+    ("context_level a float", _fit(context_level=1.5), InvalidTypeError, r"context_level"),
+    ("min_dwell below one", _fit(min_dwell=0.5), InvalidParameterError, r"min_dwell"),
+    ("min_dwell a string", _fit(min_dwell="50"), InvalidTypeError, r"min_dwell"),
 ]
 
 

@@ -21,6 +21,8 @@ from context_discovery.errors import (
     WorldError,
 )
 from context_discovery.worlds import FourRooms, GridWorld, RoomsWorld, parse_shape
+from context_discovery.worlds.markov import SwitchingMarkovSource
+from context_discovery.worlds.suite import SUITE, GridSource, flip_bits, suite_worlds
 
 BOX = "#####\n#...#\n#####"
 LABELLED = "#######\n#aa.bb#\n#######"
@@ -273,6 +275,25 @@ BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
     ("collect-return-infos", lambda: envs().collect_observations(box_env(), 10,
                                                                   return_infos="yes"),
      InvalidTypeError, "return_infos must be True or False"),
+    ("suite unknown split", lambda: suite_worlds("test"), InvalidParameterError, r"split"),
+    ("suite unknown world", lambda: suite_worlds(names=["paper", "moon"]),
+     InvalidParameterError, r"unknown suite world\(s\) \['moon'\]"),
+    ("suite walk of one step", lambda: SUITE["paper"].walk(1, 0), InvalidParameterError,
+     r"n_steps"),
+    ("chains zero contexts", lambda: SwitchingMarkovSource(n_contexts=0),
+     InvalidParameterError, r"n_contexts"),
+    ("chains switch rate above one", lambda: SwitchingMarkovSource(switch_rate=1.5),
+     InvalidParameterError, r"switch_rate must be a finite number >= 0.0 and <= 1.0"),
+    ("chains more successors than symbols", lambda: SwitchingMarkovSource(successors=99),
+     InvalidParameterError, r"successors"),
+    ("chains no own symbols", lambda: SwitchingMarkovSource(n_specific=0),
+     InvalidParameterError, r"n_specific"),
+    ("chains episodes too short", lambda: SwitchingMarkovSource().walk(10, n_episodes=10),
+     InvalidParameterError, r"fewer than 2 steps per episode"),
+    ("noise probability above one", lambda: flip_bits(np.zeros(3, dtype=np.uint16), 2.0, 0),
+     InvalidParameterError, r"p must be"),
+    ("noise a string", lambda: GridSource(FourRooms(), noise="high"), InvalidTypeError,
+     r"noise must be a real number"),
 ]
 
 

@@ -166,7 +166,7 @@ def test_fitted_arrays_round_trip(walk: np.ndarray) -> None:
     assert "level2/pairs" in arrays and "level0/counts/indptr" in arrays
     levels, n_observations, scores, prediction = model_file.restore_fitted(
         {k: v.copy() for k, v in arrays.items()}, "test", n_levels=m.n_levels_,
-        n_restarts=m.n_restarts)
+        n_restarts=m.n_restarts, n_outputs=m.n_outputs_)
     for got, want in zip(levels, m.levels_, strict=True):
         np.testing.assert_array_equal(got.pairs, want.pairs)
         np.testing.assert_array_equal(got.units, want.units)

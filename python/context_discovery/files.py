@@ -17,6 +17,7 @@ import re
 import secrets
 import warnings
 import zipfile
+import zlib
 from collections.abc import Callable, Collection, Mapping
 from pathlib import Path
 from typing import IO, Any
@@ -200,7 +201,7 @@ def read_npz(
                             fh, allow_pickle=False
                         )
                 return out
-        except (zipfile.BadZipFile, OSError, EOFError, ValueError) as err:
+        except (zipfile.BadZipFile, zlib.error, OSError, EOFError, ValueError) as err:
             if isinstance(err, FileFormatError):
                 raise
             raise FileFormatError(f"{path} is not a readable {what}: truncated or corrupt "

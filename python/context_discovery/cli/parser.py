@@ -131,7 +131,7 @@ def _common(p: argparse.ArgumentParser, seed_help: str) -> None:
 
 
 def _add_reproduce(sub: argparse._SubParsersAction) -> None:
-    from ..reproduction.reproduce import EXPERIMENTS
+    from ..reproduction.reproduce import EXPERIMENTS, SUITE_EXPERIMENTS
 
     p = sub.add_parser(
         "reproduce", help="redo the paper's experiments: report.json + figures",
@@ -139,8 +139,9 @@ def _add_reproduce(sub: argparse._SubParsersAction) -> None:
                     "the rooms world) and write, per experiment, <out>/<experiment>/report.json "
                     "and the figures (PNG).",
     )
-    p.add_argument("experiment", nargs="?", default="all", choices=[*EXPERIMENTS, "all"],
-                   help="which experiment (default: all)")
+    p.add_argument("experiment", nargs="?", default="all", choices=[*EXPERIMENTS, "all", *SUITE_EXPERIMENTS],
+                   help="which experiment (default: all, the paper's; 'suite' and 'peers' "
+                        "run the world suite and the peers, only when named)")
     p.add_argument("--quick", action="store_true",
                    help="the same code at a reduced scale (under a minute), for a first look")
     p.add_argument("--out", default="results", metavar="DIR",

@@ -30,9 +30,11 @@ from ..learning.hierarchy import HierarchicalTransitionModel
 from ..worlds.grids import FourRooms, GridWorld
 from ..worlds.rooms import DEFAULT_OBJECT_SETS, RoomsWorld
 from ..worlds.simulation import Trajectory, simulate
+from ..worlds.suite import SUITE, suite_worlds
 from . import continuous as continuous_sensor
 from . import experiments
 from . import figures as plots
+from . import suite
 from .experiments import StageSeconds
 
 __all__ = ["EXPERIMENTS", "HEATMAP_STEPS", "HEATMAP_STEPS_QUICK", "Console", "Report",
@@ -44,6 +46,10 @@ PROG = "context-discovery"
 #: ``reproduce`` experiments, in the order ``all`` runs them.
 EXPERIMENTS: tuple[str, ...] = ("fourrooms", "fourrooms-partial", "rooms", "rooms-alt",
                                 "continuous")
+
+#: Experiments beyond the paper, run only when named (``all`` leaves them out:
+#: the full suite takes about an hour on two cores).
+SUITE_EXPERIMENTS: tuple[str, ...] = ("suite", "peers")
 
 #: Steps of each test-room walk behind the heat maps (the paper: 500,000).
 HEATMAP_STEPS = 500_000
@@ -410,12 +416,64 @@ def _run_continuous(out: Path, quick: bool, seed: int, console: Console) -> Repo
                   result.to_json(), {}, ReportSeconds(t_exp, stages, 0.0), headline)
 
 
+# ------------------------------------------------------------ the world suite
+def _suite_report(experiment: str, quick: bool, seed: int, runs: list[suite.SuiteRun],
+                  extra: dict[str, Any], seconds: float, headline: str) -> Report:
+    configuration = {"n_steps": runs[0].n_steps, "test_steps": runs[0].test_steps,
+                     "methods": sorted({r.method for r in runs}),
+                     "worlds": {w.name: {"split": w.split, "description": w.description,
+                                         "n_contexts": w.n_contexts}
+                                for w in suite_worlds()}}
+    summary = suite.summarize(runs)
+    counts = {"runs": len(runs)}
+    metrics = {"runs": [r.to_json() for r in runs], **extra}
+    return Report(experiment, quick, seed, configuration, counts, summary, metrics, {},
+                  ReportSeconds(seconds, StageSeconds(fit=sum(r.seconds_fit for r in runs)),
+                                0.0), headline)
+
+
+def _defaults_headline(runs: list[suite.SuiteRun]) -> str:
+    acc = [r.accuracy for r in runs if r.method == "defaults" and r.accuracy is not None]
+    right = np.mean([r.n_contexts_found == r.n_contexts_true for r in runs
+                     if r.method == "defaults"])
+    return (f"defaults: accuracy median {fmt(float(np.median(acc)))} [min {fmt(min(acc))}] "
+            f"over worlds x seeds, contexts found right in {right:.0%} of runs")
+
+
+def _run_suite(out: Path, quick: bool, seed: int, console: Console) -> Report:
+    """Every world of the suite (defaults, paper, flat spectral) and the
+    sample efficiency on the paper's world."""
+    t0 = time.perf_counter()
+    say = console.note if console.progress else None
+    n, test, seeds = (200_000, 100_000, 1) if quick else (10_000_000, 1_000_000, 5)
+    runs = suite.run_suite(n_steps=n, test_steps=test, seeds=seeds, progress=say)
+    lengths = suite.TRAINING_LENGTHS[:2] if quick else suite.TRAINING_LENGTHS
+    efficiency = suite.sample_efficiency(SUITE["paper"], lengths, seeds=seeds,
+                                         test_steps=test, progress=say)
+    extra = {"sample_efficiency": [r.to_json() for r in efficiency]}
+    return _suite_report("suite", quick, seed, runs, extra, time.perf_counter() - t0,
+                         _defaults_headline(runs))
+
+
+def _run_peers(out: Path, quick: bool, seed: int, console: Console) -> Report:
+    """The defaults and the peers (HMMs, cloned HMM, flat spectral) on every
+    world, one seed, 1M training steps (the HMMs take minutes at 10M)."""
+    t0 = time.perf_counter()
+    n, test = (50_000, 50_000) if quick else (1_000_000, 200_000)
+    runs = suite.run_suite(methods=suite.PEER_METHODS, n_steps=n, test_steps=test, seeds=1,
+                           progress=console.note if console.progress else None)
+    return _suite_report("peers", quick, seed, runs, {}, time.perf_counter() - t0,
+                         _defaults_headline(runs))
+
+
 _RUNNERS: dict[str, Callable[[Path, bool, int, Console], Report]] = {
     "fourrooms": _run_fourrooms,
     "fourrooms-partial": _run_fourrooms_partial,
     "rooms": _run_rooms,
     "rooms-alt": _run_rooms_alt,
     "continuous": _run_continuous,
+    "suite": _run_suite,
+    "peers": _run_peers,
 }
 
 

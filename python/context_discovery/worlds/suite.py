@@ -14,7 +14,7 @@ world and variations: shared and rare cues, three and four room types, sparse
 and dense furniture, small and large rooms, noisy sensors), static ASCII maps
 whose rooms are the contexts, switching Markov chains (a non-grid source),
 and two sources without any hidden context (for which a method should find
-one context). ``docs/suite.md`` describes each world.
+one context). :data:`SUITE` describes each world (its ``description``).
 """
 
 from __future__ import annotations

@@ -24,7 +24,8 @@ class HierarchicalPeer:
     Attributes
     ----------
     n_contexts_ : int
-        The top level's number of units.
+        The contexts of the model's context layer, or its top level's
+        number of units when it has none.
     """
 
     def __init__(self, model: HierarchicalTransitionModel) -> None:
@@ -41,11 +42,13 @@ class HierarchicalPeer:
         """
         check_episodes(episodes)
         self.model.fit(episodes)  # type: ignore[arg-type]
-        self.n_contexts_ = int(self.model.levels_[-1].n_units)
+        found = self.model.n_contexts_  # None without a context layer
+        self.n_contexts_ = int(self.model.levels_[-1].n_units if found is None else found)
         return self
 
     def transform(self, episodes: object) -> np.ndarray:
-        """The top level's unit at every step: int64 of shape (n), in
+        """The top row of ``transform`` (the context layer, or the top level
+        without one) at every step: int64 of shape (n), in
         ``[-1, n_contexts_)``; causal."""
         check_fitted(self, "n_contexts_")
         check_episodes(episodes)

@@ -1,0 +1,163 @@
+"""The world suite experiment: every method on every world of
+:data:`~context_discovery.worlds.suite.SUITE`, development and held-out worlds
+reported apart, and the sample efficiency on the paper's world.
+
+Protocol. A method is trained on a walk of each of the world's training
+seeds and scored on a walk of the matching test seed: one-to-one accuracy
+of its top-level labels (the contexts) on the informed steps
+(:attr:`~context_discovery.worlds.markov.SourceWalk.informed`), the number
+of contexts it reports, bits per step of next-symbol prediction where the
+method predicts, and its fit time. One set of defaults for every world;
+nothing is chosen per world. The methods other than the defaults are given
+the true number of contexts.
+
+Regenerate: ``context-discovery reproduce suite`` (``--quick``: short walks,
+one seed) and ``context-discovery reproduce peers``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from ..learning import metrics
+from ..worlds.suite import SuiteWorld, suite_worlds
+from .peers import PEERS, Peer
+from .results import median_min_max
+
+__all__ = ["SuiteRun", "SUITE_METHODS", "PEER_METHODS", "TRAINING_LENGTHS", "run_suite",
+           "summarize", "sample_efficiency"]
+
+#: Methods of ``reproduce suite`` (all trained on the full walks).
+SUITE_METHODS: tuple[str, ...] = ("defaults", "paper", "flat-spectral")
+#: Methods of ``reproduce peers`` (the HMMs are slow: shorter walks, one seed).
+PEER_METHODS: tuple[str, ...] = ("defaults", "hmm", "hmm-4x", "chmm", "flat-spectral")
+#: Training lengths of the sample-efficiency curve (paper's world).
+TRAINING_LENGTHS: tuple[int, ...] = (100_000, 300_000, 1_000_000, 3_000_000, 10_000_000)
+
+
+@dataclass(frozen=True)
+class SuiteRun:
+    """One method trained on one walk of one world and scored on another."""
+
+    world: str
+    split: str
+    method: str
+    train_seed: int
+    test_seed: int
+    n_steps: int
+    test_steps: int
+    accuracy: float | None
+    n_contexts_true: int
+    n_contexts_found: int
+    bits_per_step: float | None
+    seconds_fit: float
+
+    def to_json(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def _score(peer: Peer, world: SuiteWorld, test_episodes: list[np.ndarray], context: np.ndarray,
+           informed: np.ndarray) -> tuple[float | None, float | None]:
+    """Accuracy on the informed steps (None when there is none: a world
+    without hidden context) and bits per predicted step (None when the
+    method does not predict)."""
+    labels = peer.transform(test_episodes)
+    accuracy = (metrics.score_or_none(metrics.context_accuracy, labels, context, informed)
+                if informed.any() else None)
+    bits = None
+    log_likelihood = getattr(peer, "log_likelihood", None)
+    if log_likelihood is not None:
+        predicted = sum(len(e) for e in test_episodes) - len(test_episodes)
+        bits = -float(log_likelihood(test_episodes)) / math.log(2) / max(predicted, 1)
+    return accuracy, bits
+
+
+def run_suite(
+    worlds: Sequence[SuiteWorld] | None = None,
+    methods: Sequence[str] = SUITE_METHODS,
+    n_steps: int = 10_000_000,
+    test_steps: int = 1_000_000,
+    seeds: int = 5,
+    factories: Mapping[str, Callable[[int], Peer]] | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> list[SuiteRun]:
+    """Every method on every world for the first ``seeds`` training seeds.
+
+    Parameters
+    ----------
+    worlds : sequence of SuiteWorld, optional
+        Default: the whole suite (:func:`~context_discovery.worlds.suite.suite_worlds`).
+    methods : sequence of str
+        Names in ``factories``.
+    n_steps, test_steps : int
+        Training and test walk lengths.
+    seeds : int
+        How many of each world's training seeds (each with its test seed).
+    factories : mapping, optional
+        Name -> peer factory from the true number of contexts; default
+        :data:`~context_discovery.reproduction.peers.PEERS`.
+    progress : callable(str), optional
+        Called with one line after each run.
+    """
+    factories = PEERS if factories is None else factories
+    runs: list[SuiteRun] = []
+    for world in suite_worlds() if worlds is None else worlds:
+        for train_seed, test_seed in list(zip(world.train_seeds, world.test_seeds,
+                                              strict=True))[:seeds]:
+            train, test = world.walk(n_steps, train_seed), world.walk(test_steps, test_seed)
+            for name in methods:
+                peer = factories[name](world.n_contexts)
+                t0 = time.perf_counter()
+                peer.fit(train.episodes, np.asarray(train.context))
+                seconds = time.perf_counter() - t0
+                accuracy, bits = _score(peer, world, test.episodes, test.context, test.informed)
+                runs.append(SuiteRun(world.name, world.split, name, train_seed, test_seed,
+                                     n_steps, test_steps, accuracy, world.n_contexts,
+                                     int(peer.n_contexts_), bits, seconds))
+                if progress is not None:
+                    acc = "n/a" if accuracy is None else f"{accuracy:.3f}"
+                    progress(f"{world.name} seed {train_seed} {name}: accuracy {acc}, "
+                             f"{peer.n_contexts_} contexts (true {world.n_contexts}), "
+                             f"fit {seconds:.1f} s")
+    return runs
+
+
+def summarize(runs: Sequence[SuiteRun]) -> dict[str, dict[str, dict[str, Any]]]:
+    """World -> method -> median / min / max accuracy over the seeds, the
+    share of runs that found the true number of contexts, the median bits
+    per step and fit time."""
+    out: dict[str, dict[str, dict[str, Any]]] = {}
+    for run in runs:
+        out.setdefault(run.world, {}).setdefault(run.method, {"runs": []})["runs"].append(run)
+    for methods in out.values():
+        for name, entry in methods.items():
+            group: list[SuiteRun] = entry.pop("runs")
+            bits = [r.bits_per_step for r in group if r.bits_per_step is not None]
+            methods[name] = {
+                "split": group[0].split,
+                "accuracy": median_min_max([r.accuracy for r in group]),
+                "contexts_found": [r.n_contexts_found for r in group],
+                "contexts_true": group[0].n_contexts_true,
+                "contexts_right": float(np.mean([r.n_contexts_found == r.n_contexts_true
+                                                 for r in group])),
+                "bits_per_step": float(np.median(bits)) if bits else None,
+                "seconds_fit": float(np.median([r.seconds_fit for r in group])),
+            }
+    return out
+
+
+def sample_efficiency(world: SuiteWorld, lengths: Sequence[int] = TRAINING_LENGTHS,
+                      seeds: int = 5, test_steps: int = 1_000_000,
+                      progress: Callable[[str], None] | None = None) -> list[SuiteRun]:
+    """The defaults on ``world`` trained on walks of each length."""
+    runs: list[SuiteRun] = []
+    for n in lengths:
+        runs += run_suite([world], ("defaults",), n_steps=n, test_steps=test_steps,
+                          seeds=seeds, progress=progress)
+    return runs

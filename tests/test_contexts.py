@@ -1,0 +1,103 @@
+"""The context layer: the number of contexts found from the data, and the
+contexts separated, on quick versions of suite worlds (measured values in the
+comments; each threshold is well below them and well above chance)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import context_discovery as cd
+from context_discovery.learning.contexts import unit_events
+from context_discovery.learning.metrics import context_accuracy
+from context_discovery.worlds.suite import SUITE
+
+
+def fitted(name: str, n_steps: int) -> tuple[cd.HierarchicalTransitionModel, object]:
+    world = SUITE[name]
+    train, test = world.walk(n_steps, world.train_seeds[0]), world.walk(300_000,
+                                                                         world.test_seeds[0])
+    return cd.HierarchicalTransitionModel().fit(train.episodes), test
+
+
+@pytest.mark.parametrize(("name", "n_steps", "threshold"), [
+    ("shared-small", 1_000_000, 0.70),  # rare cues: 0.82 measured (top level alone: 0.68)
+    ("map-three", 1_000_000, 0.85),     # three rooms: 0.98 (top level alone: 0.67)
+    ("three-types", 3_000_000, 0.85),   # three room types: 0.99 at 3M (top level: 0.59)
+    ("chains-2", 1_000_000, 0.90),      # a non-grid source: 1.00 (top level: 0.98)
+])
+def test_contexts_found_and_separated(name: str, n_steps: int, threshold: float) -> None:
+    model, test = fitted(name, n_steps)
+    assert model.n_contexts_ == SUITE[name].n_contexts
+    labels = model.transform(test.episodes, levels=[-1])[0]  # type: ignore[attr-defined]
+    accuracy = context_accuracy(labels, test.context, test.informed)  # type: ignore[attr-defined]
+    assert accuracy >= threshold
+
+
+def test_a_single_markov_source_gets_one_context() -> None:
+    model, test = fitted("chain-1", 1_000_000)
+    assert model.n_contexts_ == 1
+    selection = model.context_selection_
+    assert selection is not None and selection.rule == "persistence"
+    assert selection.candidates[0].accepted and not selection.candidates[1].accepted
+    assert "1 context(s)" in selection.reason
+    labels = model.transform(test.episodes, levels=[-1])[0]  # type: ignore[attr-defined]
+    assert set(np.unique(labels)) <= {-1, 0}
+
+
+@pytest.fixture(scope="module")
+def small() -> tuple[cd.HierarchicalTransitionModel, np.ndarray]:
+    walk = cd.simulate(cd.RoomsWorld(), 200_000, seed=0).observations
+    return cd.HierarchicalTransitionModel(n_clusters=(30, 30, 30, 30, 2), n_restarts=1,
+                                          n_contexts=2).fit(walk), walk
+
+
+def test_the_context_row_is_causal_and_last(small: tuple[cd.HierarchicalTransitionModel,
+                                                         np.ndarray]) -> None:
+    model, walk = small
+    every = model.transform(walk)
+    assert every.shape == (model.n_levels_ + 1, len(walk)) == (model.n_outputs_, len(walk))
+    assert model.n_contexts_ == 2 and model.context_selection_.rule == "given"
+    assert set(np.unique(every[-1])) <= {-1, 0, 1}
+    for k in (1, 1000, 54_321):
+        np.testing.assert_array_equal(model.transform(walk[:k], levels=[-1])[0], every[-1, :k])
+    np.testing.assert_array_equal(model.transform(walk, levels=[-1, 0]), every[[-1, 0]])
+
+
+def test_chunks_and_episodes_of_the_context_row(small: tuple[cd.HierarchicalTransitionModel,
+                                                             np.ndarray]) -> None:
+    model, walk = small
+    every = model.transform(walk)
+    parts = [walk[:1], walk[1:70_000], walk[70_000:]]
+    np.testing.assert_array_equal(np.concatenate(model.transform(cd.Chunks(parts)), axis=1),
+                                  every)
+    # an episode starts afresh: its first steps have no context yet
+    episodes = model.transform([walk[:100_000], walk[100_000:]])
+    assert episodes[-1, 100_000] == -1
+    np.testing.assert_array_equal(episodes[-1, :100_000], every[-1, :100_000])
+
+
+def test_save_and_load_keep_the_context_layer(small: tuple[cd.HierarchicalTransitionModel,
+                                                           np.ndarray], tmp_path) -> None:
+    model, walk = small
+    again = cd.HierarchicalTransitionModel.load(model.save(tmp_path / "m.npz"))
+    np.testing.assert_array_equal(again.transform(walk), model.transform(walk))
+    assert again.context_selection_ == model.context_selection_
+
+
+def test_the_paper_model_has_no_context_layer() -> None:
+    walk = cd.simulate(cd.RoomsWorld(), 50_000, seed=1).observations
+    model = cd.HierarchicalTransitionModel.paper().fit(walk)
+    assert model.context_layer_ is None and model.n_contexts_ is None
+    assert model.transform(walk).shape == (10, len(walk))
+
+
+def test_unit_events_mark_changes_and_episode_starts() -> None:
+    units = np.array([-1, 2, 2, 0, 0, -1, 1, 1, 3])
+    starts = np.zeros(9, dtype=bool)
+    starts[5] = True
+    ev = unit_events(units, starts, n_units=4)
+    np.testing.assert_array_equal(ev.steps, [1, 3, 6, 8])
+    np.testing.assert_array_equal(ev.units, [2, 0, 1, 3])
+    np.testing.assert_array_equal(ev.previous, [4, 2, 4, 1])
+    np.testing.assert_array_equal(ev.starts, [True, False, True, False])
