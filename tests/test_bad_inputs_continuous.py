@@ -130,6 +130,12 @@ BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
     ("test seed too large", lambda: continuous(seeds=[2**64 - 10]), InvalidParameterError,
      r"seeds\[0\] \+ 1000 \(its test seed\) must be an integer in \[0, "
      r"18446744073709551615\], got 18446744073709552606"),
+    ("n_jobs 0", lambda: continuous(n_jobs=0), InvalidParameterError,
+     r"n_jobs must be an integer >= 1 or < 0 \(-1: all cores\), got 0"),
+    ("n_jobs not an integer", lambda: continuous(n_jobs=1.5),  # type: ignore[arg-type]
+     InvalidTypeError, r"n_jobs must be an integer, got float 1.5"),
+    ("rooms n_jobs 0", lambda: cd.experiments.rooms(n_jobs=0), InvalidParameterError,
+     r"n_jobs must be an integer >= 1 or < 0 \(-1: all cores\), got 0"),
     ("configurations not a mapping", lambda: continuous(configurations=["default"]),  # type: ignore[arg-type]
      InvalidTypeError, r"configurations must be a mapping of name to parameters, got list"),
     ("configuration not a mapping", lambda: continuous(configurations={"a": 64}),  # type: ignore[dict-item]

@@ -169,6 +169,24 @@ def test_figures_are_deterministic(tmp_path):
     assert a.read_bytes() == b.read_bytes()
 
 
+def test_reproduce_on_two_workers_writes_the_same_report_and_figures(quick, tmp_path):
+    assert main(["reproduce", "rooms", "--quick", "--jobs", "2", "--out", str(tmp_path),
+                 "--quiet"]) == 0
+    got, expected = _report(tmp_path, "rooms"), _report(quick, "rooms")
+    for field in ("configuration", "counts", "metrics"):
+        assert _without_timings(got[field]) == _without_timings(expected[field]), field
+    for name in FIGURES["rooms"]:
+        assert (tmp_path / "rooms" / name).read_bytes() == (quick / "rooms" / name).read_bytes()
+
+
+def _without_timings(data: object) -> object:
+    if isinstance(data, dict):
+        return {k: _without_timings(v) for k, v in data.items() if "seconds" not in k}
+    if isinstance(data, list):
+        return [_without_timings(v) for v in data]
+    return data
+
+
 def _error(args: list[str], capsys) -> str:
     code = main(args)
     err = capsys.readouterr().err
@@ -198,6 +216,11 @@ def test_error_bad_number(tmp_path, capsys, value):
     msg = _error(["simulate", "fourrooms", "--steps", value, "--out", str(tmp_path / "x.npz")],
                  capsys)
     assert "--steps" in msg
+
+
+def test_error_bad_jobs(tmp_path, capsys):
+    msg = _error(["reproduce", "rooms", "--jobs", "0", "--out", str(tmp_path)], capsys)
+    assert "--jobs" in msg and "expected an integer >= 1 or -1" in msg
 
 
 @pytest.mark.parametrize("args", [["--seed", "-1"], ["--seed", "x"], ["--n-clusters", "3,a"]])

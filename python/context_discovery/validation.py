@@ -24,6 +24,7 @@ __all__ = [
     "SEED_MAX",
     "is_integer",
     "check_int",
+    "check_n_jobs",
     "check_seed",
     "check_bool",
     "check_choice",
@@ -75,6 +76,16 @@ def check_int(name: str, value: object, low: int | None = None, high: int | None
 def check_seed(seed: object, name: str = "seed") -> int:
     """A seed: an integer in ``[0, 2**64 - 1]``."""
     return check_int(name, seed, 0, SEED_MAX)
+
+
+def check_n_jobs(n_jobs: object) -> int:
+    """``n_jobs`` as joblib takes it: a positive number of workers, or a
+    negative one counted from the number of cores (-1: all of them)."""
+    number = check_int("n_jobs", n_jobs)
+    if number == 0:
+        raise InvalidParameterError("n_jobs must be an integer >= 1 or < 0 (-1: all cores), "
+                                    "got 0")
+    return number
 
 
 def check_bool(name: str, value: object) -> bool:

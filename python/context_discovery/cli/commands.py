@@ -218,7 +218,7 @@ def reproduce(args: argparse.Namespace) -> int:
     console = repro.Console(args.quiet)
     root = output_dir(args.out)
     names = list(repro.EXPERIMENTS) if args.experiment == "all" else [args.experiment]
-    repro.reproduce(names, root, args.quick, args.seed, console)
+    repro.reproduce(names, root, args.quick, args.seed, console, args.jobs)
     return 0
 
 

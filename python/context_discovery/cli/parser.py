@@ -101,6 +101,15 @@ def seed_int(text: str) -> int:
     return value
 
 
+def jobs_int(text: str) -> int:
+    """A number of parallel runs: an integer >= 1, or -1 for every core."""
+    value = _parse_int(text)
+    if value < 1 and value != -1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1 or -1 (every core), "
+                                         f"got {text!r}")
+    return value
+
+
 def int_list(text: str) -> tuple[int, ...]:
     """Comma-separated positive integers, e.g. ``30,30,2``."""
     parts = [p for p in text.replace(" ", "").split(",") if p]
@@ -145,6 +154,9 @@ def _add_reproduce(sub: argparse._SubParsersAction) -> None:
                    help="the same code at a reduced scale (under a minute), for a first look")
     p.add_argument("--out", default="results", metavar="DIR",
                    help="output directory, made if missing (default: results/)")
+    p.add_argument("--jobs", type=jobs_int, default=1, metavar="N",
+                   help="independent runs (seeds x configurations) at once in worker "
+                        "processes, -1: every core (default 1); the numbers do not change")
     _common(p, "shifts every seed of the experiments by this much; 0 gives the reported numbers")
 
 

@@ -55,9 +55,10 @@ from ..files import to_jsonable
 from ..learning import metrics
 from ..learning.discretize import ObservationCodebook
 from ..learning.hierarchy import HierarchicalTransitionModel
-from ..validation import check_bool, check_int, check_seed
+from ..validation import check_bool, check_int, check_n_jobs, check_seed
 from ..worlds.sensors import RangeSensorWorld, SensorEpisodes
 from .results import median_min_max
+from .sweep import sweep
 
 __all__ = ["continuous", "ContinuousRun", "ContinuousResult", "CONFIGURATIONS",
            "CONFIGURATION_PARAMETERS",
@@ -184,6 +185,16 @@ def _by_sensor(configurations: Mapping[str, Mapping[str, Any]]
     return groups
 
 
+def _sensor_runs(sensor: Mapping[str, Any], configurations: Mapping[str, Mapping[str, Any]],
+                 seed: int, n_steps: int, test_steps: int) -> list[ContinuousRun]:
+    """The runs of the configurations of one sensor on one training seed,
+    on episodes walked once."""
+    world = RangeSensorWorld(**sensor)
+    train = world.episodes(n_steps, seed)
+    test = world.episodes(test_steps, seed + TEST_SEED_OFFSET)
+    return [_run(name, params, train, test, seed) for name, params in configurations.items()]
+
+
 def continuous(
     seeds: Sequence[int] = HELD_OUT_SEEDS,
     quick: bool = False,
@@ -191,6 +202,7 @@ def continuous(
     test_steps: int = 1_000_000,
     configurations: Mapping[str, Mapping[str, Any]] | None = None,
     log: Callable[[str], None] | None = None,
+    n_jobs: int = 1,
 ) -> ContinuousResult:
     """Context discovery on the range-sensor world, over training seeds.
 
@@ -207,13 +219,17 @@ def continuous(
         ``max_range``) and/or ``n_codes``; default :data:`CONFIGURATIONS`.
         Configurations with the same sensor share their episodes.
     log : callable(str), optional
-        Called with one line per run.
+        Called with one line per run, in run order.
+    n_jobs : int, default 1
+        Seeds x sensors at once (:func:`~context_discovery.reproduction.sweep.sweep`;
+        -1: every core); the result does not depend on it.
 
     Returns
     -------
     ContinuousResult
     """
     quick = check_bool("quick", quick)
+    n_jobs = check_n_jobs(n_jobs)
     seeds = [check_seed(s, f"seeds[{i}]") for i, s in enumerate(seeds)]
     for i, s in enumerate(seeds):
         check_seed(s + TEST_SEED_OFFSET, f"seeds[{i}] + {TEST_SEED_OFFSET} (its test seed)")
@@ -223,18 +239,16 @@ def continuous(
     n_steps, test_steps = check_int("n_steps", n_steps, 2), check_int("test_steps", test_steps, 2)
     configurations = _checked_configurations(
         CONFIGURATIONS if configurations is None else configurations)
+    # configurations of one sensor share its episodes, simulated once per seed
+    tasks = [(dict(sensor), {name: configurations[name] for name in names}, seed, n_steps,
+              test_steps) for seed in seeds for sensor, names in _by_sensor(configurations).items()]
     runs: list[ContinuousRun] = []
-    for seed in seeds:
-        # configurations of one sensor share its episodes, simulated once
-        for sensor, names in _by_sensor(configurations).items():
-            world = RangeSensorWorld(**dict(sensor))
-            train = world.episodes(n_steps, seed)
-            test = world.episodes(test_steps, seed + TEST_SEED_OFFSET)
-            for name in names:
-                runs.append(_run(name, configurations[name], train, test, seed))
-                if log is not None:
-                    log(f"{name} seed {seed}: top accuracy {runs[-1].accuracy}, coverage "
-                        f"{runs[-1].coverage:.3f}")
+    for group in sweep(_sensor_runs, tasks, n_jobs):
+        runs.extend(group)
+        if log is not None:
+            for run in group:
+                log(f"{run.configuration} seed {run.seed}: top accuracy {run.accuracy}, "
+                    f"coverage {run.coverage:.3f}")
     summary = {
         name: {"accuracy": median_min_max([r.accuracy for r in runs if r.configuration == name]),
                "coverage": median_min_max([r.coverage for r in runs if r.configuration == name])}

@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Mapping, Sequence
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -48,6 +49,7 @@ from ..files import to_jsonable
 from ..learning import counting, metrics, spectral
 from ..learning.evaluation import evaluate_levels
 from ..learning.hierarchy import HierarchicalTransitionModel
+from ..validation import check_n_jobs
 from ..worlds.grids import FourRooms
 from ..worlds.rooms import RoomsWorld
 from ..worlds.simulation import Trajectory, simulate
@@ -64,6 +66,7 @@ from .results import (
     RoomsRun,
     StageSeconds,
 )
+from .sweep import sweep
 
 __all__ = [
     "fourrooms_full",
@@ -273,6 +276,19 @@ def evaluate_rooms(
     )
 
 
+def _fit_and_evaluate(
+    factory: Callable[[], HierarchicalTransitionModel], world: RoomsWorld, train_seed: int,
+    test_seed: int, n_steps: int, test_steps: int, specific: Mapping[int, np.ndarray],
+    bits: bool,
+) -> tuple[RoomsRun, HierarchicalTransitionModel]:
+    """One run of :func:`rooms`: a new model from ``factory``, trained and
+    scored by :func:`evaluate_rooms`; the fitted model is returned too."""
+    model = factory()
+    run = evaluate_rooms(model, world, train_seed, test_seed, n_steps, test_steps,
+                         specific=specific, bits=bits)
+    return run, model
+
+
 def rooms(
     n_steps: int = 10_000_000,
     seeds: Sequence[int] = TRAIN_SEEDS,
@@ -284,6 +300,7 @@ def rooms(
     quick: bool = False,
     progress: Callable[[str], None] | None = None,
     on_fit: Callable[[str, int, HierarchicalTransitionModel], None] | None = None,
+    n_jobs: int = 1,
 ) -> RoomsResult:
     """The rooms-world experiment: each configuration trained on a walk of
     every seed and scored on a held-out walk of ``seed + test_seed_offset``.
@@ -310,6 +327,13 @@ def rooms(
     on_fit : callable(name, seed, model), optional
         Called with each fitted model (configuration name, training seed), e.g.
         to keep one for figures without fitting it again.
+    n_jobs : int, default 1
+        Runs at once (:func:`~context_discovery.reproduction.sweep.sweep`):
+        1 one after the other in this process, -1 on every core, or on a
+        Dask cluster under ``joblib.parallel_config(backend="dask")``. The
+        results, and the order of the ``on_fit`` and ``progress`` calls (in
+        this process, as each run comes back), do not depend on it; the
+        factories must then be picklable (module-level, not lambdas).
 
     Returns
     -------
@@ -317,6 +341,7 @@ def rooms(
         Per configuration the per-seed runs (:func:`evaluate_rooms`) and their
         summary (median / min / max over seeds); ``to_json()`` for the report.
     """
+    n_jobs = check_n_jobs(n_jobs)
     if quick:
         n_steps, test_steps, seeds = min(n_steps, 500_000), min(test_steps, 200_000), seeds[:2]
     world = RoomsWorld(object_sets=object_sets)
@@ -326,21 +351,20 @@ def rooms(
     t0 = time.perf_counter()
     specific = metrics.type_specific_observations(world)
     t_specific = time.perf_counter() - t0
-    results: dict[str, RoomsConfig] = {}
-    for name, factory in configs.items():
-        runs = []
-        for s in seeds:
-            model = factory()
-            run = evaluate_rooms(model, world, int(s), int(s) + test_seed_offset, n_steps,
-                                 test_steps, specific=specific, bits=bits)
-            runs.append(run)
-            if on_fit is not None:
-                on_fit(name, int(s), model)
-            if progress is not None:
-                acc = run.top.accuracy_informed
-                progress(f"{name} seed {s}: top accuracy "
-                         f"{'n/a' if acc is None else f'{acc:.3f}'} (fit {run.seconds.fit:.1f} s)")
-        results[name] = RoomsConfig(runs, bits)
+    tasks = [(configs[name], world, int(s), int(s) + test_seed_offset, n_steps, test_steps,
+              specific, bits) for name in configs for s in seeds]
+    runs: dict[str, list[RoomsRun]] = {name: [] for name in configs}
+    names = [name for name in configs for _ in seeds]
+    # each run is reported here, in task order, as it comes back
+    for name, (run, model) in zip(names, sweep(_fit_and_evaluate, tasks, n_jobs), strict=True):
+        runs[name].append(run)
+        if on_fit is not None:
+            on_fit(name, run.train_seed, model)
+        if progress is not None:
+            acc = run.top.accuracy_informed
+            progress(f"{name} seed {run.train_seed}: top accuracy "
+                     f"{'n/a' if acc is None else f'{acc:.3f}'} (fit {run.seconds.fit:.1f} s)")
+    results = {name: RoomsConfig(runs[name], bits) for name in configs}
     return RoomsResult(
         object_sets={k: list(v) for k, v in world.object_sets.items()}, n_steps=int(n_steps),
         test_steps=int(test_steps), seeds=[int(s) for s in seeds],
@@ -350,17 +374,25 @@ def rooms(
     )
 
 
+def _one_restart_model(params: Mapping[str, Any]) -> HierarchicalTransitionModel:
+    """The model of one :func:`ablation` change: the defaults with one
+    restart, then ``params`` (a module-level function, so it pickles)."""
+    return HierarchicalTransitionModel(**{"n_restarts": 1, **params})
+
+
 def ablation(
     n_steps: int = 10_000_000,
     test_steps: int = 1_000_000,
     changes: Mapping[str, Mapping[str, Any]] | None = None,
     quick: bool = False,
     progress: Callable[[str], None] | None = None,
+    n_jobs: int = 1,
 ) -> dict[str, Any]:
     """How the defaults were chosen: each change of :data:`ABLATIONS` from the
     defaults (one restart unless the change sets ``n_restarts``), trained and
     scored on the validation walks (:data:`VALIDATION_SEEDS`), never on the
-    reported ones (:data:`TRAIN_SEEDS`).
+    reported ones (:data:`TRAIN_SEEDS`). ``n_jobs``: runs at once, as in
+    :func:`rooms`.
 
     Returns
     -------
@@ -375,13 +407,11 @@ def ablation(
     if len(offsets) != 1:
         raise ValueError("VALIDATION_SEEDS must share one train -> test seed offset")
 
-    def factory(params: Mapping[str, Any]) -> Callable[[], HierarchicalTransitionModel]:
-        return lambda: HierarchicalTransitionModel(**{"n_restarts": 1, **params})
-
     result = rooms(
         n_steps=n_steps, seeds=seeds, test_steps=test_steps, test_seed_offset=offsets.pop(),
-        configs={name: factory(params) for name, params in changes.items()},
-        bits=False, quick=quick, progress=progress,
+        configs={name: partial(_one_restart_model, dict(params))
+                 for name, params in changes.items()},
+        bits=False, quick=quick, progress=progress, n_jobs=n_jobs,
     )
     return {
         "seeds": result.seeds,

@@ -201,7 +201,7 @@ class Report:
 
 
 # ------------------------------------------------------------ four rooms
-def _run_fourrooms(out: Path, quick: bool, seed: int, console: Console) -> Report:
+def _run_fourrooms(out: Path, quick: bool, seed: int, console: Console, n_jobs: int) -> Report:
     t0 = time.perf_counter()
     result = experiments.fourrooms_full(seed=seed, quick=quick)
     t_exp = time.perf_counter() - t0
@@ -228,7 +228,8 @@ def _run_fourrooms(out: Path, quick: bool, seed: int, console: Console) -> Repor
                   f"ARI {fmt(result.default)} (paper: four clean clusters)")
 
 
-def _run_fourrooms_partial(out: Path, quick: bool, seed: int, console: Console) -> Report:
+def _run_fourrooms_partial(out: Path, quick: bool, seed: int, console: Console,
+                           n_jobs: int) -> Report:
     t0 = time.perf_counter()
     result = experiments.fourrooms_partial(seed=seed, quick=quick)
     t_exp = time.perf_counter() - t0
@@ -339,7 +340,7 @@ def _rooms_counts(result: experiments.RoomsResult) -> dict[str, Any]:
     }
 
 
-def _run_rooms(out: Path, quick: bool, seed: int, console: Console,
+def _run_rooms(out: Path, quick: bool, seed: int, console: Console, n_jobs: int,
                experiment: str = "rooms") -> Report:
     """The rooms world; ``rooms-alt`` is the same experiment with the other
     object sets (:data:`experiments.ALTERNATIVE_OBJECT_SETS`), to show the
@@ -354,7 +355,7 @@ def _run_rooms(out: Path, quick: bool, seed: int, console: Console,
     t0 = time.perf_counter()
     result = experiments.rooms(seeds=seeds, quick=quick, object_sets=object_sets,
                                progress=console.note if console.progress else None,
-                               on_fit=keep_first)
+                               on_fit=keep_first, n_jobs=n_jobs)
     t_exp = time.perf_counter() - t0
     t1 = time.perf_counter()
     world = RoomsWorld(object_sets=result.object_sets)
@@ -382,17 +383,18 @@ def _run_rooms(out: Path, quick: bool, seed: int, console: Console,
                   headline)
 
 
-def _run_rooms_alt(out: Path, quick: bool, seed: int, console: Console) -> Report:
-    return _run_rooms(out, quick, seed, console, experiment="rooms-alt")
+def _run_rooms_alt(out: Path, quick: bool, seed: int, console: Console, n_jobs: int) -> Report:
+    return _run_rooms(out, quick, seed, console, n_jobs, experiment="rooms-alt")
 
 
 # ------------------------------------------------------------ continuous sensor
-def _run_continuous(out: Path, quick: bool, seed: int, console: Console) -> Report:
+def _run_continuous(out: Path, quick: bool, seed: int, console: Console, n_jobs: int) -> Report:
     """The range-sensor world through a codebook into the hierarchy (no figure)."""
     t0 = time.perf_counter()
     seeds = [s + seed for s in continuous_sensor.HELD_OUT_SEEDS]
     result = continuous_sensor.continuous(seeds=seeds, quick=quick,
-                                          log=console.note if console.progress else None)
+                                          log=console.note if console.progress else None,
+                                          n_jobs=n_jobs)
     t_exp = time.perf_counter() - t0
     stages = StageSeconds(fit=sum(r.seconds.get("fit", 0.0) for r in result.runs))
     configuration = {"n_steps": result.n_steps, "test_steps": result.test_steps,
@@ -410,7 +412,7 @@ def _run_continuous(out: Path, quick: bool, seed: int, console: Console) -> Repo
                   result.to_json(), {}, ReportSeconds(t_exp, stages, 0.0), headline)
 
 
-_RUNNERS: dict[str, Callable[[Path, bool, int, Console], Report]] = {
+_RUNNERS: dict[str, Callable[[Path, bool, int, Console, int], Report]] = {
     "fourrooms": _run_fourrooms,
     "fourrooms-partial": _run_fourrooms_partial,
     "rooms": _run_rooms,
@@ -420,14 +422,17 @@ _RUNNERS: dict[str, Callable[[Path, bool, int, Console], Report]] = {
 
 
 def run(experiment: str, out: Path, quick: bool = False, seed: int = 0,
-        console: Console | None = None) -> Report:
+        console: Console | None = None, n_jobs: int = 1) -> Report:
     """Run one experiment, write its figures into ``out`` (an existing
-    directory) and return its report (not written)."""
-    return _RUNNERS[experiment](out, quick, seed, console or Console(quiet=True))
+    directory) and return its report (not written). ``n_jobs``: the
+    experiment's independent runs at once (rooms, rooms-alt, continuous;
+    :func:`~context_discovery.reproduction.sweep.sweep`), the same report
+    whatever it is."""
+    return _RUNNERS[experiment](out, quick, seed, console or Console(quiet=True), n_jobs)
 
 
 def reproduce(names: Sequence[str], root: Path, quick: bool, seed: int,
-              console: Console) -> list[Path]:
+              console: Console, n_jobs: int = 1) -> list[Path]:
     """Run the experiments ``names`` and write ``root/<name>/report.json``
     and the figures, making ``root`` and its per-experiment directories.
     Returns the reports written."""
@@ -438,7 +443,7 @@ def reproduce(names: Sequence[str], root: Path, quick: bool, seed: int,
             out = root / name
             out.mkdir(parents=True, exist_ok=True)
             t0 = time.perf_counter()
-            report = run(name, out, quick, seed, console)
+            report = run(name, out, quick, seed, console, n_jobs)
             report.seconds.total = time.perf_counter() - t0
             path = write_json(out / "report.json", report.to_json())
             written.append(path)
