@@ -22,7 +22,11 @@ import context_discovery as cd
 from context_discovery import _native
 
 
-def median_time(f: Callable[[], object], repeat: int = 3) -> float:
+def median_time(f: Callable[[], object], repeat: int = 3, warmup: bool = False) -> float:
+    """Median wall time (s) of ``f()`` over ``repeat`` runs, after one
+    unmeasured run if ``warmup``."""
+    if warmup:
+        f()
     times = []
     for _ in range(repeat):
         t = time.perf_counter()

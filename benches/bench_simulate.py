@@ -22,27 +22,39 @@ from __future__ import annotations
 
 import argparse
 import json
-import statistics
 import subprocess
 import sys
-import time
-from collections.abc import Callable
+from typing import Any
 
 import numpy as np
+from bench_levels import median_time
 
 import context_discovery as cd
 from context_discovery import counting, reference
 
 
-def median_seconds(func: Callable[[], object], repeats: int) -> float:
-    """Median wall time of ``func()`` over ``repeats`` runs (after one warm-up)."""
-    func()
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        func()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+def simulate_ns(world: cd.RoomsWorld, rust_steps: int, ref_steps: int, seed: int,
+                repeats: int, ref_repeats: int) -> tuple[float, float]:
+    """ns per step of ``cd.simulate`` (``rust_steps``) and of the pure-Python
+    ``reference.simulate`` (``ref_steps``), medians of a few runs."""
+    rust_s = median_time(lambda: cd.simulate(world, rust_steps, seed=seed), repeats, warmup=True)
+    ref_s = median_time(lambda: reference.simulate(world, ref_steps, seed=seed), ref_repeats,
+                        warmup=True)
+    return rust_s / rust_steps * 1e9, ref_s / ref_steps * 1e9
+
+
+def counting_ns(seq: np.ndarray, short: np.ndarray, repeats: int,
+                ref_repeats: int) -> tuple[float, float]:
+    """ns per symbol of ``transitions`` + ``transition_counts`` on ``seq``
+    (the core) and of the reference's on ``short``."""
+
+    def count(module: Any, symbols: np.ndarray) -> None:
+        nodes, pairs = module.transitions(symbols)
+        module.transition_counts(nodes, len(pairs))
+
+    rust_s = median_time(lambda: count(counting, seq), repeats, warmup=True)
+    ref_s = median_time(lambda: count(reference, short), ref_repeats, warmup=True)
+    return rust_s / len(seq) * 1e9, ref_s / len(short) * 1e9
 
 
 PEAK_RSS_SCRIPT = """
@@ -117,37 +129,21 @@ def main(argv: list[str] | None = None) -> None:
     print(f"  (trajectory arrays {rss['array_bytes'] / 2**20:.1f} MiB, {rss['rooms']} rooms)\n")
 
     # --- simulate ---------------------------------------------------------------------
-    rust_s = median_seconds(lambda: cd.simulate(world, args.rust_steps, seed=args.seed),
-                            args.repeats)
     ref_repeats = max(1, min(args.repeats, 3))
-    ref_s = median_seconds(lambda: reference.simulate(world, args.ref_steps, seed=args.seed),
-                           ref_repeats)
-    rust_ns = rust_s / args.rust_steps * 1e9
-    ref_ns = ref_s / args.ref_steps * 1e9
+    rust_ns, ref_ns = simulate_ns(world, args.rust_steps, args.ref_steps, args.seed,
+                                  args.repeats, ref_repeats)
     print("simulate, rooms world, neighborhood observations")
-    print(f"  rust       {args.rust_steps:>12,} steps  {rust_s * 1e3:10.1f} ms  "
-          f"{rust_ns:10.2f} ns/step")
-    print(f"  reference  {args.ref_steps:>12,} steps  {ref_s * 1e3:10.1f} ms  "
+    print(f"  rust       {args.rust_steps:>12,} steps  {rust_ns * args.rust_steps / 1e6:10.1f} ms"
+          f"  {rust_ns:10.2f} ns/step")
+    print(f"  reference  {args.ref_steps:>12,} steps  {ref_ns * args.ref_steps / 1e6:10.1f} ms  "
           f"{ref_ns:10.2f} ns/step")
     print(f"  ratio reference / rust: {ref_ns / rust_ns:,.0f}x\n")
 
     # --- counting ---------------------------------------------------------------------
     seq = cd.simulate(world, args.count_symbols, seed=args.seed + 1).observations
-
-    def count_rust() -> None:
-        nodes, pairs = counting.transitions(seq)
-        counting.transition_counts(nodes, len(pairs))
-
     short = seq[: args.ref_count_symbols]
-
-    def count_ref() -> None:
-        nodes, pairs = reference.transitions(short)
-        reference.transition_counts(nodes, len(pairs))
-
-    count_s = median_seconds(count_rust, args.repeats)
-    count_ref_s = median_seconds(count_ref, ref_repeats)
-    count_ns = count_s / len(seq) * 1e9
-    count_ref_ns = count_ref_s / len(short) * 1e9
+    count_ns, count_ref_ns = counting_ns(seq, short, args.repeats, ref_repeats)
+    count_s, count_ref_s = count_ns * len(seq) / 1e9, count_ref_ns * len(short) / 1e9
     nodes, pairs = counting.transitions(seq)
     print(f"transitions + transition_counts ({len(pairs)} nodes)")
     print(f"  rust       {len(seq):>12,} symbols {count_s * 1e3:10.1f} ms  "
