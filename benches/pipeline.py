@@ -16,20 +16,28 @@ Stages, on rooms-world walks (default world and model):
 * ``tracker``: ``ContextTracker.update_many`` over the same walk, in chunks
   of at most 10M steps (as a stream is fed; each chunk's output dropped).
 
-Time: the median of ``--repeat`` runs (default 3 below 100M steps, 1 from
-100M on), each run's input prepared before the clock starts. The scaling
-exponent is the least-squares slope of log time against log steps over the
-sizes run (1: linear).
+Every run is a fresh interpreter (this script with ``--stage``) that
+prepares the stage's input and runs the stage on a few thousand steps (so
+lazy imports and other one-time costs are not timed), then runs it once:
+what a user's first large call costs, the kernel's zeroing of fresh pages
+included (a process that
+repeats a call reuses the pages freed by the previous one and is faster: a
+100M-step ``simulate`` took 3.4 s fresh and 0.8 s repeated in one process,
+so repeating in one process would make the one-run large sizes look slower
+per step than the small ones).
 
-Memory: each stage and size runs in a fresh interpreter (this script with
-``--stage``). It prepares the stage's input, resets the kernel's peak-RSS
-mark (``5`` into ``/proc/self/clear_refs``), runs the stage and reads
-``VmHWM``: the peak resident memory during the stage minus the resident
-memory just before it is everything the stage allocates at its peak, the
-output included (numpy, the Rust core and the BLAS alike). tracemalloc
-would miss the core's and BLAS's allocations, and a child's ``ru_maxrss``
-cannot be reset, so it would include the preparation's own peak (the walk
-that the fit's input comes from). Linux only.
+Time: the median of ``--repeat`` runs (default 3 below 100M steps, 1 from
+100M on). The scaling exponent is the least-squares slope of log time
+against log steps over the sizes run (1: linear).
+
+Memory: before the stage, the kernel's peak-RSS mark is reset (``5`` into
+``/proc/self/clear_refs``); ``VmHWM`` after it, minus the resident memory
+just before it, is everything the stage holds at its peak, the output
+included (numpy, the Rust core and the BLAS alike; the largest over the
+runs). tracemalloc would miss the core's and BLAS's allocations, and a
+child's ``ru_maxrss`` cannot be reset, so it would include the
+preparation's own peak (the walk that the fit's input comes from). Linux
+only.
 
 Reference: ``simulate`` and ``transitions`` + ``transition_counts`` of the
 core against ``context_discovery.reference`` on the same ``--ref-steps``
@@ -44,6 +52,7 @@ import datetime
 import json
 import os
 import platform
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -73,11 +82,16 @@ def _status_kib(key: str) -> int:
 
 
 def _prepare(stage: str, n: int, model_path: str) -> Callable[[], object]:
-    """The stage as a call, its input made here (not measured)."""
+    """The stage on ``n`` steps as a call, its input made here (not
+    measured), after the same stage on a few thousand steps (one-time costs:
+    lazy imports, thread pools)."""
     world = cd.RoomsWorld()
     if stage == "simulate":
+        cd.simulate(world, 5_000, seed=0)
         return lambda: cd.simulate(world, n, seed=0)
     if stage == "fit":
+        cd.HierarchicalTransitionModel(n_clusters=(4, 2)).fit(
+            cd.simulate(world, 20_000, seed=2).observations)
         train = cd.simulate(world, n, seed=0).observations
 
         def fit() -> None:
@@ -88,8 +102,10 @@ def _prepare(stage: str, n: int, model_path: str) -> Callable[[], object]:
     model = cd.HierarchicalTransitionModel.load(model_path)
     test = cd.simulate(world, n, seed=1).observations
     if stage == "transform":
+        model.transform(test[:5_000])
         return lambda: model.transform(test)
     tracker = model.tracker()
+    tracker.update_many(test[:5_000])
 
     def track() -> None:
         tracker.reset()
@@ -99,28 +115,30 @@ def _prepare(stage: str, n: int, model_path: str) -> Callable[[], object]:
     return track
 
 
-def run_stage(stage: str, n: int, repeat: int, model_path: str) -> dict[str, float]:
-    """In this (fresh) process: prepare, reset the peak mark, time the stage."""
+def run_stage(stage: str, n: int, model_path: str) -> dict[str, float]:
+    """In this (fresh) process: prepare, reset the peak mark, run the stage once."""
     call = _prepare(stage, n, model_path)
     before = _status_kib("VmRSS")
     with open("/proc/self/clear_refs", "w") as fh:
         fh.write("5")
-    seconds = median_time(call, repeat)
+    seconds = median_time(call, 1)
     peak = _status_kib("VmHWM")
     if stage == "fit" and n == MODEL_STEPS:  # the model of transform and tracker, not timed
         FITTED[-1].save(model_path)
-    return {"seconds": seconds, "peak_growth_mib": (peak - before) / 1024,
-            "rss_before_mib": before / 1024}
+    return {"seconds": seconds, "peak_growth_mib": (peak - before) / 1024}
 
 
 def measure(stage: str, n: int, repeat: int, model_path: str) -> dict[str, Any]:
-    """One row: ``run_stage`` in a fresh interpreter."""
-    out = subprocess.run(
-        [sys.executable, __file__, "--stage", stage, "--steps", str(n), "--repeat", str(repeat),
-         "--model", model_path], check=True, capture_output=True, text=True).stdout
-    row = json.loads(out.strip().splitlines()[-1])
-    return {"stage": stage, "steps": n, "runs": repeat, **row,
-            "ns_per_step": row["seconds"] / n * 1e9}
+    """One row: ``run_stage`` in ``repeat`` fresh interpreters; the median
+    time and the largest peak."""
+    runs = [json.loads(subprocess.run(
+        [sys.executable, __file__, "--stage", stage, "--steps", str(n), "--model", model_path],
+        check=True, capture_output=True, text=True).stdout.strip().splitlines()[-1])
+        for _ in range(repeat)]
+    seconds = statistics.median(r["seconds"] for r in runs)
+    return {"stage": stage, "steps": n, "runs": repeat, "seconds": seconds,
+            "ns_per_step": seconds / n * 1e9,
+            "peak_growth_mib": max(r["peak_growth_mib"] for r in runs)}
 
 
 def exponent(rows: list[dict[str, Any]], stage: str) -> float | None:
@@ -186,7 +204,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--model", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.stage is not None:  # a child: one stage, one size
-        print(json.dumps(run_stage(args.stage, args.steps, args.repeat, args.model)))
+        print(json.dumps(run_stage(args.stage, args.steps, args.model)))
         return
     sizes = [1_000_000, 10_000_000] + [LARGE] * args.large + [1_000_000_000] * args.huge
     info = machine()
