@@ -332,8 +332,10 @@ def rooms(
         1 one after the other in this process, -1 on every core, or on a
         Dask cluster under ``joblib.parallel_config(backend="dask")``. The
         results, and the order of the ``on_fit`` and ``progress`` calls (in
-        this process, as each run comes back), do not depend on it; the
-        factories must then be picklable (module-level, not lambdas).
+        this process, as each run comes back), do not depend on it; with
+        ``n_jobs != 1`` the models ``on_fit`` gets are the workers' fitted
+        models sent back (equal copies), and the factories are pickled to
+        the workers (module-level functions and classes pickle everywhere).
 
     Returns
     -------
