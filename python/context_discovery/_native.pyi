@@ -155,3 +155,15 @@ def fill_many(
     room_ids: list[npt.NDArray[np.int32]],
     n_threads: int,
 ) -> None: ...
+def context_posterior(
+    likelihoods: npt.NDArray[np.float64],
+    starts: npt.NDArray[np.bool_],
+    transmat: npt.NDArray[np.float64],
+    start: npt.NDArray[np.float64],
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64], float]: ...
+def context_filter(
+    likelihoods: npt.NDArray[np.float64],
+    starts: npt.NDArray[np.bool_],
+    transmat: npt.NDArray[np.float64],
+    start: npt.NDArray[np.float64],
+) -> npt.NDArray[np.int64]: ...

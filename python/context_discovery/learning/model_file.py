@@ -19,6 +19,7 @@ The estimator's ``save`` / ``load`` put these arrays in a pickle-free archive
 
 from __future__ import annotations
 
+import json
 from collections.abc import Mapping
 from typing import Any
 
@@ -26,8 +27,6 @@ import numpy as np
 
 from ..errors import FileFormatError
 from ..files import npz_array, npz_int
-import json
-
 from .contexts import ContextCandidate, ContextLayer, ContextSelection
 from .levels import Level
 from .prediction import NextObservationModel
@@ -52,7 +51,8 @@ def fitted_arrays(model: Any) -> dict[str, np.ndarray]:
     for i, lv in enumerate(model.levels_):
         out.update({f"level{i}/{name}": arr for name, arr in lv.to_arrays().items()})
     if model.context_layer_ is not None:
-        out.update({f"contexts/{name}": arr for name, arr in model.context_layer_.to_arrays().items()})
+        layer = model.context_layer_.to_arrays()
+        out.update({f"contexts/{name}": arr for name, arr in layer.items()})
         out["contexts/selection"] = np.array(json.dumps(_selection_json(model.context_selection_)))
     out.update({f"prediction/{name}": arr
                 for name, arr in model.next_observation_model_.to_arrays().items()})

@@ -26,9 +26,10 @@ from typing import Any
 import numpy as np
 
 from ..learning import metrics
-from ..worlds.suite import SuiteWorld, suite_worlds
+from ..worlds.suite import SUITE, SuiteWorld, suite_worlds
 from .peers import PEERS, Peer
 from .results import median_min_max
+from .sweep import sweep
 
 __all__ = ["SuiteRun", "SUITE_METHODS", "PEER_METHODS", "TRAINING_LENGTHS", "run_suite",
            "summarize", "sample_efficiency"]
@@ -62,7 +63,7 @@ class SuiteRun:
         return asdict(self)
 
 
-def _score(peer: Peer, world: SuiteWorld, test_episodes: list[np.ndarray], context: np.ndarray,
+def _score(peer: Peer, test_episodes: list[np.ndarray], context: np.ndarray,
            informed: np.ndarray) -> tuple[float | None, float | None]:
     """Accuracy on the informed steps (None when there is none: a world
     without hidden context) and bits per predicted step (None when the
@@ -78,6 +79,28 @@ def _score(peer: Peer, world: SuiteWorld, test_episodes: list[np.ndarray], conte
     return accuracy, bits
 
 
+def _world_seed_runs(world_name: str, index: int, methods: Sequence[str], n_steps: int,
+                     test_steps: int, factories: Mapping[str, Callable[[int], Peer]] | None,
+                     ) -> list[SuiteRun]:
+    """Every method on the ``index``-th training / test seed pair of one
+    world (one task of :func:`run_suite`)."""
+    world = SUITE[world_name]
+    factories = PEERS if factories is None else factories
+    train_seed, test_seed = world.train_seeds[index], world.test_seeds[index]
+    train, test = world.walk(n_steps, train_seed), world.walk(test_steps, test_seed)
+    runs = []
+    for name in methods:
+        peer = factories[name](world.n_contexts)
+        t0 = time.perf_counter()
+        peer.fit(train.episodes, np.asarray(train.context))
+        seconds = time.perf_counter() - t0
+        accuracy, bits = _score(peer, test.episodes, test.context, test.informed)
+        runs.append(SuiteRun(world.name, world.split, name, train_seed, test_seed, n_steps,
+                             test_steps, accuracy, world.n_contexts, int(peer.n_contexts_),
+                             bits, seconds))
+    return runs
+
+
 def run_suite(
     worlds: Sequence[SuiteWorld] | None = None,
     methods: Sequence[str] = SUITE_METHODS,
@@ -86,13 +109,15 @@ def run_suite(
     seeds: int = 5,
     factories: Mapping[str, Callable[[int], Peer]] | None = None,
     progress: Callable[[str], None] | None = None,
+    n_jobs: int = 1,
 ) -> list[SuiteRun]:
     """Every method on every world for the first ``seeds`` training seeds.
 
     Parameters
     ----------
     worlds : sequence of SuiteWorld, optional
-        Default: the whole suite (:func:`~context_discovery.worlds.suite.suite_worlds`).
+        Worlds of :data:`~context_discovery.worlds.suite.SUITE`; default all
+        of them.
     methods : sequence of str
         Names in ``factories``.
     n_steps, test_steps : int
@@ -101,30 +126,28 @@ def run_suite(
         How many of each world's training seeds (each with its test seed).
     factories : mapping, optional
         Name -> peer factory from the true number of contexts; default
-        :data:`~context_discovery.reproduction.peers.PEERS`.
+        :data:`~context_discovery.reproduction.peers.PEERS` (it must pickle
+        when ``n_jobs != 1``).
     progress : callable(str), optional
-        Called with one line after each run.
+        Called with one line per run, in order.
+    n_jobs : int, default 1
+        Worker processes for the (world, seed) tasks
+        (:func:`~context_discovery.reproduction.sweep.sweep`); the runs are
+        the same whatever ``n_jobs``.
     """
-    factories = PEERS if factories is None else factories
+    chosen = suite_worlds() if worlds is None else worlds
+    tasks = [(w.name, i, tuple(methods), n_steps, test_steps, factories)
+             for w in chosen for i in range(min(seeds, len(w.train_seeds)))]
     runs: list[SuiteRun] = []
-    for world in suite_worlds() if worlds is None else worlds:
-        for train_seed, test_seed in list(zip(world.train_seeds, world.test_seeds,
-                                              strict=True))[:seeds]:
-            train, test = world.walk(n_steps, train_seed), world.walk(test_steps, test_seed)
-            for name in methods:
-                peer = factories[name](world.n_contexts)
-                t0 = time.perf_counter()
-                peer.fit(train.episodes, np.asarray(train.context))
-                seconds = time.perf_counter() - t0
-                accuracy, bits = _score(peer, world, test.episodes, test.context, test.informed)
-                runs.append(SuiteRun(world.name, world.split, name, train_seed, test_seed,
-                                     n_steps, test_steps, accuracy, world.n_contexts,
-                                     int(peer.n_contexts_), bits, seconds))
-                if progress is not None:
-                    acc = "n/a" if accuracy is None else f"{accuracy:.3f}"
-                    progress(f"{world.name} seed {train_seed} {name}: accuracy {acc}, "
-                             f"{peer.n_contexts_} contexts (true {world.n_contexts}), "
-                             f"fit {seconds:.1f} s")
+    for done in sweep(_world_seed_runs, tasks, n_jobs):
+        runs += done
+        if progress is None:
+            continue
+        for run in done:
+            acc = "n/a" if run.accuracy is None else f"{run.accuracy:.3f}"
+            progress(f"{run.world} seed {run.train_seed} {run.method}: accuracy {acc}, "
+                     f"{run.n_contexts_found} contexts (true {run.n_contexts_true}), "
+                     f"fit {run.seconds_fit:.1f} s")
     return runs
 
 
@@ -154,10 +177,11 @@ def summarize(runs: Sequence[SuiteRun]) -> dict[str, dict[str, dict[str, Any]]]:
 
 def sample_efficiency(world: SuiteWorld, lengths: Sequence[int] = TRAINING_LENGTHS,
                       seeds: int = 5, test_steps: int = 1_000_000,
-                      progress: Callable[[str], None] | None = None) -> list[SuiteRun]:
+                      progress: Callable[[str], None] | None = None,
+                      n_jobs: int = 1) -> list[SuiteRun]:
     """The defaults on ``world`` trained on walks of each length."""
     runs: list[SuiteRun] = []
     for n in lengths:
         runs += run_suite([world], ("defaults",), n_steps=n, test_steps=test_steps,
-                          seeds=seeds, progress=progress)
+                          seeds=seeds, progress=progress, n_jobs=n_jobs)
     return runs

@@ -81,8 +81,8 @@ def flip_bits(observations: np.ndarray, p: float, seed: int) -> np.ndarray:
     rng = np.random.default_rng(check_seed(seed))
     noisy = np.asarray(observations).astype(np.uint16)
     for bit in _NEIGHBOUR_BITS:
-        flip = rng.random(noisy.shape[0]) < p
-        noisy ^= flip.astype(np.uint16) << bit
+        flip = np.asarray(rng.random(noisy.shape[0]) < p, dtype=np.uint16)
+        noisy ^= flip << bit
     return noisy
 
 

@@ -52,7 +52,8 @@ class HierarchicalPeer:
         ``[-1, n_contexts_)``; causal."""
         check_fitted(self, "n_contexts_")
         check_episodes(episodes)
-        return self.model.transform(episodes, levels=[-1])[0].astype(np.int64)  # type: ignore[arg-type]
+        top = self.model.transform(episodes, levels=[-1])  # type: ignore[call-overload]
+        return np.asarray(top[0], dtype=np.int64)
 
     def log_likelihood(self, episodes: object) -> float:
         """Sum of ``log P(x_t | x_0 .. x_{t-1})`` (natural log, the model's
