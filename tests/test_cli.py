@@ -108,7 +108,10 @@ def test_reproduce_quick_rooms_values(quick, experiment):
                     assert _in_unit(level[key]) or (name == "paper" and level[key] is None)
                 assert level["bits"]["flat"] > 0 and level["bits"]["conditioned"] > 0
         for events in counts["events_per_level"][name]:
-            assert events == sorted(events, reverse=True)
+            # the levels' events decrease (the defaults' last entry: their
+            # context layer, which reads level 3's unit changes)
+            levels = events[:-1] if name == "default" else events
+            assert levels == sorted(levels, reverse=True)
     # the defaults tell the room types apart even at quick scale (200k steps),
     # well above chance (0.5)
     assert report["summary"]["default"]["top_accuracy_informed"]["median"] >= 0.75
@@ -137,8 +140,11 @@ def test_round_trip_simulate_fit_evaluate_plot(tmp_path, capsys):
     out = capsys.readouterr().out
     assert out.splitlines()[0].split()[:3] == ["level", "units", "changes"]
     metrics = json.loads((ev / "metrics.json").read_text())
-    assert metrics["n_steps"] == 50_000 and len(metrics["levels"]) == 4
-    top = metrics["levels"][-1]
+    # four levels, then the context layer (and the line saying why it has that many)
+    assert metrics["n_steps"] == 50_000 and len(metrics["levels"]) == fitted.n_outputs_ == 5
+    assert metrics["contexts_found"] == fitted.n_contexts_ == metrics["levels"][-1]["n_units"]
+    assert f"contexts (last row): {fitted.context_selection_.reason}" in out
+    top = metrics["levels"][fitted.n_levels_ - 1]
     assert top["n_units"] == 2
     assert _in_unit(top["accuracy"]) and _in_unit(top["accuracy_informed"])
     assert top["bits"]["flat"] > 0

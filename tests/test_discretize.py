@@ -80,7 +80,7 @@ def test_pipeline_with_the_hierarchy_end_to_end() -> None:
     np.testing.assert_array_equal(units, direct)
     # the episode boundary is kept: the second episode starts without a unit
     assert units[0, 1500] == -1
-    assert pipe.fit_transform(x).shape == (2, 3000)
+    assert pipe.fit_transform(x).shape == (3, 3000)
 
 
 def test_not_fitted_and_clone() -> None:

@@ -263,8 +263,10 @@ def fit(args: argparse.Namespace) -> int:
     seconds = time.perf_counter() - t0
     path = model.save(out)
     events = ", ".join(str(int(v)) for v in model.n_events_)
+    found = ("" if model.context_selection_ is None
+             else f"; {model.context_selection_.reason}")
     console.say(f"fitted {model.n_levels_} levels on {len(traj):,} steps in {seconds:.1f} s "
-                f"(events per level: {events}) -> {path}")
+                f"(events per level: {events}{found}) -> {path}")
     return 0
 
 
@@ -315,10 +317,16 @@ def evaluate(args: argparse.Namespace) -> int:
         "informed_fraction": (None if informed is None
                               else float(informed.sum() / max(in_room, 1))),
         "levels": levels,
+        "contexts_found": model.n_contexts_,
+        "context_selection": (None if model.context_selection_ is None
+                              else to_jsonable(dataclasses.asdict(model.context_selection_))),
         "seconds": {"transform": result.seconds_transform, "score": result.seconds_score},
     }
     path = write_json(out / "metrics.json", report)
     print(_fmt_table(levels, train is not None), flush=True)
+    if model.context_selection_ is not None:
+        # the last row of the table is the context layer: why it has that many
+        print(f"contexts (last row): {model.context_selection_.reason}", flush=True)
     console.say(f"-> {path}")
     return 0
 
@@ -345,7 +353,7 @@ def _levels_arg(text: str | None, n_levels: int) -> list[int] | None:
 def plot(args: argparse.Namespace) -> int:
     console = repro.Console(args.quiet)
     model, traj = _load_model_and_trajectory(args)
-    levels = _levels_arg(args.levels, model.n_levels_)
+    levels = _levels_arg(args.levels, model.n_outputs_)
     out = output_dir(args.out)
     world = world_of(traj)
     names = world.room_types if isinstance(world, RoomsWorld) else None
@@ -370,8 +378,8 @@ def plot(args: argparse.Namespace) -> int:
         ))
         written.append(repro.draw(
             plots.test_room_heatmaps, model, walks, rooms, out / "heatmaps_top.png",
-            levels=[model.n_levels_ - 1],
-            title="top level: the two units",
+            levels=[model.n_outputs_ - 1],
+            title="top level: the contexts" if model.n_contexts_ else "top level: its units",
         ))
     for p in written:
         console.say(f"-> {p}")

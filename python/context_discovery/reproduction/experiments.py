@@ -196,13 +196,12 @@ def fourrooms_partial(
        their transition graph and score each step's cluster against the room
        (ARI over in-room steps, hallways left out). The paper's point: this
        cannot recover the rooms.
-    2. Hierarchy: a :class:`HierarchicalTransitionModel` with ``n_clusters``
-       (last level 4 units), trained on the walk, scored per level on a
-       held-out walk (``test_seed``, default ``seed + 1000``) by ARI and
-       one-to-one accuracy against the room. The schedule (3 levels of 30,
-       then 4) was chosen on walks of seeds 50 and 51 among 2-9 levels: the
-       rooms are small (5x5), so fewer levels are needed than in the rooms
-       world (top ARI 0.72 against 0.43 with 6 levels and 0.17 with 8).
+    2. Hierarchy: a :class:`HierarchicalTransitionModel` with ``n_clusters`` (last level 4
+       units), its levels only (``n_contexts=None``), trained on the walk, scored per level on a
+       held-out walk (``test_seed``, default ``seed + 1000``) by ARI and one-to-one accuracy
+       against the room. The schedule (3 levels of 30, then 4) was chosen on walks of seeds 50
+       and 51 among 2-9 levels: the rooms are small (5x5), so fewer levels are needed than in
+       the rooms world (top ARI 0.72 against 0.43 with 6 levels and 0.17 with 8).
     """
     if quick:
         n_steps = min(n_steps, 100_000)
@@ -215,7 +214,9 @@ def fourrooms_partial(
     flat = _flat_clustering(train, test, seed)
     obs = train.observations.astype(np.int64)
     t1 = time.perf_counter()
-    model = HierarchicalTransitionModel(n_clusters=tuple(n_clusters)).fit(obs)
+    # the paper's experiment: the levels alone (rooms here last a few dozen
+    # steps, shorter than the context layer can follow)
+    model = HierarchicalTransitionModel(n_clusters=tuple(n_clusters), n_contexts=None).fit(obs)
     t_fit = time.perf_counter() - t1
     scored = evaluate_levels(model, test.observations, test.context)
     return FourRoomsPartialResult(

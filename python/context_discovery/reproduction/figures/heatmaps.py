@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from ...learning.evaluation import level_sizes
 from .canvas import DOOR_COLOUR, cell_patch, context_colour, draw_map, new_figure, save_png
 
 __all__ = [
@@ -93,7 +94,8 @@ def occupancy(
     shape : (H, W)
         Map shape (all panels share it).
     n_units : sequence of int, optional
-        Units per level (e.g. ``[lv.n_units for lv in model.levels_]``);
+        Units per row of ``transform`` (e.g. ``[s.n_units for s in
+        level_sizes(model)]``);
         default: the largest unit seen + 1.
 
     Returns
@@ -357,7 +359,7 @@ def test_room_heatmaps(
     return unit_heatmaps(
         units, [w.positions for w in walks], [np.asarray(r.layout) for r in rooms], path,
         names=names, contexts=ctx, levels=levels, units_per_level=units_per_level, title=title,
-        n_units=[int(lv.n_units) for lv in model.levels_],
+        n_units=[size.n_units for size in level_sizes(model)],
         doors=[test_room_door(np.asarray(r.layout).shape) for r in rooms],
     )
 
@@ -383,7 +385,7 @@ def trajectory_heatmaps(
     pos = np.asarray(trajectory.positions, dtype=np.int64)
     ctx = np.asarray(trajectory.context, dtype=np.int64)
     units = model.transform(trajectory.observations)
-    n_units = [int(lv.n_units) for lv in model.levels_]
+    n_units = [size.n_units for size in level_sizes(model)]
     if layout is None:
         h, w = int(pos[:, 0].max()) + 2, int(pos[:, 1].max()) + 2
         layout = np.ones((h, w), dtype=bool)
