@@ -753,15 +753,19 @@ fn context_posterior<'py>(
     ))
 }
 
-/// The filtered (causal) most probable context of every event, int64 (n,).
+/// The filtered (causal) most probable context of every event, int64 (n,),
+/// and the posterior after the last event, float64 (k,); `prior`: the
+/// posterior after the event before these, to continue from.
 #[pyfunction]
+#[pyo3(signature = (likelihoods, starts, transmat, start, prior=None))]
 fn context_filter<'py>(
     py: Python<'py>,
     likelihoods: &Bound<'py, PyAny>,
     starts: &Bound<'py, PyAny>,
     transmat: &Bound<'py, PyAny>,
     start: &Bound<'py, PyAny>,
-) -> PyResult<Ids<'py>> {
+    prior: Option<&Bound<'py, PyAny>>,
+) -> PyResult<(Ids<'py>, Bound<'py, PyArray1<f64>>)> {
     let a = ChainArrays::new(likelihoods, starts, transmat, start)?;
     let k = a.k();
     let (lik, st) = (
@@ -772,7 +776,12 @@ fn context_filter<'py>(
         seq_slice(&a.transmat, "transmat")?,
         seq_slice(&a.start, "start")?,
     );
-    Ok(detached(py, || sticky::filter(lik, k, st, tm, s0))?.into_pyarray(py))
+    let prior = prior
+        .map(|q| array::<f64, Ix1>(q, "prior", "a 1-D float64 array"))
+        .transpose()?;
+    let q = prior.as_ref().map(|q| seq_slice(q, "prior")).transpose()?;
+    let out = detached(py, || sticky::filter(lik, k, st, tm, s0, q))?;
+    Ok((out.labels.into_pyarray(py), out.last.into_pyarray(py)))
 }
 
 /// The next level's `(seq, times, starts, durations)` from a level's nodes:

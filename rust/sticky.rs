@@ -177,21 +177,37 @@ pub fn forward_backward(
     })
 }
 
-/// The most probable context of every event given the events up to it
-/// (ties: the smallest context).
+/// The filter's output: the most probable context of every event given the
+/// events up to it (ties: the smallest context) and the posterior after the
+/// last event (to continue from).
+pub struct Filtered {
+    pub labels: Vec<i64>,
+    pub last: Vec<f64>,
+}
+
+/// Forward filtering; `prior`: the posterior after the event just before
+/// these (None: none yet; ignored when the first event starts an episode).
 pub fn filter(
     lik: &[f64],
     k: usize,
     starts: &[bool],
     transmat: &[f64],
     start: &[f64],
-) -> Result<Vec<i64>> {
+    prior: Option<&[f64]>,
+) -> Result<Filtered> {
     let p = Problem::new(lik, k, starts, transmat, start)?;
+    if prior.is_some_and(|q| q.len() != k) {
+        return Err(core_err!(
+            InvalidParameter,
+            "prior must hold {k} probabilities"
+        ));
+    }
     let mut labels = alloc::vec_with_capacity(p.n(), "the filtered contexts")?;
-    let mut prev = vec![0.0f64; k];
+    let mut prev = prior.map_or_else(|| vec![0.0f64; k], <[f64]>::to_vec);
     let mut cur = vec![0.0f64; k];
     for t in 0..p.n() {
-        p.step(t, if t == 0 { None } else { Some(&prev) }, &mut cur);
+        let have_prev = t > 0 || prior.is_some();
+        p.step(t, if have_prev { Some(&prev) } else { None }, &mut cur);
         Problem::normalise(t, &mut cur)?;
         let mut best = 0;
         for j in 1..k {
@@ -202,7 +218,7 @@ pub fn filter(
         labels.push(best as i64);
         std::mem::swap(&mut prev, &mut cur);
     }
-    Ok(labels)
+    Ok(Filtered { labels, last: prev })
 }
 
 #[cfg(test)]
@@ -252,10 +268,13 @@ mod tests {
     #[test]
     fn filter_is_causal_and_follows_persistent_evidence() {
         let (lik, starts, a, s) = problem(&[0, 0, 0, 1, 1, 1, 1]);
-        let all = filter(&lik, 2, &starts, &a, &s).unwrap();
+        let all = filter(&lik, 2, &starts, &a, &s, None).unwrap().labels;
         assert_eq!(all, vec![0, 0, 0, 0, 1, 1, 1]);
-        let prefix = filter(&lik[..8], 2, &starts[..4], &a, &s).unwrap();
-        assert_eq!(prefix, all[..4]);
+        let prefix = filter(&lik[..8], 2, &starts[..4], &a, &s, None).unwrap();
+        assert_eq!(prefix.labels, all[..4]);
+        // continuing from the prefix's last posterior gives the rest exactly
+        let rest = filter(&lik[8..], 2, &starts[4..], &a, &s, Some(&prefix.last)).unwrap();
+        assert_eq!(rest.labels, all[4..]);
     }
 
     #[test]
@@ -271,8 +290,9 @@ mod tests {
     fn bad_shapes_and_impossible_events_are_errors() {
         let (lik, starts, a, s) = problem(&[0, 1]);
         assert!(forward_backward(&lik[..3], 2, &starts, &a, &s).is_err());
-        assert!(filter(&lik, 0, &starts, &a, &s).is_err());
+        assert!(filter(&lik, 0, &starts, &a, &s, None).is_err());
+        assert!(filter(&lik, 2, &starts, &a, &s, Some(&[1.0])).is_err());
         let zero = vec![0.0; 4];
-        assert!(filter(&zero, 2, &starts, &a, &s).is_err());
+        assert!(filter(&zero, 2, &starts, &a, &s, None).is_err());
     }
 }

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import struct
 from collections.abc import Callable
 from pathlib import Path
 
@@ -19,9 +20,21 @@ from context_discovery.errors import (
     SequenceError,
 )
 
-_MODEL = cd.HierarchicalTransitionModel(n_clusters=(6, 2), n_restarts=1).fit(
-    cd.simulate(cd.FourRooms(), 4_000, seed=0).observations)
+_WALK = cd.simulate(cd.FourRooms(), 4_000, seed=0).observations
+#: The levels' state (the native tracker's), and a model with a context layer.
+_MODEL = cd.HierarchicalTransitionModel(n_clusters=(6, 2), n_restarts=1,
+                                        n_contexts=None).fit(_WALK)
 _GOOD = _MODEL.tracker().state()
+_LAYERED = cd.HierarchicalTransitionModel(n_clusters=(6, 2), n_restarts=1,
+                                          n_contexts=2).fit(_WALK)
+_LAYERED_TRACKER = _LAYERED.tracker()
+_LAYERED_TRACKER.update_many(_WALK)  # past its first context: a posterior in the state
+_LAYERED_GOOD = _LAYERED_TRACKER.state()
+
+
+def _corrupt_posterior() -> bytes:
+    """The layered state with its posterior's last probability set to 2."""
+    return _LAYERED_GOOD[:-8] + struct.pack("<d", 2.0)
 
 
 def _tracker() -> object:
@@ -144,6 +157,14 @@ BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
     ("native-unit-too-large", lambda: _native.Tracker(
         [np.array([[0, 1]])], [np.array([300])], True, "int8"), InvalidParameterError,
      r"^dtype int8 cannot hold unit 300 \(node 0 of level 0\)$"),
+    ("layered state of the levels only", lambda: _LAYERED.tracker().set_state(_GOOD),
+     InvalidParameterError, r"context layer's part is missing or truncated"),
+    ("layered state truncated", lambda: _LAYERED.tracker().set_state(_LAYERED_GOOD[:-3]),
+     InvalidParameterError, r"context layer's part is missing or truncated"),
+    ("layered posterior corrupt", lambda: _LAYERED.tracker().set_state(_corrupt_posterior()),
+     InvalidParameterError, r"context layer's part is corrupt"),
+    ("layered state a str", lambda: _LAYERED.tracker().set_state("state"), InvalidTypeError,
+     r"state must be bytes, got a str"),
 ]
 
 

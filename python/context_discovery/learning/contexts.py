@@ -41,6 +41,8 @@ from ..errors import FileFormatError
 from ..files import npz_array, npz_int
 
 __all__ = [
+    "FRESH",
+    "FilterState",
     "ContextCandidate",
     "ContextLayer",
     "ContextSelection",
@@ -79,7 +81,8 @@ class UnitEvents:
     step_starts: np.ndarray | None
 
 
-def unit_events(units: np.ndarray, starts: np.ndarray | None, n_units: int) -> UnitEvents:
+def unit_events(units: np.ndarray, starts: np.ndarray | None, n_units: int,
+                before: int = -1) -> UnitEvents:
     """The :class:`UnitEvents` of one level's row of ``transform``.
 
     Parameters
@@ -91,21 +94,40 @@ def unit_events(units: np.ndarray, starts: np.ndarray | None, n_units: int) -> U
         Episode starts (None: one episode).
     n_units : int
         Units of the level (the "no previous unit" code).
+    before : int, default -1
+        The unit active just before ``units`` in the same episode (a
+        tracker's next chunk), -1 when the episode starts with ``units``.
     """
     u = np.asarray(units, dtype=np.int64)
     n = u.shape[0]
     new_episode = np.zeros(n, dtype=bool) if starts is None else np.asarray(starts, dtype=bool)
     if n:
         new_episode = new_episode.copy()
-        new_episode[0] = True
-    changed = np.r_[True, u[1:] != u[:-1]] if n else np.zeros(0, dtype=bool)
+        new_episode[0] = before < 0
+    changed = np.r_[u[:1] != before, u[1:] != u[:-1]] if n else np.zeros(0, dtype=bool)
     steps = np.flatnonzero((changed | new_episode) & (u >= 0))
     episode = np.cumsum(new_episode) - 1
-    first = np.r_[True, episode[steps[1:]] != episode[steps[:-1]]] if steps.size else \
+    first = np.r_[before < 0, episode[steps[1:]] != episode[steps[:-1]]] if steps.size else \
         np.zeros(0, dtype=bool)
     values = u[steps]
-    previous = np.where(first, n_units, np.r_[n_units, values[:-1]])
+    previous = np.where(first, n_units, np.r_[max(before, 0) if before >= 0 else n_units,
+                                              values[:-1]])
     return UnitEvents(values, previous.astype(np.int64), first, steps, n, starts)
+
+
+@dataclass(frozen=True, eq=False)
+class FilterState:
+    """Where a context filter stands within an episode: the level's active
+    unit (-1: no event yet), the context reported (-1: none yet) and the
+    posterior over the contexts after the last event (None: no event yet)."""
+
+    unit: int
+    label: int
+    posterior: np.ndarray | None
+
+
+#: The state at an episode start.
+FRESH = FilterState(-1, -1, None)
 
 
 @dataclass(frozen=True)
@@ -192,9 +214,22 @@ class ContextLayer:
         events = unit_events(units, starts, self.n_units)
         if events.steps.size == 0:
             return np.full(events.n_steps, -1, dtype=np.int64)
-        at_events = _native.context_filter(self.likelihoods(events), events.starts,
-                                           self.transmat, self.start)
+        at_events, _ = _native.context_filter(self.likelihoods(events), events.starts,
+                                              self.transmat, self.start)
         return _fill_steps(at_events, events)
+
+    def follow(self, units: np.ndarray, state: FilterState) -> tuple[np.ndarray, FilterState]:
+        """:meth:`labels` of the next piece of an episode: ``units`` (the
+        level's row for the piece) continuing from ``state`` (that of the
+        pieces before; :data:`FRESH` at an episode start). Returns the
+        piece's contexts and the state after it."""
+        events = unit_events(units, None, self.n_units, before=state.unit)
+        if events.steps.size == 0:
+            return np.full(events.n_steps, state.label, dtype=np.int64), state
+        at_events, last = _native.context_filter(self.likelihoods(events), events.starts,
+                                                 self.transmat, self.start, state.posterior)
+        labels = _fill_steps(at_events, events, carry=state.label)
+        return labels, FilterState(int(events.units[-1]), int(at_events[-1]), last)
 
     def to_arrays(self) -> dict[str, np.ndarray]:
         """The layer as plain arrays (the inverse of :meth:`from_arrays`)."""
@@ -230,9 +265,10 @@ def _stochastic(p: np.ndarray) -> bool:
                 and np.allclose(p.sum(axis=-1), 1.0))
 
 
-def _fill_steps(at_events: np.ndarray, events: UnitEvents) -> np.ndarray:
+def _fill_steps(at_events: np.ndarray, events: UnitEvents, carry: int = -1) -> np.ndarray:
     """Each event's label held until the next event, -1 before the first
-    event of an episode."""
+    event of an episode (``carry`` before the first event of a piece that
+    continues an episode)."""
     n = events.n_steps
     marks = np.full(n, -1, dtype=np.int64)
     marks[events.steps] = np.arange(events.steps.size)
@@ -243,8 +279,10 @@ def _fill_steps(at_events: np.ndarray, events: UnitEvents) -> np.ndarray:
     marks[new_episode & (marks < 0)] = events.steps.size
     latest = np.maximum.accumulate(np.where(marks >= 0, np.arange(n), 0))
     index = marks[latest]
-    return np.where(index < events.steps.size,
-                    at_events[np.minimum(index, events.steps.size - 1)], -1)
+    labels = np.where(index < events.steps.size,
+                      at_events[np.minimum(index, events.steps.size - 1)], -1)
+    labels[: events.steps[0]] = carry  # the steps before the piece's first event
+    return labels
 
 
 # ------------------------------------------------------------------ fitting

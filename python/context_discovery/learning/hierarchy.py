@@ -606,20 +606,11 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         return out
 
     def _chunk_rows(self, chunks: Chunks, chosen: list[int]) -> list[np.ndarray]:
-        """:meth:`transform` of chunks: one array of the chosen rows per chunk."""
-        tracker = self.tracker()
-        layer = self.context_layer_
-        if layer is None or self.n_levels_ not in chosen:
-            return [tracker.update_many(chunk)[chosen] for chunk in chunks]
-        pieces = [tracker.update_many(chunk) for chunk in chunks]
-        # the context filter runs over the chunks as one sequence
-        contexts = layer.labels(np.concatenate([p[layer.level] for p in pieces]), None)
-        bounds = np.cumsum([0, *(p.shape[1] for p in pieces)])
-        out = []
-        for piece, lo, hi in zip(pieces, bounds[:-1], bounds[1:], strict=True):
-            full = np.concatenate([piece, contexts[None, lo:hi].astype(piece.dtype)])
-            out.append(full[chosen])
-        return out
+        """:meth:`transform` of chunks: one array of the chosen rows per chunk,
+        by a tracker (with the context layer only when its row is asked for)."""
+        layer = self.context_layer_ if self.n_levels_ in chosen else None
+        tracker = ContextTracker(self.levels_, bool(self.collapse_repeats), layer)
+        return [tracker.update_many(chunk)[chosen] for chunk in chunks]
 
     def _units(self, symbols: np.ndarray, starts: np.ndarray | None,
                levels: list[int]) -> np.ndarray:
@@ -634,7 +625,7 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         """A :class:`~context_discovery.learning.tracking.ContextTracker`: the
         units of :meth:`transform`, one observation or chunk at a time."""
         self._check_fitted()
-        return ContextTracker(self.levels_, bool(self.collapse_repeats))
+        return ContextTracker(self.levels_, bool(self.collapse_repeats), self.context_layer_)
 
     def fit_transform(
         self, observations: np.ndarray | Sequence[np.ndarray], y: None = None, **fit_params: Any

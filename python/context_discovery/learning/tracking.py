@@ -23,6 +23,7 @@ A single ``update`` costs well under a microsecond from Python and
 from __future__ import annotations
 
 import os
+import struct
 from collections.abc import Sequence
 from pathlib import Path
 from typing import IO
@@ -33,9 +34,13 @@ from .. import _native
 from ..errors import FileFormatError, InvalidParameterError, InvalidTypeError
 from ..files import atomic_write
 from ..validation import as_int_array, is_integer
+from .contexts import FRESH, ContextLayer, FilterState
 from .levels import Level, units_dtype
 
 __all__ = ["ContextTracker"]
+
+#: Marks the context layer's part of a tracker state.
+_CONTEXT_MAGIC = b"CDCX"
 
 
 class ContextTracker:
@@ -52,20 +57,27 @@ class ContextTracker:
         The fitted levels, bottom first (``model.levels_``).
     collapse : bool
         The model's ``collapse_repeats``.
+    context_layer : ContextLayer, optional
+        The model's context layer: its context is the last entry of each
+        step's units, as in ``transform``.
 
     Attributes
     ----------
     n_levels : int
-        The number of levels (the length of one step's units).
+        The length of one step's units: the levels, and the context layer
+        when there is one (``model.n_outputs_``).
     dtype : numpy.dtype
         The dtype of the units: that of ``transform``'s output.
     """
 
-    def __init__(self, levels: Sequence[Level], collapse: bool) -> None:
+    def __init__(self, levels: Sequence[Level], collapse: bool,
+                 context_layer: ContextLayer | None = None) -> None:
         self.dtype = np.dtype(units_dtype(levels))
         self._native = _native.Tracker([lv.pairs for lv in levels], [lv.units for lv in levels],
                                        bool(collapse), self.dtype.name)
-        self.n_levels: int = self._native.n_levels
+        self._layer = context_layer
+        self._context: FilterState = FRESH
+        self.n_levels: int = self._native.n_levels + (context_layer is not None)
 
     def update(self, observation: int | np.integer) -> np.ndarray:
         """Feed one observation.
@@ -83,7 +95,13 @@ class ContextTracker:
         if not is_integer(observation):
             raise InvalidTypeError(f"observation must be an integer, got "
                                    f"{type(observation).__name__} {observation!r}")
-        return self._native.update(observation)
+        units = self._native.update(observation)
+        if self._layer is None:
+            return units
+        level = self._layer.level
+        if units[level] != self._context.unit:  # a context event
+            _, self._context = self._layer.follow(units[level:level + 1], self._context)
+        return np.append(units, self.dtype.type(self._context.label))
 
     def update_many(self, observations: object) -> np.ndarray:
         """Feed a chunk of observations of the current episode.
@@ -101,11 +119,16 @@ class ContextTracker:
             chunk, shaped like ``transform``'s output.
         """
         seq = np.ascontiguousarray(as_int_array(observations, "observations"))
-        return self._native.update_many(seq)
+        units = self._native.update_many(seq)
+        if self._layer is None:
+            return units
+        contexts, self._context = self._layer.follow(units[self._layer.level], self._context)
+        return np.concatenate([units, contexts[None].astype(self.dtype)])
 
     def reset(self) -> None:
         """An episode boundary: the next observation starts a new episode."""
         self._native.reset()
+        self._context = FRESH
 
     def state(self) -> bytes:
         """The tracker's state, to continue later with :meth:`set_state`.
@@ -114,9 +137,17 @@ class ContextTracker:
         -------
         bytes
             A few words per level, versioned (layout version
-            ``_native.Tracker.state_version``) and tied to this model.
+            ``_native.Tracker.state_version``) and tied to this model; with a
+            context layer, followed by the filter's state (:data:`_CONTEXT_MAGIC`,
+            the unit, the context and the posterior).
         """
-        return self._native.state()
+        if self._layer is None:
+            return self._native.state()
+        ctx, k = self._context, self._layer.n_contexts
+        posterior = np.zeros(k) if ctx.posterior is None else ctx.posterior
+        trailer = struct.pack(f"<4sqqB{k}d", _CONTEXT_MAGIC, ctx.unit, ctx.label,
+                              ctx.posterior is not None, *posterior)
+        return bytes(self._native.state()) + trailer
 
     def set_state(self, state: bytes) -> None:
         """Continue from a :meth:`state` of a tracker of the same model.
@@ -129,7 +160,32 @@ class ContextTracker:
             When it is not a state of this model (corrupt, truncated, another
             layout version or another model); the tracker is then unchanged.
         """
-        self._native.set_state(state)
+        if self._layer is None:
+            self._native.set_state(state)
+            return
+        if not isinstance(state, bytes):
+            raise InvalidTypeError(f"state must be bytes, got a {type(state).__name__}")
+        context, size = self._context_state(state)
+        self._native.set_state(state[:-size])
+        self._context = context
+
+    def _context_state(self, state: bytes) -> tuple[FilterState, int]:
+        """The filter's state at the end of ``state`` and its size in bytes."""
+        assert self._layer is not None
+        k = self._layer.n_contexts
+        size = struct.calcsize(f"<4sqqB{k}d")
+        if len(state) <= size or state[-size:-size + 4] != _CONTEXT_MAGIC:
+            raise InvalidParameterError("state is not a state of this model's tracker (its "
+                                        "context layer's part is missing or truncated)")
+        _, unit, label, known, *posterior = struct.unpack(f"<4sqqB{k}d", state[-size:])
+        post = np.array(posterior)
+        ok = (-1 <= unit < self._layer.n_units and -1 <= label < k
+              and (not known or (np.all(np.isfinite(post)) and post.min() >= 0
+                                 and abs(post.sum() - 1.0) < 1e-9)))
+        if not ok:
+            raise InvalidParameterError("state is not a state of this model's tracker (its "
+                                        "context layer's part is corrupt)")
+        return FilterState(int(unit), int(label), post if known else None), size
 
     def save_state(self, path: str | os.PathLike[str]) -> Path:
         """Write :meth:`state` to ``path`` atomically; returns the path."""
