@@ -166,4 +166,5 @@ def context_filter(
     starts: npt.NDArray[np.bool_],
     transmat: npt.NDArray[np.float64],
     start: npt.NDArray[np.float64],
-) -> npt.NDArray[np.int64]: ...
+    prior: npt.NDArray[np.float64] | None = None,
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.float64]]: ...

@@ -35,6 +35,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from .. import _native
 from ..errors import FileFormatError
@@ -98,19 +99,23 @@ def unit_events(units: np.ndarray, starts: np.ndarray | None, n_units: int,
         The unit active just before ``units`` in the same episode (a
         tracker's next chunk), -1 when the episode starts with ``units``.
     """
-    u = np.asarray(units, dtype=np.int64)
+    u = np.asarray(units)  # read in its own dtype: no full-length copy
     n = u.shape[0]
-    new_episode = np.zeros(n, dtype=bool) if starts is None else np.asarray(starts, dtype=bool)
+    changed = np.empty(n, dtype=bool)
+    np.not_equal(u[1:], u[:-1], out=changed[1:])
+    if starts is not None:
+        changed |= np.asarray(starts, dtype=bool)
     if n:
-        new_episode = new_episode.copy()
-        new_episode[0] = before < 0
-    changed = np.r_[u[:1] != before, u[1:] != u[:-1]] if n else np.zeros(0, dtype=bool)
-    steps = np.flatnonzero((changed | new_episode) & (u >= 0))
-    episode = np.cumsum(new_episode) - 1
-    first = np.r_[before < 0, episode[steps[1:]] != episode[steps[:-1]]] if steps.size else \
+        changed[0] = u[0] != before
+    changed &= u >= 0
+    steps = np.flatnonzero(changed)
+    # the episode of each event (only their changes matter)
+    episode = (np.zeros(steps.size, dtype=np.int64) if starts is None
+               else np.searchsorted(np.flatnonzero(starts), steps, side="right"))
+    first = np.r_[before < 0, episode[1:] != episode[:-1]] if steps.size else \
         np.zeros(0, dtype=bool)
-    values = u[steps]
-    previous = np.where(first, n_units, np.r_[max(before, 0) if before >= 0 else n_units,
+    values = u[steps].astype(np.int64)
+    previous = np.where(first, n_units, np.r_[before if before >= 0 else n_units,
                                               values[:-1]])
     return UnitEvents(values, previous.astype(np.int64), first, steps, n, starts)
 
@@ -208,15 +213,17 @@ class ContextLayer:
         level does not have (a corrupt input) is impossible under no context."""
         return np.ascontiguousarray(self.emission[:, events.previous, events.units].T)
 
-    def labels(self, units: np.ndarray, starts: np.ndarray | None) -> np.ndarray:
-        """The context active at every step (causal), int64 of shape (n,):
-        -1 before the level's first event of the episode."""
+    def labels(self, units: np.ndarray, starts: np.ndarray | None,
+               dtype: npt.DTypeLike = np.int64) -> np.ndarray:
+        """The context active at every step (causal), shape (n,), in
+        ``dtype`` (int64 by default): -1 before the level's first event of the
+        episode."""
         events = unit_events(units, starts, self.n_units)
         if events.steps.size == 0:
-            return np.full(events.n_steps, -1, dtype=np.int64)
+            return np.full(events.n_steps, -1, dtype=dtype)
         at_events, _ = _native.context_filter(self.likelihoods(events), events.starts,
                                               self.transmat, self.start)
-        return _fill_steps(at_events, events)
+        return _fill_steps(at_events, events, dtype=dtype)
 
     def follow(self, units: np.ndarray, state: FilterState) -> tuple[np.ndarray, FilterState]:
         """:meth:`labels` of the next piece of an episode: ``units`` (the
@@ -265,23 +272,23 @@ def _stochastic(p: np.ndarray) -> bool:
                 and np.allclose(p.sum(axis=-1), 1.0))
 
 
-def _fill_steps(at_events: np.ndarray, events: UnitEvents, carry: int = -1) -> np.ndarray:
-    """Each event's label held until the next event, -1 before the first
-    event of an episode (``carry`` before the first event of a piece that
-    continues an episode)."""
+def _fill_steps(at_events: np.ndarray, events: UnitEvents, carry: int = -1,
+                dtype: npt.DTypeLike = np.int64) -> np.ndarray:
+    """Each event's label held until the next event, in ``dtype``: -1 from
+    an episode start to its first event, ``carry`` before the first event of
+    a piece that continues an episode."""
     n = events.n_steps
-    marks = np.full(n, -1, dtype=np.int64)
-    marks[events.steps] = np.arange(events.steps.size)
-    new_episode = np.zeros(n, dtype=bool) if events.step_starts is None else \
-        np.asarray(events.step_starts, dtype=bool).copy()
-    new_episode[0] = True
-    # a fresh episode forgets the previous one's last event
-    marks[new_episode & (marks < 0)] = events.steps.size
-    latest = np.maximum.accumulate(np.where(marks >= 0, np.arange(n), 0))
-    index = marks[latest]
-    labels = np.where(index < events.steps.size,
-                      at_events[np.minimum(index, events.steps.size - 1)], -1)
-    labels[: events.steps[0]] = carry  # the steps before the piece's first event
+    marks = np.zeros(n, dtype=np.int32)
+    marks[events.steps] = 1
+    latest = np.cumsum(marks, dtype=np.int32)
+    latest -= 1  # the latest event at or before each step, -1 before the first
+    labels = np.asarray(at_events, dtype=dtype)[np.maximum(latest, 0)]
+    labels[: events.steps[0]] = carry
+    if events.step_starts is not None:
+        # a fresh episode forgets the previous one's last event
+        episode = np.cumsum(events.step_starts, dtype=np.int32)
+        stale = episode[events.steps][np.maximum(latest, 0)] != episode
+        labels[stale & (latest >= 0)] = -1
     return labels
 
 

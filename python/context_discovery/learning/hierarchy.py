@@ -434,17 +434,19 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         starts = None if seq0 is None else seq0.starts
         n_units = self.levels_[level].n_units
 
+        # the events and the fitted top level's units, in one pass
+        rows = self._rows_of(observations, seq0, self.levels_, [level, self.n_levels_ - 1])
+        events = unit_events(rows[0], starts, n_units)
+
         def fit_k(k: int) -> tuple[ContextLayer, Any]:
             if k == 1:
-                rows = self._rows_of(observations, seq0, self.levels_, [level])
-                events = unit_events(rows[0], starts, n_units)
                 init = np.zeros(events.units.shape[0], dtype=np.int64)
-            else:
-                clustered = top if k == top.n_units else fit_level(
-                    top_data, self._settings(k, top_components, 0, seed))
-                rows = self._rows_of(observations, seq0, [*lower, clustered], [level, -1])
-                events = unit_events(rows[0], starts, n_units)
+            elif k == top.n_units:
                 init = rows[1][events.steps].astype(np.int64)
+            else:
+                clustered = fit_level(top_data, self._settings(k, top_components, 0, seed))
+                top_row = self._rows_of(observations, seq0, [*lower, clustered], [-1])[0]
+                init = top_row[events.steps].astype(np.int64)
             layer, candidate = fit_context_layer(events, init, k, n_units)
             return replace(layer, level=level), candidate
 
@@ -599,7 +601,7 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         below = [c for c in chosen if c != self.n_levels_]
         units = self._units(symbols, starts, [*below, layer.level])
         out = np.empty((len(chosen), symbols.shape[0]), dtype=units.dtype)
-        contexts = layer.labels(units[-1], starts)
+        contexts = layer.labels(units[-1], starts, dtype=units.dtype)
         rows = iter(units[:-1])
         for i, c in enumerate(chosen):
             out[i] = contexts if c == self.n_levels_ else next(rows)
