@@ -31,6 +31,12 @@ top level is embedded without this threshold (``min_count`` applies to all
 levels but the last), because it has few events and its rare nodes are the
 type-specific ones.
 
+The context layer (``n_contexts`` not None, the default "auto"). On top of
+the levels, a sticky hidden context is filtered over the unit changes of
+level ``context_level`` (:mod:`context_discovery.learning.contexts`), fitted by
+EM from the top level's units, with the number of contexts chosen by how
+long they last; ``transform``'s last row is the context (causal too).
+
 Unseen data. ``transform`` maps transitions to the fitted node tables. A
 transition never seen in ``fit`` (including any transition into or out of an
 unseen observation) emits no event: it is dropped from the level's sequence,
@@ -218,7 +224,29 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         :meth:`predict_proba` is ``vocabulary_[j]`` (the last column: any
         other observation).
     next_observation_model_ : :class:`~context_discovery.learning.prediction.NextObservationModel`
-        The training walk's next-observation counts, flat and per level.
+        The training walk's next-observation counts, flat and per row of
+        :meth:`transform`.
+    context_layer_ : :class:`~context_discovery.learning.contexts.ContextLayer` or None
+        The context layer (None when ``n_contexts`` is None).
+    n_contexts_ : int or None
+        The number of contexts it found (or was given).
+    context_selection_ : :class:`~context_discovery.learning.contexts.ContextSelection` or None
+        Why: every number of contexts tried, its persistence, and one line
+        (``reason``) that ``context-discovery evaluate`` prints.
+    n_outputs_ : int
+        Rows of :meth:`transform`: ``n_levels_``, plus 1 for the context
+        layer (its row is the last).
+
+    Notes
+    -----
+    How the numbers are chosen. The number of *contexts* comes from the data
+    (``n_contexts="auto"``, the persistence rule of
+    :func:`~context_discovery.learning.contexts.select_contexts`); fix it with
+    ``n_contexts=K``, or drop the layer with ``n_contexts=None`` (the paper's
+    model). The *levels* are the schedule ``n_clusters`` (30 clusters on each
+    of 8 levels, then 2, by default): they are not chosen from the data; a
+    schedule the data cannot support raises :class:`~context_discovery.errors.FitError`
+    naming the level, and a shorter one can be given.
     """
 
     def __init__(
@@ -568,7 +596,10 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
             the level's first node in the step's episode. The dtype is the
             smallest signed integer type that holds every unit of the model
             and -1: ``int8`` for at most 128 units per level (the defaults),
-            so a 10M-step walk of 9 levels takes 90 MB.
+            so a 10M-step walk of 9 levels takes 90 MB. With a context layer
+            the last row (``levels`` index ``n_levels_``, or -1) is the
+            context active at ``t``: the most probable one given the layer's
+            events up to ``t`` (-1 before its first event in the episode).
         units : list of ndarray of shape (len(levels), n_i), for Chunks
             One array per chunk (empty chunks included), in order, in the same
             dtype: ``np.concatenate(units, axis=1)`` is bit for bit the

@@ -377,8 +377,10 @@ def rooms(
 
 def _one_restart_model(params: Mapping[str, Any]) -> HierarchicalTransitionModel:
     """The model of one :func:`ablation` change: the defaults with one
-    restart, then ``params`` (a module-level function, so it pickles)."""
-    return HierarchicalTransitionModel(**{"n_restarts": 1, **params})
+    restart and the levels only (the study of the levels' settings, made
+    before the context layer; ``n_contexts=None``), then ``params`` (a
+    module-level function, so it pickles)."""
+    return HierarchicalTransitionModel(**{"n_restarts": 1, "n_contexts": None, **params})
 
 
 def ablation(
