@@ -453,8 +453,14 @@ def _run_suite(out: Path, quick: bool, seed: int, console: Console, n_jobs: int)
     efficiency = suite.sample_efficiency(SUITE["paper"], lengths, seeds=seeds,
                                          test_steps=test, progress=say, n_jobs=n_jobs)
     extra = {"sample_efficiency": [r.to_json() for r in efficiency]}
-    return _suite_report("suite", quick, seed, runs, extra, time.perf_counter() - t0,
-                         _defaults_headline(runs))
+    figure = draw(plots.sample_efficiency_figure, [r.n_steps for r in efficiency],
+                  [r.accuracy for r in efficiency], out / "sample_efficiency.png",
+                  title="the paper's world, defaults: held-out accuracy against training "
+                        "length", target=0.95)
+    report = _suite_report("suite", quick, seed, runs, extra, time.perf_counter() - t0,
+                           _defaults_headline(runs))
+    report.figures["sample_efficiency"] = figure.name
+    return report
 
 
 def _run_peers(out: Path, quick: bool, seed: int, console: Console, n_jobs: int) -> Report:

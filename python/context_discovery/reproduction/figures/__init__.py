@@ -21,9 +21,11 @@ renamed into place).
   context in the rooms world).
 * :func:`level_metrics_figure`: per-level context accuracy and bits per step,
   the paper's settings beside the defaults.
+* :func:`sample_efficiency_figure`: accuracy against training length.
 """
 
 from .canvas import CONTEXT_COLOURS
+from .efficiency import sample_efficiency_figure
 from .embedding import coordinate_pairs, fourrooms_figure
 from .heatmaps import (
     occupancy,
@@ -38,6 +40,7 @@ from .heatmaps import (
 from .levels import level_metrics_figure
 
 __all__ = [
+    "sample_efficiency_figure",
     "CONTEXT_COLOURS",
     "fourrooms_figure",
     "test_rooms_figure",
