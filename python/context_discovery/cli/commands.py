@@ -331,7 +331,10 @@ def evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _levels_arg(text: str | None, n_levels: int) -> list[int] | None:
+def _levels_arg(text: str | None, n_levels: int, has_contexts: bool = False) -> list[int] | None:
+    """The ``--levels`` rows: integers in ``[-n_levels, n_levels)``, made
+    non-negative (``n_levels``: rows of ``transform``, the context layer's
+    included when ``has_contexts``)."""
     if text is None:
         return None
     out = []
@@ -344,8 +347,10 @@ def _levels_arg(text: str | None, n_levels: int) -> list[int] | None:
             raise InvalidParameterError(
                 f"--levels: expected comma-separated integers, got {text!r}") from None
         if not -n_levels <= v < n_levels:
+            rows = (f"{n_levels}: {n_levels - 1} levels and its context layer" if has_contexts
+                    else f"{n_levels}")
             raise InvalidParameterError(
-                f"--levels: level {part} does not exist (the model has {n_levels})")
+                f"--levels: level {part} does not exist (the model has {rows})")
         out.append(v % n_levels)
     return out or None
 
@@ -353,7 +358,7 @@ def _levels_arg(text: str | None, n_levels: int) -> list[int] | None:
 def plot(args: argparse.Namespace) -> int:
     console = repro.Console(args.quiet)
     model, traj = _load_model_and_trajectory(args)
-    levels = _levels_arg(args.levels, model.n_outputs_)
+    levels = _levels_arg(args.levels, model.n_outputs_, model.context_layer_ is not None)
     out = output_dir(args.out)
     world = world_of(traj)
     names = world.room_types if isinstance(world, RoomsWorld) else None
