@@ -138,7 +138,7 @@ class ContextTracker:
         bytes
             A few words per level, versioned (layout version
             ``_native.Tracker.state_version``) and tied to this model; with a
-            context layer, followed by the filter's state (:data:`_CONTEXT_MAGIC`,
+            context layer, followed by the filter's state (the 4 bytes ``CDCX``,
             the unit, the context and the posterior).
         """
         if self._layer is None:
