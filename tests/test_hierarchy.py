@@ -256,3 +256,19 @@ def test_transform_chosen_levels(walk: np.ndarray) -> None:
     np.testing.assert_array_equal(m.transform(walk, levels=[2, 0]), every[[2, 0]])
     with pytest.raises(ValueError, match=r"levels\[0\] must be an integer in \[-3, 2\], got 3"):
         m.transform(walk, levels=[3])
+
+
+def test_restarts_on_threads_equal_serial_restarts(walk: np.ndarray) -> None:
+    params = dict(n_clusters=(12, 6, 2), n_restarts=3, n_contexts=2)
+    serial = HierarchicalTransitionModel(**params).fit(walk)
+    calls: list[tuple[int, int]] = []
+    threaded = HierarchicalTransitionModel(**params, n_jobs=2).fit(
+        walk, progress=lambda done, total: calls.append((done, total)))
+    np.testing.assert_array_equal(threaded.restart_scores_, serial.restart_scores_)
+    assert threaded.best_restart_ == serial.best_restart_
+    for a, b in zip(threaded.levels_, serial.levels_, strict=True):
+        np.testing.assert_array_equal(a.units, b.units)
+        np.testing.assert_array_equal(a.pairs, b.pairs)
+    np.testing.assert_array_equal(threaded.transform(walk), serial.transform(walk))
+    # progress: 0, then once per finished restart, up to the total
+    assert calls == [(0, 9), (3, 9), (6, 9), (9, 9)]
