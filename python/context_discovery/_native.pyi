@@ -12,6 +12,8 @@ __all__ = [
     "Tracker",
     "Walker",
     "__version__",
+    "context_filter",
+    "context_posterior",
     "fill_many",
     "generate_room",
     "lookup_transitions",
