@@ -210,8 +210,9 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
     n_jobs : int or None, default None
         Threads for the restarts (None or 1: one after the other; -1: as many
         as cores). The fitted model is the same whatever ``n_jobs``; the
-        native passes run in parallel, the k-means of scikit-learn mostly
-        holds the interpreter (about 1.0x on 2 cores, README).
+        native passes run in parallel, but scikit-learn's k-means mostly
+        holds the interpreter: on 2 cores ``n_jobs=2`` is no faster (1.06x
+        the serial wall time, README).
 
     Attributes
     ----------
