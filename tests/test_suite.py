@@ -1,0 +1,50 @@
+"""The world suite and its runner: the registry's split, labelled walks, and
+run_suite / summarize on tiny walks (serial and on two workers alike)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from context_discovery.reproduction import suite
+from context_discovery.worlds.suite import SPLITS, SUITE, suite_worlds
+
+
+def test_the_suite_has_both_splits_and_at_least_twelve_worlds() -> None:
+    assert len(SUITE) >= 12
+    for split in SPLITS:
+        assert {w.split for w in suite_worlds(split)} == {split}
+    assert sum(len(suite_worlds(s)) for s in SPLITS) == len(SUITE)
+    # the seed splits are disjoint in every world
+    for w in SUITE.values():
+        train, validation, test = set(w.train_seeds), set(w.validation_seeds), set(w.test_seeds)
+        assert not (train & validation or train & test or validation & test)
+
+
+def test_walks_are_labelled_and_deterministic() -> None:
+    for name in ("paper", "map-three", "chains-2", "noisy-0.05"):
+        a, b = SUITE[name].walk(20_000, 3), SUITE[name].walk(20_000, 3)
+        n = sum(len(e) for e in a.episodes)
+        assert a.context.shape == a.informed.shape == (n,)
+        assert all(np.array_equal(x, y) for x, y in zip(a.episodes, b.episodes, strict=True))
+        assert set(np.unique(a.context)) <= set(range(-1, SUITE[name].n_contexts))
+        assert not (a.informed & (a.context < 0)).any()
+
+
+def test_run_suite_and_its_summary_serial_and_on_two_workers() -> None:
+    worlds = suite_worlds(names=["chains-2", "chain-1"])
+    args = dict(methods=("defaults", "flat-spectral"), n_steps=30_000, test_steps=20_000,
+                seeds=1)
+    runs = suite.run_suite(worlds, **args)
+    assert [(r.world, r.method) for r in runs] == [
+        ("chains-2", "defaults"), ("chains-2", "flat-spectral"),
+        ("chain-1", "defaults"), ("chain-1", "flat-spectral")]
+    # a world without hidden context has no informed step to score
+    assert runs[2].accuracy is None and runs[0].accuracy is not None
+    assert runs[0].bits_per_step is not None and runs[1].bits_per_step is None
+    summary = suite.summarize(runs)
+    assert summary["chains-2"]["defaults"]["contexts_true"] == 2
+    assert summary["chain-1"]["defaults"]["accuracy"]["median"] is None
+    parallel = suite.run_suite(worlds, n_jobs=2, **args)
+    strip = [{k: v for k, v in r.to_json().items() if k != "seconds_fit"} for r in runs]
+    assert strip == [{k: v for k, v in r.to_json().items() if k != "seconds_fit"}
+                     for r in parallel]
