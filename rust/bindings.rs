@@ -691,6 +691,9 @@ type PosteriorArrays<'py> = (
     f64,
 );
 
+/// `(likelihoods, starts, transmat, start)` of [`ChainArrays::slices`].
+type ChainSlices<'a> = (&'a [f64], &'a [bool], &'a [f64], &'a [f64]);
+
 /// The context chain's inputs: likelihoods `(n, k)` float64, `starts` (n,)
 /// bool, `transmat` `(k, k)` and `start` `(k,)` float64, as slices.
 struct ChainArrays<'py> {
@@ -718,6 +721,16 @@ impl<'py> ChainArrays<'py> {
     fn k(&self) -> usize {
         self.lik.shape()[1]
     }
+
+    /// `(likelihoods, starts, transmat, start)` as contiguous slices.
+    fn slices(&self) -> PyResult<ChainSlices<'_>> {
+        Ok((
+            seq_slice(&self.lik, "likelihoods")?,
+            seq_slice(&self.starts, "starts")?,
+            seq_slice(&self.transmat, "transmat")?,
+            seq_slice(&self.start, "start")?,
+        ))
+    }
 }
 
 /// Forward-backward of the context chain: `(gamma (n, k), transitions
@@ -732,14 +745,7 @@ fn context_posterior<'py>(
 ) -> PyResult<PosteriorArrays<'py>> {
     let a = ChainArrays::new(likelihoods, starts, transmat, start)?;
     let k = a.k();
-    let (lik, st) = (
-        seq_slice(&a.lik, "likelihoods")?,
-        seq_slice(&a.starts, "starts")?,
-    );
-    let (tm, s0) = (
-        seq_slice(&a.transmat, "transmat")?,
-        seq_slice(&a.start, "start")?,
-    );
+    let (lik, st, tm, s0) = a.slices()?;
     let post = detached(py, || sticky::forward_backward(lik, k, st, tm, s0))?;
     let n = st.len();
     let shape = |v: Vec<f64>, rows: usize| {
@@ -768,14 +774,7 @@ fn context_filter<'py>(
 ) -> PyResult<(Ids<'py>, Bound<'py, PyArray1<f64>>)> {
     let a = ChainArrays::new(likelihoods, starts, transmat, start)?;
     let k = a.k();
-    let (lik, st) = (
-        seq_slice(&a.lik, "likelihoods")?,
-        seq_slice(&a.starts, "starts")?,
-    );
-    let (tm, s0) = (
-        seq_slice(&a.transmat, "transmat")?,
-        seq_slice(&a.start, "start")?,
-    );
+    let (lik, st, tm, s0) = a.slices()?;
     let prior = prior
         .map(|q| array::<f64, Ix1>(q, "prior", "a 1-D float64 array"))
         .transpose()?;
