@@ -28,7 +28,7 @@ import numpy as np
 from ..errors import InvalidParameterError
 from ..validation import check_float, check_int, check_seed
 
-__all__ = ["SwitchingMarkovSource", "SourceWalk"]
+__all__ = ["SwitchingMarkovSource", "SourceWalk", "since_first_hit"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -52,6 +52,18 @@ class SourceWalk:
     context: np.ndarray
     segment_ids: np.ndarray
     informed: np.ndarray
+
+
+def since_first_hit(hit: np.ndarray, segment_ids: np.ndarray) -> np.ndarray:
+    """Steps at or after the first ``hit`` of their segment (a stretch of
+    equal ``segment_ids``): bool, shape (n,). The informed steps of every
+    source of the suite."""
+    if hit.size == 0:
+        return np.zeros(0, dtype=bool)
+    first = np.r_[True, segment_ids[1:] != segment_ids[:-1]]
+    hits = np.cumsum(hit)
+    before = (hits - hit)[first][np.cumsum(first) - 1]  # hits before each segment
+    return hits - before > 0
 
 
 class SwitchingMarkovSource:
@@ -170,10 +182,7 @@ class SwitchingMarkovSource:
         s, m = self.n_shared, self.n_specific
         own = (symbols >= s) & ((symbols - s) // max(m, 1) == context) if m else \
             np.zeros(symbols.shape, dtype=bool)
-        hits = np.cumsum(own)
-        first = np.r_[True, segment_ids[1:] != segment_ids[:-1]]
-        before = (hits - own)[first][segment_ids]
-        return hits - before > 0
+        return since_first_hit(own, segment_ids)
 
     def __repr__(self) -> str:
         return (f"SwitchingMarkovSource(n_contexts={self.n_contexts}, n_shared={self.n_shared}, "

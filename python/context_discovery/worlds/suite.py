@@ -29,7 +29,7 @@ import numpy as np
 from ..errors import InvalidParameterError
 from ..validation import check_choice, check_float, check_int, check_seed
 from .grids import FourRooms, GridWorld, neighborhood_codes
-from .markov import SourceWalk, SwitchingMarkovSource
+from .markov import SourceWalk, SwitchingMarkovSource, since_first_hit
 from .rooms import DEFAULT_OBJECT_SETS, RoomsWorld
 from .simulation import simulate
 
@@ -152,11 +152,7 @@ def _informed(observations: np.ndarray, context: np.ndarray, visits: np.ndarray,
     for k, values in specific.items():
         table[k, values[values < size]] = True
     row = np.where(context >= 0, context, len(specific)).astype(np.int64)
-    hit = table[row, obs]
-    first = np.r_[True, visits[1:] != visits[:-1]]
-    csum = np.cumsum(hit)
-    before = (csum - hit)[first][np.cumsum(first) - 1]
-    return (context >= 0) & (csum - before > 0)
+    return (context >= 0) & since_first_hit(table[row, obs], visits)
 
 
 @dataclass(frozen=True)
