@@ -526,10 +526,7 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         """Rows ``chosen`` of the units of ``levels`` over the training walk
         (chunks joined row by row: a byte per step and row)."""
         if seq0 is not None:
-            return _native.transform_levels(
-                np.ascontiguousarray(seq0.symbols), seq0.starts, [lv.pairs for lv in levels],
-                [lv.units for lv in levels], bool(self.collapse_repeats), chosen,
-                units_dtype(levels))
+            return self._units(seq0.symbols, seq0.starts, chosen, levels)
         tracker = ContextTracker(levels, bool(self.collapse_repeats))
         return np.concatenate([tracker.update_many(chunk)[chosen]
                                for chunk in cast(Chunks, observations)], axis=1)
@@ -679,13 +676,15 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         tracker = ContextTracker(self.levels_, bool(self.collapse_repeats), layer)
         return [tracker.update_many(chunk)[chosen] for chunk in chunks]
 
-    def _units(self, symbols: np.ndarray, starts: np.ndarray | None,
-               levels: list[int]) -> np.ndarray:
-        """The hierarchy levels' rows of :meth:`transform` for checked symbols."""
+    def _units(self, symbols: np.ndarray, starts: np.ndarray | None, chosen: list[int],
+               levels: Sequence[Level] | None = None) -> np.ndarray:
+        """Rows ``chosen`` of the units of ``levels`` (default: the fitted
+        levels) for checked symbols, in one native pass."""
+        levels = self.levels_ if levels is None else levels
         return _native.transform_levels(
-            np.ascontiguousarray(symbols), starts,
-            [lv.pairs for lv in self.levels_], [lv.units for lv in self.levels_],
-            bool(self.collapse_repeats), levels, units_dtype(self.levels_),
+            np.ascontiguousarray(symbols), starts, [lv.pairs for lv in levels],
+            [lv.units for lv in levels], bool(self.collapse_repeats), chosen,
+            units_dtype(levels),
         )
 
     def tracker(self) -> ContextTracker:
