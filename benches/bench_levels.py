@@ -1,4 +1,5 @@
-"""Timings of the hierarchy's native stages on a rooms-world walk: the fit,
+"""Timings of the hierarchy's native stages on a rooms-world walk: the fit
+(defaults, the levels alone, and the restarts on two threads),
 ``transform`` (the core's one-pass chain over all levels), online tracking
 (``ContextTracker.update`` per call, ``update_many`` in steps per second), the
 fit-side level step between levels (``next_level``), and two walkers filled
@@ -76,11 +77,15 @@ def main(n: int) -> None:
     world = cd.RoomsWorld()
     train = cd.simulate(world, n, seed=0).observations
     test = cd.simulate(world, n, seed=1).observations
+    levels_only = median_time(lambda: cd.HierarchicalTransitionModel(n_contexts=None).fit(train))
+    threaded = median_time(lambda: cd.HierarchicalTransitionModel(n_jobs=2).fit(train))
     model = cd.HierarchicalTransitionModel()
     fit = median_time(lambda: model.fit(train))
-    print(f"fit, {n:,} steps, defaults (5 restarts): {fit:.2f} s")
+    print(f"fit, {n:,} steps, defaults (5 restarts, context layer): {fit:.2f} s; levels only "
+          f"(n_contexts=None): {levels_only:.2f} s; restarts on 2 threads (n_jobs=2): "
+          f"{threaded:.2f} s, {threaded / fit:.2f}x the serial fit")
     transform = median_time(lambda: model.transform(test))
-    print(f"transform, {n:,} steps, {model.n_levels_} levels: {transform:.3f} s "
+    print(f"transform, {n:,} steps, {model.n_levels_} levels and the contexts: {transform:.3f} s "
           f"({model.transform(test[:10]).dtype} output)")
     single, steps = tracker_speed(model, test)
     print(f"tracker: update {single:.2f} us per call; update_many {steps / 1e6:.0f}M steps/s")

@@ -99,9 +99,12 @@ class ContextTracker:
         if self._layer is None:
             return units
         level = self._layer.level
-        if units[level] != self._context.unit:  # a context event
+        if int(units[level]) != self._context.unit:  # a context event
             _, self._context = self._layer.follow(units[level:level + 1], self._context)
-        return np.append(units, self.dtype.type(self._context.label))
+        out = np.empty(self.n_levels, dtype=self.dtype)
+        out[:-1] = units
+        out[-1] = self._context.label
+        return out
 
     def update_many(self, observations: object) -> np.ndarray:
         """Feed a chunk of observations of the current episode.
