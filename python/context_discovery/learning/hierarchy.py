@@ -211,8 +211,8 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         Threads for the restarts (None or 1: one after the other; -1: as many
         as cores). The fitted model is the same whatever ``n_jobs``; the
         native passes run in parallel, but scikit-learn's k-means mostly
-        holds the interpreter: on 2 cores ``n_jobs=2`` is no faster (1.06x
-        the serial wall time, README).
+        holds the interpreter: on 2 cores ``n_jobs=2`` is slower (1.2x the
+        serial fit, README).
 
     Attributes
     ----------
