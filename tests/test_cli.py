@@ -144,6 +144,8 @@ def test_round_trip_simulate_fit_evaluate_plot(tmp_path, capsys):
     assert metrics["n_steps"] == 50_000 and len(metrics["levels"]) == fitted.n_outputs_ == 5
     assert metrics["contexts_found"] == fitted.n_contexts_ == metrics["levels"][-1]["n_units"]
     assert f"contexts (last row): {fitted.context_selection_.reason}" in out
+    assert f"levels: {fitted.depth_reason_}" in out and "whole schedule" in out
+    assert metrics["depth_reason"] == fitted.depth_reason_
     top = metrics["levels"][fitted.n_levels_ - 1]
     assert top["n_units"] == 2
     assert _in_unit(top["accuracy"]) and _in_unit(top["accuracy_informed"])

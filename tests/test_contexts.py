@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import context_discovery as cd
-from context_discovery.learning.contexts import unit_events
+from context_discovery.learning.contexts import fit_context_layer, unit_events
 from context_discovery.learning.metrics import context_accuracy
 from context_discovery.worlds.suite import SUITE
 
@@ -21,7 +21,7 @@ def fitted(name: str, n_steps: int) -> tuple[cd.HierarchicalTransitionModel, obj
 
 
 @pytest.mark.parametrize(("name", "n_steps", "threshold"), [
-    ("shared-small", 1_000_000, 0.70),  # rare cues: 0.82 measured (top level alone: 0.68)
+    ("shared-small", 1_000_000, 0.70),  # rare cues: 0.79 measured (top level alone: 0.68)
     ("map-three", 1_000_000, 0.85),     # three rooms: 0.98 (top level alone: 0.67)
     ("three-types", 3_000_000, 0.85),   # three room types: 0.99 at 3M (top level: 0.59)
     ("chains-2", 1_000_000, 0.90),      # a non-grid source: 1.00 (top level: 0.98)
@@ -101,3 +101,40 @@ def test_unit_events_mark_changes_and_episode_starts() -> None:
     np.testing.assert_array_equal(ev.units, [2, 0, 1, 3])
     np.testing.assert_array_equal(ev.previous, [4, 2, 4, 1])
     np.testing.assert_array_equal(ev.starts, [True, False, True, False])
+
+
+def _two_regimes(n_events: int = 20_000, dwell: int = 400, seed: int = 0,
+                 ) -> tuple[object, np.ndarray]:
+    """Unit events of two regimes over 6 shared units (one cycles up, the
+    other down), switching every ``dwell`` events; and the true regime."""
+    rng = np.random.default_rng(seed)
+    regime = (np.arange(n_events) // dwell) % 2
+    units = np.empty(n_events, dtype=np.int64)
+    units[0] = 0
+    for t in range(1, n_events):
+        step = 1 if regime[t] == 0 else -1
+        units[t] = (units[t - 1] + (step if rng.random() < 0.8 else 3)) % 6
+    return unit_events(units, None, n_units=6), regime
+
+
+def test_em_finds_two_lasting_regimes_and_more_iterations_do_not_lose() -> None:
+    events, regime = _two_regimes()
+    init = np.random.default_rng(1).integers(0, 2, len(regime))  # an uninformative start
+    short, short_cand = fit_context_layer(events, init, 2, 6, 50.0, 0.02, min_iter=2,
+                                          max_iter=2)
+    layer, cand = fit_context_layer(events, init, 2, 6, 50.0, 0.02)
+    assert min(cand.dwell) >= 50 and min(cand.share) >= 0.02  # a persistent iterate kept
+    assert cand.log_likelihood >= short_cand.log_likelihood - 1e-9  # EM never loses
+    gamma = layer.likelihoods(events)  # per-event likelihoods of each regime's chain
+    agree = np.mean(np.argmax(gamma, axis=1) == regime[events.steps])
+    assert max(agree, 1 - agree) > 0.75  # each event's chain alone already tells the regimes
+
+
+def test_em_without_a_persistent_iterate_returns_the_last_one() -> None:
+    events, regime = _two_regimes()
+    init = (np.arange(len(regime)) // 400) % 2
+    never, cand = fit_context_layer(events, init, 2, 6, min_dwell=1e9, min_share=0.0)
+    always, _ = fit_context_layer(events, init, 2, 6, min_dwell=0.0, min_share=0.0)
+    assert min(cand.dwell) < 1e9  # nothing lasts 1e9 events
+    # both run until the gain falls below tol: the same last iterate
+    np.testing.assert_array_equal(never.transmat, always.transmat)

@@ -21,7 +21,9 @@ from context_discovery.learning.hierarchy import (
 )
 
 #: Levels only: the context layer has its own tests (test_contexts.py).
-SMALL = dict(n_clusters=(6, 4, 2), min_count=0, n_contexts=None)
+# the whole schedule (min_events=None): these tests are about the levels, not
+# the depth (tests/test_depth.py)
+SMALL = dict(n_clusters=(6, 4, 2), min_count=0, n_contexts=None, min_events=None)
 
 
 @pytest.fixture(scope="module")

@@ -163,7 +163,7 @@ def test_next_level_equals_python(case):
 def fitted():
     world = cd.RoomsWorld()
     train = cd.simulate(world, 300_000, seed=0).observations
-    model = cd.HierarchicalTransitionModel(n_contexts=None).fit(train)
+    model = cd.HierarchicalTransitionModel(n_contexts=None, min_events=None).fit(train)  # 9 levels
     return model, train, cd.simulate(world, 200_000, seed=1).observations
 
 

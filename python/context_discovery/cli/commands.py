@@ -266,7 +266,7 @@ def fit(args: argparse.Namespace) -> int:
     found = ("" if model.context_selection_ is None
              else f"; {model.context_selection_.reason}")
     console.say(f"fitted {model.n_levels_} levels on {len(traj):,} steps in {seconds:.1f} s "
-                f"(events per level: {events}{found}) -> {path}")
+                f"(events per level: {events}; {model.depth_reason_}{found}) -> {path}")
     return 0
 
 
@@ -317,6 +317,7 @@ def evaluate(args: argparse.Namespace) -> int:
         "informed_fraction": (None if informed is None
                               else float(informed.sum() / max(in_room, 1))),
         "levels": levels,
+        "depth_reason": model.depth_reason_,
         "contexts_found": model.n_contexts_,
         "context_selection": (None if model.context_selection_ is None
                               else to_jsonable(dataclasses.asdict(model.context_selection_))),
@@ -324,6 +325,7 @@ def evaluate(args: argparse.Namespace) -> int:
     }
     path = write_json(out / "metrics.json", report)
     print(_fmt_table(levels, train is not None), flush=True)
+    print(f"levels: {model.depth_reason_}", flush=True)
     if model.context_selection_ is not None:
         # the last row of the table is the context layer: why it has that many
         print(f"contexts (last row): {model.context_selection_.reason}", flush=True)

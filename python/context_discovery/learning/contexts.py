@@ -13,7 +13,8 @@ began:
   event ``e`` is ``P(u_e | u_{e-1}, z_e)`` (``emission``);
 * the parameters are fitted by EM (Baum-Welch, the E-step in the Rust core),
   started from the hierarchy's top level clustered into as many units as
-  contexts;
+  contexts, run to convergence (16 to 64 iterations) while its contexts
+  persist (:func:`fit_context_layer`);
 * the context reported at a step is the most probable one given the events
   up to that step (forward filtering), so the layer is causal as the levels
   are.
@@ -293,6 +294,14 @@ def _fill_steps(at_events: np.ndarray, events: UnitEvents, carry: int = -1,
 
 
 # ------------------------------------------------------------------ fitting
+#: EM iterations of the context layer: at least ``MIN_ITER``, at most
+#: ``MAX_ITER``, and it stops when an iteration gains less than ``TOL`` nats
+#: per event (:func:`fit_context_layer`).
+MIN_ITER = 16
+MAX_ITER = 64
+TOL = 1e-6
+
+
 def _m_step(events: UnitEvents, gamma: np.ndarray, transitions: np.ndarray,
             firsts: np.ndarray, n_units: int, pseudocount: float) -> ContextLayer:
     """The parameters that maximise the expected log-likelihood (with a
@@ -309,11 +318,35 @@ def _m_step(events: UnitEvents, gamma: np.ndarray, transitions: np.ndarray,
     return ContextLayer(-1, emission, transmat, start)
 
 
+def _candidate(layer: ContextLayer, gamma: np.ndarray, log_likelihood: float,
+               ) -> ContextCandidate:
+    """The record of one EM iterate (``accepted`` False: the rule decides)."""
+    e = gamma.shape[0]
+    diag = np.diag(layer.transmat)
+    dwell = tuple(float("inf") if d >= 1.0 else float(1.0 / (1.0 - d)) for d in diag)
+    share = tuple(float(s) for s in gamma.sum(axis=0) / max(e, 1))
+    return ContextCandidate(layer.n_contexts, dwell, share, log_likelihood / max(e, 1), False)
+
+
+def _persistent(candidate: ContextCandidate, min_dwell: float, min_share: float) -> bool:
+    return min(candidate.dwell) >= min_dwell and min(candidate.share) >= min_share
+
+
 def fit_context_layer(events: UnitEvents, init: np.ndarray, n_contexts: int, n_units: int,
-                      n_iter: int = 16, pseudocount: float = 0.5,
-                      ) -> tuple[ContextLayer, ContextCandidate]:
+                      min_dwell: float = 0.0, min_share: float = 0.0,
+                      min_iter: int = MIN_ITER, max_iter: int = MAX_ITER, tol: float = TOL,
+                      pseudocount: float = 0.5) -> tuple[ContextLayer, ContextCandidate]:
     """EM for ``n_contexts`` contexts, started from the labels ``init`` of the
     events (int, shape (e,), values in ``[0, n_contexts)``, -1 for none).
+
+    EM runs ``min_iter`` iterations, then on while an iteration gains at
+    least ``tol`` nats per event (at most ``max_iter``). Past ``min_iter`` it
+    keeps the latest *persistent* iterate (every context lasting
+    ``min_dwell`` events and holding ``min_share`` of them), and stops when
+    one stops being persistent: maximum likelihood alone can trade a lasting
+    context for the level's short-range structure (a context of a few
+    events), which is not what the layer is for. With no persistent iterate
+    the last one is returned (:func:`select_contexts` then rejects it).
 
     Returns the layer (its ``level`` is -1: the caller sets it) and the
     candidate record (``accepted`` False: :func:`select_contexts` decides).
@@ -328,15 +361,23 @@ def fit_context_layer(events: UnitEvents, init: np.ndarray, n_contexts: int, n_u
     np.fill_diagonal(transitions, stay * e)
     firsts = gamma[events.starts].sum(axis=0)
     layer = _m_step(events, gamma, transitions, firsts, n_units, pseudocount)
-    log_likelihood = 0.0
-    for _ in range(n_iter if k > 1 else 1):
-        gamma, transitions, firsts, log_likelihood = _native.context_posterior(
+    kept: tuple[ContextLayer, ContextCandidate] | None = None
+    previous = -np.inf
+    for iteration in range(1, (max(max_iter, min_iter) if k > 1 else 1) + 1):
+        gamma, transitions, firsts, total = _native.context_posterior(
             layer.likelihoods(events), events.starts, layer.transmat, layer.start)
         layer = _m_step(events, gamma, transitions, firsts, n_units, pseudocount)
-    diag = np.diag(layer.transmat)
-    dwell = tuple(float("inf") if d >= 1.0 else float(1.0 / (1.0 - d)) for d in diag)
-    share = tuple(float(s) for s in gamma.sum(axis=0) / max(e, 1))
-    return layer, ContextCandidate(k, dwell, share, float(log_likelihood) / max(e, 1), False)
+        candidate = _candidate(layer, gamma, float(total))
+        gain, previous = (float(total) - previous) / max(e, 1), float(total)
+        if iteration < min_iter:
+            continue
+        if _persistent(candidate, min_dwell, min_share):
+            kept = (layer, candidate)
+        elif kept is not None:
+            break  # it stopped lasting: keep the last iterate that did
+        if gain < tol:
+            break
+    return kept if kept is not None else (layer, candidate)
 
 
 def select_contexts(fit_k: Callable[[int], tuple[ContextLayer, ContextCandidate]],
@@ -352,7 +393,7 @@ def select_contexts(fit_k: Callable[[int], tuple[ContextLayer, ContextCandidate]
     for k in range(2, max_contexts + 1):
         layer, cand = fit_k(k)
         short, rare = min(cand.dwell), min(cand.share)
-        ok = short >= min_dwell and rare >= min_share
+        ok = _persistent(cand, min_dwell, min_share)
         candidates.append(ContextCandidate(k, cand.dwell, cand.share, cand.log_likelihood, ok))
         if not ok:
             why = (f"a context of {k} lasts {short:.0f} events (< {min_dwell:g})"

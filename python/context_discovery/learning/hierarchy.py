@@ -80,7 +80,7 @@ from ..errors import (
     InvalidParameterError,
     InvalidTypeError,
 )
-from ..files import to_jsonable
+from ..files import npz_int, to_jsonable
 from ..validation import (
     check_bool,
     check_choice,
@@ -122,6 +122,7 @@ __all__ = [
     "DEFAULT_SCHEDULE",
     "PAPER_SCHEDULE",
     "DEFAULT_CONTEXT_LEVEL",
+    "DEFAULT_MIN_EVENTS",
     "MODEL_FORMAT",
     "MODEL_FORMAT_VERSION",
     "normalized_cut",
@@ -135,6 +136,11 @@ DEFAULT_SCHEDULE: tuple[int, ...] = (30,) * 8 + (2,)
 
 #: The level the context layer reads by default (``context_level=None``).
 DEFAULT_CONTEXT_LEVEL = 3
+
+#: The fewest events a level above the first is fitted on (``min_events``):
+#: about five per cell of a 30-cluster level's transition table (chosen on
+#: the suite's development worlds at 100k-1M training steps).
+DEFAULT_MIN_EVENTS = 5000
 
 #: The ``format`` of a model file (see :meth:`HierarchicalTransitionModel.save`).
 MODEL_FORMAT = "context-discovery-model"
@@ -207,6 +213,12 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         the level below the top in a schedule of fewer levels.
     min_dwell : float, default 50.0
         Events a context must last on average to count as one ("auto").
+    min_events : int or None, default DEFAULT_MIN_EVENTS
+        The depth from the data: a level above the first is fitted only on
+        a sequence of at least this many events; the first sequence with
+        fewer becomes the top level (the schedule's last entry) and no level
+        is added above it. The schedule is then the most levels. None:
+        always the whole schedule (the paper's model, :meth:`paper`).
     n_jobs : int or None, default None
         Threads for the restarts (None or 1: one after the other; -1: as many
         as cores). The fitted model is the same whatever ``n_jobs``; the
@@ -244,6 +256,9 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
     n_outputs_ : int
         Rows of :meth:`transform`: ``n_levels_``, plus 1 for the context
         layer (its row is the last).
+    depth_reason_ : str
+        Why the model has ``n_levels_`` levels (``min_events``), the line
+        ``context-discovery evaluate`` prints under its table.
 
     Notes
     -----
@@ -251,10 +266,20 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
     (``n_contexts="auto"``, the persistence rule of
     :func:`~context_discovery.learning.contexts.select_contexts`); fix it with
     ``n_contexts=K``, or drop the layer with ``n_contexts=None`` (the paper's
-    model). The *levels* are the schedule ``n_clusters`` (30 clusters on each
-    of 8 levels, then 2, by default): they are not chosen from the data; a
-    schedule the data cannot support raises :class:`~context_discovery.errors.FitError`
-    naming the level, and a shorter one can be given.
+    model). The *levels* follow the schedule ``n_clusters`` (30 clusters on
+    each of 8 levels, then 2, by default) as far as the data supports them:
+    a level above the first is added only while its sequence has at least
+    ``min_events`` events (5,000 by default: about five per cell of a
+    30 x 30 transition table); the first shorter sequence becomes the top level
+    (``depth_reason_`` says which). On the suite's development worlds every
+    walk of 1M steps or more supports the whole schedule; 100k steps of the
+    paper's world do not. Fix the depth with ``min_events=None`` (the
+    whole schedule, or :class:`~context_discovery.errors.FitError` naming
+    the level the data cannot support) and a schedule of that length. The
+    number of *clusters* of each level is the schedule's entry, not chosen
+    from the data (30 keeps type-specific transitions apart from shared
+    ones on every world of the suite; the top level's 2 matter little when
+    the context layer, not the top level, reports the contexts).
     """
 
     def __init__(
@@ -273,6 +298,7 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         max_contexts: int = 6,
         context_level: int | None = None,
         min_dwell: float = 50.0,
+        min_events: int | None = DEFAULT_MIN_EVENTS,
         n_jobs: int | None = None,
     ) -> None:
         self.n_clusters = n_clusters
@@ -289,6 +315,7 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         self.max_contexts = max_contexts
         self.context_level = context_level
         self.min_dwell = min_dwell
+        self.min_events = min_events
         self.n_jobs = n_jobs
 
     @classmethod
@@ -309,6 +336,7 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
             n_restarts=1,
             random_state=random_state,
             n_contexts=None,
+            min_events=None,
         )
 
     # ------------------------------------------------------------------ fit
@@ -344,6 +372,8 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         check_int("n_init", self.n_init, 1)
         check_int("n_restarts", self.n_restarts, 1)
         check_random_state_param("random_state", self.random_state)
+        if self.min_events is not None:
+            check_int("min_events", self.min_events, 1)
         if self.n_jobs is not None:
             check_n_jobs(self.n_jobs)
         self._context_params(len(sched))
@@ -474,6 +504,7 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         self.n_events_ = np.array([lv.n_events for lv in levels], dtype=np.int64)
         self.restart_scores_ = scores
         self.best_restart_ = int(np.argmin(scores))
+        self.depth_reason_ = self._depth_reason(len(self._schedule()[0]))
         self.context_layer_: ContextLayer | None = None
         self.context_selection_: ContextSelection | None = None
         self.n_contexts_: int | None = None
@@ -509,7 +540,8 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
                 clustered = fit_level(top_data, self._settings(k, top_components, 0, seed))
                 top_row = self._rows_of(observations, seq0, [*lower, clustered], [-1])[0]
                 init = top_row[events.steps].astype(np.int64)
-            layer, candidate = fit_context_layer(events, init, k, n_units)
+            layer, candidate = fit_context_layer(events, init, k, n_units,
+                                                 float(self.min_dwell), _MIN_SHARE)
             return replace(layer, level=level), candidate
 
         if fixed is None:
@@ -568,6 +600,12 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
                     f"transition(s): the data supports only {li} level(s) of this schedule "
                     f"(n_clusters has {len(sched)}); use a shorter schedule or more data"
                 )
+            if self._too_few_events(li, data.n_events, len(sched)):
+                # the depth from the data: this sequence is the top level's
+                settings = self._settings(sched[-1], comps[-1], 0, int(level_seeds[-1]))
+                levels.append(fit_level(data, settings))
+                tick(len(sched))
+                break
             # the top level is embedded without the rare-node threshold
             min_count = int(self.min_count) if li < len(sched) - 1 else 0
             settings = self._settings(k, comps[li], min_count, int(level_seeds[li]))
@@ -583,6 +621,24 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
                 data = level_data(seq.symbols, seq.starts, seq.durations)
             tick(li + 1)
         return levels, data
+
+    def _too_few_events(self, level: int, n_events: int, n_scheduled: int) -> bool:
+        """Whether the sequence of ``level`` (not the first, not the
+        schedule's top) is too short for a level of its own (``min_events``)."""
+        return (self.min_events is not None and 0 < level < n_scheduled - 1
+                and n_events < int(self.min_events))
+
+    def _depth_reason(self, n_scheduled: int) -> str:
+        """Why the model has ``n_levels_`` levels (``depth_reason_``)."""
+        n = self.n_levels_
+        if self.min_events is None:
+            return f"{n} levels: the schedule n_clusters (min_events=None)"
+        if n == n_scheduled:
+            return (f"{n} levels: the whole schedule; every sequence below the top has >= "
+                    f"{int(self.min_events):,} events (min_events)")
+        return (f"{n} of {n_scheduled} levels: level {n - 1}'s sequence has "
+                f"{self.levels_[-1].n_events:,} events (< min_events={int(self.min_events):,}), "
+                f"so it is the top level")
 
     # ------------------------------------------------------------ transform
     def _check_fitted(self) -> None:
@@ -763,7 +819,9 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
             model.check_params()
         except (InvalidParameterError, InvalidTypeError) as err:
             raise FileFormatError(f"{where} holds an invalid parameter: {err}") from None
-        n_levels = len(model._schedule()[0])
+        n_scheduled = len(model._schedule()[0])
+        n_levels = npz_int(arrays, "n_levels", where, 1 if model.min_events else n_scheduled,
+                           n_scheduled)
         contexts = model_file.restore_contexts(arrays, where, n_levels)
         if (contexts is None) != (model.n_contexts is None):
             raise FileFormatError(f"{where}: n_contexts={model.n_contexts!r} but the file "
