@@ -111,7 +111,7 @@ BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
     ("min_dwell below one", _fit(min_dwell=0.5), InvalidParameterError, r"min_dwell"),
     ("min_dwell a string", _fit(min_dwell="50"), InvalidTypeError, r"min_dwell"),
     ("min_events zero", _fit(min_events=0), InvalidParameterError,
-     r"min_events must be an integer >= 1, got 0"),
+     r"min_events must be a positive integer, got 0"),
     ("min_events a float", _fit(min_events=1e3), InvalidTypeError, r"min_events"),
     ("n_jobs zero", _fit(n_jobs=0), InvalidParameterError, r"n_jobs must be an integer >= 1"),
     ("n_jobs a float", _fit(n_jobs=2.0), InvalidTypeError, r"n_jobs"),
