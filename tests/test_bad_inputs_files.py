@@ -153,7 +153,7 @@ BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
      FileFormatError, r"best_restart is 7"),
     ("model: n_levels wrong", lambda: H.load(_variant(
         MODEL_PATH, "nlev.npz", _set("arrays/n_levels", 5))),
-     FileFormatError, r"n_levels is 5, expected \[1, 2\]"),
+     FileFormatError, r"n_levels is 5, expected \[2, 2\]"),
     ("model: object array", lambda: H.load(_variant(
         MODEL_PATH, "obj.npz", _set("arrays/n_levels", np.array([None], dtype=object)))),
      FileFormatError, r"holds Python objects"),

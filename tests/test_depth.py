@@ -54,13 +54,14 @@ def test_a_truncated_model_saves_and_loads(walk: np.ndarray, tmp_path: Path) -> 
     np.testing.assert_array_equal(back.transform(walk), m.transform(walk))
 
 
-def test_a_file_with_more_levels_than_its_schedule_is_refused(
-        walk: np.ndarray, tmp_path: Path) -> None:
+@pytest.mark.parametrize("n_levels", [8, 1])  # more than scheduled; fewer than 2
+def test_a_file_with_an_impossible_depth_is_refused(
+        walk: np.ndarray, tmp_path: Path, n_levels: int) -> None:
     m = HierarchicalTransitionModel(**DEEP, min_events=2_000).fit(walk)
     path = m.save(tmp_path / "m.npz")
     with np.load(path, allow_pickle=False) as data:
         arrays = {name: data[name] for name in data.files}
-    arrays["n_levels"] = np.array(8, dtype=np.int64)
+    arrays["n_levels"] = np.array(n_levels, dtype=np.int64)
     np.savez(tmp_path / "bad.npz", **arrays)  # type: ignore[arg-type]
-    with pytest.raises(FileFormatError, match="n_levels"):
+    with pytest.raises(FileFormatError, match=rf"n_levels is {n_levels}, expected \[2, 7\]"):
         HierarchicalTransitionModel.load(tmp_path / "bad.npz")

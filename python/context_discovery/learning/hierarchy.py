@@ -820,8 +820,9 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         except (InvalidParameterError, InvalidTypeError) as err:
             raise FileFormatError(f"{where} holds an invalid parameter: {err}") from None
         n_scheduled = len(model._schedule()[0])
-        n_levels = npz_int(arrays, "n_levels", where, 1 if model.min_events else n_scheduled,
-                           n_scheduled)
+        # min_events can stop the hierarchy at level 1 (2 levels) at the earliest
+        fewest = n_scheduled if model.min_events is None else min(2, n_scheduled)
+        n_levels = npz_int(arrays, "n_levels", where, fewest, n_scheduled)
         contexts = model_file.restore_contexts(arrays, where, n_levels)
         if (contexts is None) != (model.n_contexts is None):
             raise FileFormatError(f"{where}: n_contexts={model.n_contexts!r} but the file "
