@@ -61,7 +61,8 @@ def test_a_file_with_an_impossible_depth_is_refused(
     path = m.save(tmp_path / "m.npz")
     with np.load(path, allow_pickle=False) as data:
         arrays = {name: data[name] for name in data.files}
-    arrays["n_levels"] = np.array(n_levels, dtype=np.int64)
+    assert "arrays/n_levels" in arrays
+    arrays["arrays/n_levels"] = np.array(n_levels, dtype=np.int64)
     np.savez(tmp_path / "bad.npz", **arrays)  # type: ignore[arg-type]
     with pytest.raises(FileFormatError, match=rf"n_levels is {n_levels}, expected \[2, 7\]"):
         HierarchicalTransitionModel.load(tmp_path / "bad.npz")
