@@ -273,8 +273,9 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
     30 x 30 transition table); the first shorter sequence becomes the top level
     (``depth_reason_`` says which). On the suite's development worlds every
     walk of 10M steps supports the whole schedule (9 levels); 1M steps of
-    the sparse world get 7-8 and 100k steps of the paper's world 4-5. Fix the depth with ``min_events=None`` (the
-    whole schedule, or :class:`~context_discovery.errors.FitError` naming
+    the sparse world get 7-8 and 100k steps of the paper's world 4-5. Fix
+    the depth with ``min_events=None`` (the whole schedule, or
+    :class:`~context_discovery.errors.FitError` naming
     the level the data cannot support) and a schedule of that length. The
     number of *clusters* of each level is the schedule's entry, not chosen
     from the data (30 keeps type-specific transitions apart from shared
