@@ -120,8 +120,7 @@ def _two_regimes(n_events: int = 20_000, dwell: int = 400, seed: int = 0,
 def test_em_finds_two_lasting_regimes_and_more_iterations_do_not_lose() -> None:
     events, regime = _two_regimes()
     init = np.random.default_rng(1).integers(0, 2, len(regime))  # an uninformative start
-    short, short_cand = fit_context_layer(events, init, 2, 6, 50.0, 0.02, min_iter=2,
-                                          max_iter=2)
+    _, short_cand = fit_context_layer(events, init, 2, 6, 50.0, 0.02, min_iter=2, max_iter=2)
     layer, cand = fit_context_layer(events, init, 2, 6, 50.0, 0.02)
     assert min(cand.dwell) >= 50 and min(cand.share) >= 0.02  # a persistent iterate kept
     assert cand.log_likelihood >= short_cand.log_likelihood - 1e-9  # EM never loses

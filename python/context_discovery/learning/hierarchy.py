@@ -594,32 +594,33 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         collapse = bool(self.collapse_repeats)
         levels: list[Level] = []
         data, seq = data0, None
-        for li, k in enumerate(sched):
+        for li in range(len(sched)):
             if data.n_events < 1:
                 raise FitError(
                     f"level {li} has 0 events and {data.pairs.shape[0]} distinct "
                     f"transition(s): the data supports only {li} level(s) of this schedule "
                     f"(n_clusters has {len(sched)}); use a shorter schedule or more data"
                 )
-            if self._too_few_events(li, data.n_events, len(sched)):
-                # the depth from the data: this sequence is the top level's
-                settings = self._settings(sched[-1], comps[-1], 0, int(level_seeds[-1]))
-                levels.append(fit_level(data, settings))
+            # the schedule's last level, or the depth from the data (min_events):
+            # the top level, fitted with the schedule's last entry and embedded
+            # without the rare-node threshold
+            top = li == len(sched) - 1 or self._too_few_events(li, data.n_events, len(sched))
+            entry = -1 if top else li
+            settings = self._settings(sched[entry], comps[entry],
+                                      0 if top else int(self.min_count),
+                                      int(level_seeds[entry]))
+            levels.append(fit_level(data, settings))
+            if top:
                 tick(len(sched))
                 break
-            # the top level is embedded without the rare-node threshold
-            min_count = int(self.min_count) if li < len(sched) - 1 else 0
-            settings = self._settings(k, comps[li], min_count, int(level_seeds[li]))
-            levels.append(fit_level(data, settings))
-            if li + 1 < len(sched):
-                units = levels[-1].units
-                # level 0 is lifted by _level0's function; above, one native pass
-                if seq is None:
-                    seq = lift0(units)
-                else:
-                    assert data.nodes is not None
-                    seq = level_sequence_of(data.nodes, seq, units, collapse)
-                data = level_data(seq.symbols, seq.starts, seq.durations)
+            units = levels[-1].units
+            # level 0 is lifted by _level0's function; above, one native pass
+            if seq is None:
+                seq = lift0(units)
+            else:
+                assert data.nodes is not None
+                seq = level_sequence_of(data.nodes, seq, units, collapse)
+            data = level_data(seq.symbols, seq.starts, seq.durations)
             tick(li + 1)
         return levels, data
 
