@@ -5,11 +5,11 @@
 
 use std::borrow::Cow;
 
-use numpy::ndarray::{Array2, Dimension, Ix1, Ix2};
+use numpy::ndarray::{Array2, Array3, Dimension, Ix1, Ix2, Ix3, ShapeError};
 use numpy::{
-    Element, IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray, PyReadonlyArray1,
-    PyReadonlyArray2, PyReadwriteArray, PyReadwriteArray1, PyReadwriteArray2, PyUntypedArray,
-    PyUntypedArrayMethods,
+    Element, IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray,
+    PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3, PyReadwriteArray, PyReadwriteArray1,
+    PyReadwriteArray2, PyUntypedArray, PyUntypedArrayMethods,
 };
 use pyo3::prelude::*;
 use pyo3::types::PyAnyMethods;
@@ -683,79 +683,86 @@ fn transform_levels<'py>(
     }
 }
 
-/// `(gamma, transitions, firsts, log_likelihood)` of [`sticky::forward_backward`].
-type PosteriorArrays<'py> = (
+/// `(emission (k, v + 1, v), transitions (k, k), firsts (k,), occupancy
+/// (k,), log_likelihood)` of [`sticky::expected_counts`].
+type ExpectedArrays<'py> = (
+    Bound<'py, PyArray3<f64>>,
     Bound<'py, PyArray2<f64>>,
-    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray1<f64>>,
     Bound<'py, PyArray1<f64>>,
     f64,
 );
 
-/// `(likelihoods, starts, transmat, start)` of [`ChainArrays::slices`].
-type ChainSlices<'a> = (&'a [f64], &'a [bool], &'a [f64], &'a [f64]);
-
-/// The context chain's inputs: likelihoods `(n, k)` float64, `starts` (n,)
-/// bool, `transmat` `(k, k)` and `start` `(k,)` float64, as slices.
+/// The context chain's inputs: the events `previous`, `units` (n,) int64
+/// and `starts` (n,) bool; `emission` `(k, v + 1, v)`, `transmat` `(k, k)`
+/// and `start` `(k,)` float64.
 struct ChainArrays<'py> {
-    lik: PyReadonlyArray2<'py, f64>,
+    previous: PyReadonlyArray1<'py, i64>,
+    units: PyReadonlyArray1<'py, i64>,
     starts: PyReadonlyArray1<'py, bool>,
+    emission: PyReadonlyArray3<'py, f64>,
     transmat: PyReadonlyArray2<'py, f64>,
     start: PyReadonlyArray1<'py, f64>,
 }
 
 impl<'py> ChainArrays<'py> {
-    fn new(
-        lik: &Bound<'py, PyAny>,
-        starts: &Bound<'py, PyAny>,
-        transmat: &Bound<'py, PyAny>,
-        start: &Bound<'py, PyAny>,
-    ) -> PyResult<Self> {
+    fn new(args: [&Bound<'py, PyAny>; 6]) -> PyResult<Self> {
+        let [previous, units, starts, emission, transmat, start] = args;
         Ok(ChainArrays {
-            lik: array::<f64, Ix2>(lik, "likelihoods", "a 2-D float64 array")?,
+            previous: array::<i64, Ix1>(previous, "previous", "a 1-D int64 array")?,
+            units: array::<i64, Ix1>(units, "units", "a 1-D int64 array")?,
             starts: array::<bool, Ix1>(starts, "starts", "a 1-D bool array")?,
+            emission: array::<f64, Ix3>(emission, "emission", "a 3-D float64 array")?,
             transmat: array::<f64, Ix2>(transmat, "transmat", "a 2-D float64 array")?,
             start: array::<f64, Ix1>(start, "start", "a 1-D float64 array")?,
         })
     }
 
-    fn k(&self) -> usize {
-        self.lik.shape()[1]
-    }
-
-    /// `(likelihoods, starts, transmat, start)` as contiguous slices.
-    fn slices(&self) -> PyResult<ChainSlices<'_>> {
-        Ok((
-            seq_slice(&self.lik, "likelihoods")?,
-            seq_slice(&self.starts, "starts")?,
-            seq_slice(&self.transmat, "transmat")?,
-            seq_slice(&self.start, "start")?,
-        ))
+    /// The events and the chain as contiguous slices.
+    fn slices(&self) -> PyResult<(sticky::Events<'_>, sticky::Chain<'_>)> {
+        let events = sticky::Events {
+            previous: seq_slice(&self.previous, "previous")?,
+            units: seq_slice(&self.units, "units")?,
+            starts: seq_slice(&self.starts, "starts")?,
+        };
+        let chain = sticky::Chain {
+            emission: seq_slice(&self.emission, "emission")?,
+            n_units: self.emission.shape()[2],
+            transmat: seq_slice(&self.transmat, "transmat")?,
+            start: seq_slice(&self.start, "start")?,
+        };
+        Ok((events, chain))
     }
 }
 
-/// Forward-backward of the context chain: `(gamma (n, k), transitions
-/// (k, k), firsts (k,), log_likelihood)` (see `rust/sticky.rs`).
+/// One E-step of the context chain, summed into the counts of the M-step:
+/// `(emission (k, v + 1, v), transitions (k, k), firsts (k,), occupancy
+/// (k,), log_likelihood)` (see `rust/sticky.rs`).
 #[pyfunction]
-fn context_posterior<'py>(
+fn context_expected_counts<'py>(
     py: Python<'py>,
-    likelihoods: &Bound<'py, PyAny>,
+    previous: &Bound<'py, PyAny>,
+    units: &Bound<'py, PyAny>,
     starts: &Bound<'py, PyAny>,
+    emission: &Bound<'py, PyAny>,
     transmat: &Bound<'py, PyAny>,
     start: &Bound<'py, PyAny>,
-) -> PyResult<PosteriorArrays<'py>> {
-    let a = ChainArrays::new(likelihoods, starts, transmat, start)?;
-    let k = a.k();
-    let (lik, st, tm, s0) = a.slices()?;
-    let post = detached(py, || sticky::forward_backward(lik, k, st, tm, s0))?;
-    let n = st.len();
-    let shape = |v: Vec<f64>, rows: usize| {
-        Array2::from_shape_vec((rows, k), v).map_err(|e| InternalError::new_err(e.to_string()))
-    };
+) -> PyResult<ExpectedArrays<'py>> {
+    let a = ChainArrays::new([previous, units, starts, emission, transmat, start])?;
+    let (events, chain) = a.slices()?;
+    let (k, v) = (chain.start.len(), chain.n_units);
+    let out = detached(py, || sticky::expected_counts(events, chain))?;
+    let internal = |e: ShapeError| InternalError::new_err(e.to_string());
     Ok((
-        shape(post.gamma, n)?.into_pyarray(py),
-        shape(post.transitions, k)?.into_pyarray(py),
-        post.firsts.into_pyarray(py),
-        post.log_likelihood,
+        Array3::from_shape_vec((k, v + 1, v), out.emission)
+            .map_err(internal)?
+            .into_pyarray(py),
+        Array2::from_shape_vec((k, k), out.transitions)
+            .map_err(internal)?
+            .into_pyarray(py),
+        out.firsts.into_pyarray(py),
+        out.occupancy.into_pyarray(py),
+        out.log_likelihood,
     ))
 }
 
@@ -763,23 +770,25 @@ fn context_posterior<'py>(
 /// and the posterior after the last event, float64 (k,); `prior`: the
 /// posterior after the event before these, to continue from.
 #[pyfunction]
-#[pyo3(signature = (likelihoods, starts, transmat, start, prior=None))]
+#[pyo3(signature = (previous, units, starts, emission, transmat, start, prior=None))]
+#[allow(clippy::too_many_arguments)]
 fn context_filter<'py>(
     py: Python<'py>,
-    likelihoods: &Bound<'py, PyAny>,
+    previous: &Bound<'py, PyAny>,
+    units: &Bound<'py, PyAny>,
     starts: &Bound<'py, PyAny>,
+    emission: &Bound<'py, PyAny>,
     transmat: &Bound<'py, PyAny>,
     start: &Bound<'py, PyAny>,
     prior: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<(Ids<'py>, Bound<'py, PyArray1<f64>>)> {
-    let a = ChainArrays::new(likelihoods, starts, transmat, start)?;
-    let k = a.k();
-    let (lik, st, tm, s0) = a.slices()?;
+    let a = ChainArrays::new([previous, units, starts, emission, transmat, start])?;
+    let (events, chain) = a.slices()?;
     let prior = prior
         .map(|q| array::<f64, Ix1>(q, "prior", "a 1-D float64 array"))
         .transpose()?;
     let q = prior.as_ref().map(|q| seq_slice(q, "prior")).transpose()?;
-    let out = detached(py, || sticky::filter(lik, k, st, tm, s0, q))?;
+    let out = detached(py, || sticky::filter(events, chain, q))?;
     Ok((out.labels.into_pyarray(py), out.last.into_pyarray(py)))
 }
 
@@ -1178,7 +1187,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(transform_levels, m)?)?;
     m.add_function(wrap_pyfunction!(next_level, m)?)?;
     m.add_function(wrap_pyfunction!(fill_many, m)?)?;
-    m.add_function(wrap_pyfunction!(context_posterior, m)?)?;
+    m.add_function(wrap_pyfunction!(context_expected_counts, m)?)?;
     m.add_function(wrap_pyfunction!(context_filter, m)?)?;
     m.add("MAX_SIDE", MAX_SIDE)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

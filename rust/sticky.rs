@@ -1,55 +1,103 @@
-//! The context layer's hidden chain: forward-backward (for EM) and forward
-//! filtering (for `transform`) of a Markov chain over `k` hidden contexts
-//! whose per-event likelihoods are given.
+//! The context layer's hidden chain: the expected counts of one EM step
+//! (forward-backward) and forward filtering (for `transform`) of a Markov
+//! chain over `k` hidden contexts, each with its own Markov chain over a
+//! level's `v` units.
 //!
-//! Inputs are row-major: `lik` is `n x k` (the likelihood of event `t` under
-//! context `j` at `t * k + j`), `transmat` is `k x k`. `starts[t]` marks the
-//! first event of an episode: the chain restarts there from `start`, and no
-//! transition is counted into it. Messages are rescaled at every event, so
-//! any length works in `f64`.
+//! An *event* is a change of the level's unit: `previous[t] -> units[t]`
+//! (`previous[t] == v` for the first event of an episode). Its likelihood
+//! under context `j` is `emission[(j * (v + 1) + previous[t]) * v + units[t]]`
+//! (`emission` is `k x (v + 1) x v`, row-major), read from the table at each
+//! event, so no `n x k` likelihood array is ever made. `transmat` is `k x k`.
+//! `starts[t]` marks the first event of an episode: the chain restarts there
+//! from `start`, and no transition is counted into it. Messages are rescaled
+//! at every event, so any length works in `f64`.
 
 use crate::{alloc, core_err, Result};
 
-/// The fitted chain and the data it runs over, checked once.
+/// The events: `previous -> units` at each, and the episode starts.
+#[derive(Clone, Copy)]
+pub struct Events<'a> {
+    pub previous: &'a [i64],
+    pub units: &'a [i64],
+    pub starts: &'a [bool],
+}
+
+/// The context chain's parameters.
+#[derive(Clone, Copy)]
+pub struct Chain<'a> {
+    /// `k x (v + 1) x v`: `P(unit | previous, context)`.
+    pub emission: &'a [f64],
+    /// `v`: the level's units.
+    pub n_units: usize,
+    /// `k x k`.
+    pub transmat: &'a [f64],
+    /// `k`.
+    pub start: &'a [f64],
+}
+
+/// The events and the chain, checked once: every index read in the loops
+/// is in range.
 struct Problem<'a> {
-    lik: &'a [f64],
-    k: usize,
+    cells: Vec<usize>,
     starts: &'a [bool],
-    transmat: &'a [f64],
-    start: &'a [f64],
+    chain: Chain<'a>,
+    k: usize,
+    /// The stride between two contexts' tables: `(v + 1) * v`.
+    table: usize,
 }
 
 impl<'a> Problem<'a> {
-    fn new(
-        lik: &'a [f64],
-        k: usize,
-        starts: &'a [bool],
-        transmat: &'a [f64],
-        start: &'a [f64],
-    ) -> Result<Self> {
+    fn new(events: Events<'a>, chain: Chain<'a>) -> Result<Self> {
+        let k = chain.start.len();
         if k == 0 {
             return Err(core_err!(
                 InvalidParameter,
                 "the chain needs at least 1 context"
             ));
         }
-        let n = starts.len();
-        if lik.len() != n.saturating_mul(k) || transmat.len() != k * k || start.len() != k {
+        let v = chain.n_units;
+        let table = (v + 1) * v;
+        if v == 0 || chain.emission.len() != k * table {
             return Err(core_err!(
                 InvalidParameter,
-                "likelihoods must be {n} x {k}, transmat {k} x {k} and start {k} long, got \
-                 {} / {} / {} values",
-                lik.len(),
-                transmat.len(),
-                start.len()
+                "emission must be {k} x {} x {v} ({k} contexts, {v} units), got {} values",
+                v + 1,
+                chain.emission.len()
             ));
         }
+        if chain.transmat.len() != k * k {
+            return Err(core_err!(
+                InvalidParameter,
+                "transmat must be {k} x {k}, got {} values",
+                chain.transmat.len()
+            ));
+        }
+        let n = events.starts.len();
+        if events.previous.len() != n || events.units.len() != n {
+            return Err(core_err!(
+                InvalidParameter,
+                "previous, units and starts must have one value per event, got {} / {} / {n}",
+                events.previous.len(),
+                events.units.len()
+            ));
+        }
+        let mut cells = alloc::vec_with_capacity(n, "the event cells")?;
+        for (t, (&a, &b)) in events.previous.iter().zip(events.units).enumerate() {
+            if !(0..=v as i64).contains(&a) || !(0..v as i64).contains(&b) {
+                return Err(core_err!(
+                    InvalidParameter,
+                    "event {t} is {a} -> {b}: previous must be in [0, {v}] and units in \
+                     [0, {v}) for {v} units"
+                ));
+            }
+            cells.push(a as usize * v + b as usize);
+        }
         Ok(Problem {
-            lik,
+            cells,
+            starts: events.starts,
+            chain,
             k,
-            starts,
-            transmat,
-            start,
+            table,
         })
     }
 
@@ -57,23 +105,28 @@ impl<'a> Problem<'a> {
         self.starts.len()
     }
 
+    /// `P(event t | context j)`.
+    #[inline]
+    fn lik(&self, t: usize, j: usize) -> f64 {
+        self.chain.emission[j * self.table + self.cells[t]]
+    }
+
     /// `alpha_t` (unnormalised) into `out` from the normalised `prev`.
     fn step(&self, t: usize, prev: Option<&[f64]>, out: &mut [f64]) {
         let k = self.k;
-        let lik = &self.lik[t * k..(t + 1) * k];
         match prev {
             Some(p) if !self.starts[t] => {
                 for (j, o) in out.iter_mut().enumerate() {
                     let mut s = 0.0;
                     for (i, &pi) in p.iter().enumerate() {
-                        s += pi * self.transmat[i * k + j];
+                        s += pi * self.chain.transmat[i * k + j];
                     }
-                    *o = s * lik[j];
+                    *o = s * self.lik(t, j);
                 }
             }
             _ => {
                 for (j, o) in out.iter_mut().enumerate() {
-                    *o = self.start[j] * lik[j];
+                    *o = self.chain.start[j] * self.lik(t, j);
                 }
             }
         }
@@ -86,8 +139,8 @@ impl<'a> Problem<'a> {
         if !(c > 0.0 && c.is_finite()) {
             return Err(core_err!(
                 InvalidParameter,
-                "event {t} has likelihood {c} under every context: likelihoods must be \
-                 positive and finite"
+                "event {t} has likelihood {c} under every context: the emission \
+                 probabilities must be positive and finite"
             ));
         }
         a.iter_mut().for_each(|x| *x /= c);
@@ -114,65 +167,72 @@ impl<'a> Problem<'a> {
     }
 }
 
-/// What one E-step gives: the posterior of every event's context
-/// (`n x k`), the expected transitions (`k x k`), the expected first
-/// contexts of the episodes (`k`), and the log-likelihood of the data.
-pub struct Posterior {
-    pub gamma: Vec<f64>,
+/// What one E-step gives, summed over the events under the posterior of
+/// their contexts: the expected emission counts (`k x (v + 1) x v`, in the
+/// layout of `emission`), transitions (`k x k`), first contexts of the
+/// episodes (`k`) and events per context (`k`), and the log-likelihood.
+pub struct Expected {
+    pub emission: Vec<f64>,
     pub transitions: Vec<f64>,
     pub firsts: Vec<f64>,
+    pub occupancy: Vec<f64>,
     pub log_likelihood: f64,
 }
 
-/// Forward-backward over all events.
-pub fn forward_backward(
-    lik: &[f64],
-    k: usize,
-    starts: &[bool],
-    transmat: &[f64],
-    start: &[f64],
-) -> Result<Posterior> {
-    let p = Problem::new(lik, k, starts, transmat, start)?;
-    let n = p.n();
-    let (alpha, scale) = p.forward()?;
-    let mut gamma = alloc::vec_filled(n * k, 0.0f64, "the posteriors")?;
+/// Forward-backward over all events, summed into the counts of an M-step.
+pub fn expected_counts(events: Events<'_>, chain: Chain<'_>) -> Result<Expected> {
+    let p = Problem::new(events, chain)?;
+    let (n, k) = (p.n(), p.k);
+    // the forward messages become the posteriors in place, from the end
+    let (mut post, scale) = p.forward()?;
     let mut transitions = vec![0.0f64; k * k];
     let mut firsts = vec![0.0f64; k];
     let mut beta = vec![1.0f64; k];
     let mut next = vec![0.0f64; k];
     for t in (0..n).rev() {
+        // alpha_t is read for the last time here (xi at t + 1 is done)
         for j in 0..k {
-            gamma[t * k + j] = alpha[t * k + j] * beta[j];
+            post[t * k + j] *= beta[j];
         }
-        if starts[t] || t == 0 {
+        if p.starts[t] || t == 0 {
             firsts
                 .iter_mut()
-                .zip(&gamma[t * k..(t + 1) * k])
+                .zip(&post[t * k..(t + 1) * k])
                 .for_each(|(f, g)| *f += g);
             beta.fill(1.0);
             continue;
         }
         // xi(i, j) = alpha_{t-1}(i) a_ij lik_t(j) beta_t(j) / c_t
-        let lik_t = &lik[t * k..(t + 1) * k];
-        for j in 0..k {
-            next[j] = lik_t[j] * beta[j] / scale[t];
+        for (j, x) in next.iter_mut().enumerate() {
+            *x = p.lik(t, j) * beta[j] / scale[t];
         }
         for i in 0..k {
-            let a = alpha[(t - 1) * k + i];
+            let a = post[(t - 1) * k + i];
             let mut b = 0.0;
             for j in 0..k {
-                let w = transmat[i * k + j] * next[j];
+                let w = chain.transmat[i * k + j] * next[j];
                 transitions[i * k + j] += a * w;
                 b += w;
             }
             beta[i] = b;
         }
     }
+    // summed in event order
+    let mut emission = alloc::vec_filled(k * p.table, 0.0f64, "the expected emission counts")?;
+    let mut occupancy = vec![0.0f64; k];
+    for t in 0..n {
+        for j in 0..k {
+            let g = post[t * k + j];
+            emission[j * p.table + p.cells[t]] += g;
+            occupancy[j] += g;
+        }
+    }
     let log_likelihood = scale.iter().map(|c| c.ln()).sum();
-    Ok(Posterior {
-        gamma,
+    Ok(Expected {
+        emission,
         transitions,
         firsts,
+        occupancy,
         log_likelihood,
     })
 }
@@ -187,15 +247,9 @@ pub struct Filtered {
 
 /// Forward filtering; `prior`: the posterior after the event just before
 /// these (None: none yet; ignored when the first event starts an episode).
-pub fn filter(
-    lik: &[f64],
-    k: usize,
-    starts: &[bool],
-    transmat: &[f64],
-    start: &[f64],
-    prior: Option<&[f64]>,
-) -> Result<Filtered> {
-    let p = Problem::new(lik, k, starts, transmat, start)?;
+pub fn filter(events: Events<'_>, chain: Chain<'_>, prior: Option<&[f64]>) -> Result<Filtered> {
+    let p = Problem::new(events, chain)?;
+    let k = p.k;
     if prior.is_some_and(|q| q.len() != k) {
         return Err(core_err!(
             InvalidParameter,
@@ -225,74 +279,120 @@ pub fn filter(
 mod tests {
     use super::*;
 
-    /// Two sticky contexts, each emitting its own symbol with probability 0.9.
-    fn problem(obs: &[usize]) -> (Vec<f64>, Vec<bool>, Vec<f64>, Vec<f64>) {
-        let lik = obs
-            .iter()
-            .flat_map(|&o| if o == 0 { [0.9, 0.1] } else { [0.1, 0.9] })
-            .collect();
-        let mut starts = vec![false; obs.len()];
+    /// Two sticky contexts over two units, each moving to its own unit
+    /// with probability 0.9 whatever the previous one.
+    const EMISSION: [f64; 12] = [0.9, 0.1, 0.9, 0.1, 0.9, 0.1, 0.1, 0.9, 0.1, 0.9, 0.1, 0.9];
+    const TRANSMAT: [f64; 4] = [0.95, 0.05, 0.05, 0.95];
+    const START: [f64; 2] = [0.5, 0.5];
+
+    fn chain() -> Chain<'static> {
+        Chain {
+            emission: &EMISSION,
+            n_units: 2,
+            transmat: &TRANSMAT,
+            start: &START,
+        }
+    }
+
+    /// The events of one episode of units, and its starts.
+    fn events(units: &[i64]) -> (Vec<i64>, Vec<i64>, Vec<bool>) {
+        let previous = std::iter::once(2).chain(units[..units.len() - 1].iter().copied());
+        let mut starts = vec![false; units.len()];
         starts[0] = true;
-        (lik, starts, vec![0.95, 0.05, 0.05, 0.95], vec![0.5, 0.5])
+        (previous.collect(), units.to_vec(), starts)
+    }
+
+    fn ev<'a>(e: &'a (Vec<i64>, Vec<i64>, Vec<bool>)) -> Events<'a> {
+        Events {
+            previous: &e.0,
+            units: &e.1,
+            starts: &e.2,
+        }
     }
 
     #[test]
-    fn posteriors_sum_to_one_and_transitions_to_the_number_of_steps() {
-        let (lik, starts, a, s) = problem(&[0, 0, 1, 1, 1, 0]);
-        let post = forward_backward(&lik, 2, &starts, &a, &s).unwrap();
-        for t in 0..6 {
-            assert!((post.gamma[2 * t] + post.gamma[2 * t + 1] - 1.0).abs() < 1e-12);
-        }
-        let total: f64 = post.transitions.iter().sum();
-        assert!((total - 5.0).abs() < 1e-9);
+    fn counts_sum_to_the_events_and_transitions_to_the_steps() {
+        let e = events(&[0, 0, 1, 1, 1, 0]);
+        let post = expected_counts(ev(&e), chain()).unwrap();
+        assert!((post.emission.iter().sum::<f64>() - 6.0).abs() < 1e-9);
+        assert!((post.occupancy.iter().sum::<f64>() - 6.0).abs() < 1e-9);
+        assert!((post.transitions.iter().sum::<f64>() - 5.0).abs() < 1e-9);
         assert!((post.firsts.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        // the first event is 2 -> 0: its counts are in row 2 of each table
+        assert!((post.emission[4] + post.emission[10] - 1.0).abs() < 1e-12);
     }
 
     #[test]
     fn log_likelihood_matches_brute_force_enumeration() {
-        let obs = [0, 1, 1, 0];
-        let (lik, starts, a, s) = problem(&obs);
+        let units = [0, 1, 1, 0];
+        let e = events(&units);
+        let lik = |t: usize, j: usize| if units[t] == j as i64 { 0.9 } else { 0.1 };
         let mut total = 0.0;
         for path in 0..16usize {
             let z: Vec<usize> = (0..4).map(|t| (path >> t) & 1).collect();
-            let mut p = s[z[0]] * lik[z[0]];
+            let mut p = START[z[0]] * lik(0, z[0]);
             for t in 1..4 {
-                p *= a[z[t - 1] * 2 + z[t]] * lik[t * 2 + z[t]];
+                p *= TRANSMAT[z[t - 1] * 2 + z[t]] * lik(t, z[t]);
             }
             total += p;
         }
-        let post = forward_backward(&lik, 2, &starts, &a, &s).unwrap();
-        assert!((post.log_likelihood - total.ln()).abs() < 1e-12);
+        let post = expected_counts(ev(&e), chain()).unwrap();
+        assert!((post.log_likelihood - f64::ln(total)).abs() < 1e-12);
     }
 
     #[test]
     fn filter_is_causal_and_follows_persistent_evidence() {
-        let (lik, starts, a, s) = problem(&[0, 0, 0, 1, 1, 1, 1]);
-        let all = filter(&lik, 2, &starts, &a, &s, None).unwrap().labels;
+        let e = events(&[0, 0, 0, 1, 1, 1, 1]);
+        let all = filter(ev(&e), chain(), None).unwrap().labels;
         assert_eq!(all, vec![0, 0, 0, 0, 1, 1, 1]);
-        let prefix = filter(&lik[..8], 2, &starts[..4], &a, &s, None).unwrap();
+        let head = Events {
+            previous: &e.0[..4],
+            units: &e.1[..4],
+            starts: &e.2[..4],
+        };
+        let prefix = filter(head, chain(), None).unwrap();
         assert_eq!(prefix.labels, all[..4]);
         // continuing from the prefix's last posterior gives the rest exactly
-        let rest = filter(&lik[8..], 2, &starts[4..], &a, &s, Some(&prefix.last)).unwrap();
+        let tail = Events {
+            previous: &e.0[4..],
+            units: &e.1[4..],
+            starts: &e.2[4..],
+        };
+        let rest = filter(tail, chain(), Some(&prefix.last)).unwrap();
         assert_eq!(rest.labels, all[4..]);
     }
 
     #[test]
     fn an_episode_start_restarts_the_chain() {
-        let (lik, mut starts, a, s) = problem(&[0, 0, 0, 1]);
-        starts[3] = true;
-        let post = forward_backward(&lik, 2, &starts, &a, &s).unwrap();
+        let mut e = events(&[0, 0, 0, 1]);
+        e.2[3] = true;
+        e.0[3] = 2;
+        let post = expected_counts(ev(&e), chain()).unwrap();
         assert!((post.transitions.iter().sum::<f64>() - 2.0).abs() < 1e-9);
         assert!((post.firsts.iter().sum::<f64>() - 2.0).abs() < 1e-12);
     }
 
     #[test]
-    fn bad_shapes_and_impossible_events_are_errors() {
-        let (lik, starts, a, s) = problem(&[0, 1]);
-        assert!(forward_backward(&lik[..3], 2, &starts, &a, &s).is_err());
-        assert!(filter(&lik, 0, &starts, &a, &s, None).is_err());
-        assert!(filter(&lik, 2, &starts, &a, &s, Some(&[1.0])).is_err());
-        let zero = vec![0.0; 4];
-        assert!(filter(&zero, 2, &starts, &a, &s, None).is_err());
+    fn bad_shapes_units_and_impossible_events_are_errors() {
+        let e = events(&[0, 1]);
+        let short = Chain {
+            emission: &EMISSION[..11],
+            ..chain()
+        };
+        assert!(expected_counts(ev(&e), short).is_err());
+        let none = Chain {
+            start: &[],
+            ..chain()
+        };
+        assert!(filter(ev(&e), none, None).is_err());
+        assert!(filter(ev(&e), chain(), Some(&[1.0])).is_err());
+        let unknown = events(&[0, 2]);
+        assert!(filter(ev(&unknown), chain(), None).is_err());
+        let zero = [0.0; 12];
+        let impossible = Chain {
+            emission: &zero,
+            ..chain()
+        };
+        assert!(filter(ev(&e), impossible, None).is_err());
     }
 }

@@ -124,8 +124,9 @@ def test_em_finds_two_lasting_regimes_and_more_iterations_do_not_lose() -> None:
     layer, cand = fit_context_layer(events, init, 2, 6, 50.0, 0.02)
     assert min(cand.dwell) >= 50 and min(cand.share) >= 0.02  # a persistent iterate kept
     assert cand.log_likelihood >= short_cand.log_likelihood - 1e-9  # EM never loses
-    gamma = layer.likelihoods(events)  # per-event likelihoods of each regime's chain
-    agree = np.mean(np.argmax(gamma, axis=1) == regime[events.steps])
+    # per-event likelihoods of each regime's chain, shape (e, 2)
+    lik = layer.emission[:, events.previous, events.units].T
+    agree = np.mean(np.argmax(lik, axis=1) == regime[events.steps])
     assert max(agree, 1 - agree) > 0.75  # each event's chain alone already tells the regimes
 
 

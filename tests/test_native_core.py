@@ -301,3 +301,71 @@ def test_propagate_labels_rejects_malformed_matrices():
         _native.propagate_labels(
             np.array([0, 0]), np.array([], np.int32), np.array([], np.int64), np.array([0])
         )
+
+
+def _context_chain(seed: int, n: int = 40, k: int = 3, v: int = 4):
+    """A random context chain and events of two episodes."""
+    rng = np.random.default_rng(seed)
+    units = rng.integers(0, v, n)
+    starts = np.zeros(n, bool)
+    starts[[0, n // 2]] = True
+    previous = np.where(starts, v, np.r_[v, units[:-1]])
+    emission = rng.dirichlet(np.ones(v), size=(k, v + 1))
+    transmat = rng.dirichlet(np.ones(k) * 0.5, size=k) + np.eye(k)
+    transmat /= transmat.sum(axis=1, keepdims=True)
+    start = rng.dirichlet(np.ones(k))
+    return previous, units, starts, emission, transmat, start
+
+
+def _expected_counts_reference(previous, units, starts, emission, transmat, start):
+    """Forward-backward in plain numpy, one event at a time."""
+    n, k, v = units.size, transmat.shape[0], emission.shape[2]
+    lik = emission[:, previous, units].T
+    alpha, scale = np.zeros((n, k)), np.zeros(n)
+    for t in range(n):
+        a = start * lik[t] if starts[t] or t == 0 else (alpha[t - 1] @ transmat) * lik[t]
+        scale[t] = a.sum()
+        alpha[t] = a / scale[t]
+    beta, gamma, trans = np.ones(k), np.zeros((n, k)), np.zeros((k, k))
+    for t in range(n - 1, -1, -1):
+        gamma[t] = alpha[t] * beta
+        if starts[t] or t == 0:
+            beta = np.ones(k)
+            continue
+        w = transmat * (lik[t] * beta / scale[t])
+        trans += alpha[t - 1][:, None] * w
+        beta = w.sum(axis=1)
+    counts = np.zeros((k, v + 1, v))
+    for t in range(n):
+        counts[:, previous[t], units[t]] += gamma[t]
+    firsts = gamma[starts | (np.arange(n) == 0)].sum(axis=0)
+    return counts, trans, firsts, gamma.sum(axis=0), np.log(scale).sum()
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_context_expected_counts_equal_the_reference(seed):
+    args = _context_chain(seed)
+    got = _native.context_expected_counts(*args)
+    want = _expected_counts_reference(*args)
+    for g, w in zip(got, want, strict=True):
+        np.testing.assert_allclose(g, w, rtol=1e-10, atol=1e-12)
+    # the filter's last posterior is the forward message after the last event
+    labels, last = _native.context_filter(*args)
+    assert labels.shape == (args[1].size,) and abs(last.sum() - 1) < 1e-12
+
+
+def test_context_chain_errors_name_the_argument():
+    previous, units, starts, emission, transmat, start = _context_chain(0)
+    bad_unit = units.copy()
+    bad_unit[3] = 4
+    with pytest.raises(errors.InvalidParameterError, match="event 3 is .* -> 4"):
+        _native.context_expected_counts(previous, bad_unit, starts, emission, transmat, start)
+    with pytest.raises(errors.InvalidParameterError, match="emission must be 3 x 5 x 4"):
+        _native.context_filter(previous, units, starts, emission[:2], transmat, start)
+    with pytest.raises(errors.InvalidTypeError, match="units must be a 1-D int64 array"):
+        _native.context_filter(previous, units.astype(np.int32), starts, emission, transmat,
+                               start)
+    with pytest.raises(errors.InvalidParameterError, match="one value per event"):
+        _native.context_expected_counts(previous[:-1], units, starts, emission, transmat, start)
+    with pytest.raises(errors.InvalidParameterError, match="likelihood 0"):
+        _native.context_filter(previous, units, starts, np.zeros_like(emission), transmat, start)

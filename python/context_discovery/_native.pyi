@@ -13,7 +13,7 @@ __all__ = [
     "Walker",
     "__version__",
     "context_filter",
-    "context_posterior",
+    "context_expected_counts",
     "fill_many",
     "generate_room",
     "lookup_transitions",
@@ -157,15 +157,25 @@ def fill_many(
     room_ids: list[npt.NDArray[np.int32]],
     n_threads: int,
 ) -> None: ...
-def context_posterior(
-    likelihoods: npt.NDArray[np.float64],
+def context_expected_counts(
+    previous: npt.NDArray[np.int64],
+    units: npt.NDArray[np.int64],
     starts: npt.NDArray[np.bool_],
+    emission: npt.NDArray[np.float64],
     transmat: npt.NDArray[np.float64],
     start: npt.NDArray[np.float64],
-) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64], float]: ...
+) -> tuple[
+    npt.NDArray[np.float64],
+    npt.NDArray[np.float64],
+    npt.NDArray[np.float64],
+    npt.NDArray[np.float64],
+    float,
+]: ...
 def context_filter(
-    likelihoods: npt.NDArray[np.float64],
+    previous: npt.NDArray[np.int64],
+    units: npt.NDArray[np.int64],
     starts: npt.NDArray[np.bool_],
+    emission: npt.NDArray[np.float64],
     transmat: npt.NDArray[np.float64],
     start: npt.NDArray[np.float64],
     prior: npt.NDArray[np.float64] | None = None,

@@ -11,7 +11,8 @@ began:
   fitted: contexts that last long get a diagonal close to 1), and each
   context has its own Markov chain over the level's units: the likelihood of
   event ``e`` is ``P(u_e | u_{e-1}, z_e)`` (``emission``);
-* the parameters are fitted by EM (Baum-Welch, the E-step in the Rust core),
+* the parameters are fitted by EM (Baum-Welch; the E-step, summed into the
+  M-step's counts, in the Rust core),
   started from the hierarchy's top level clustered into as many units as
   contexts, run to convergence (16 to 64 iterations) while its contexts
   persist (:func:`fit_context_layer`);
@@ -209,10 +210,10 @@ class ContextLayer:
     def n_units(self) -> int:
         return int(self.emission.shape[2])
 
-    def likelihoods(self, events: UnitEvents) -> np.ndarray:
-        """``P(event | context)``: float64, shape (e, n_contexts). A unit the
-        level does not have (a corrupt input) is impossible under no context."""
-        return np.ascontiguousarray(self.emission[:, events.previous, events.units].T)
+    def _chain(self, events: UnitEvents) -> tuple[np.ndarray, ...]:
+        """The arguments of the native chain routines for ``events``."""
+        return (events.previous, events.units, events.starts, self.emission, self.transmat,
+                self.start)
 
     def labels(self, units: np.ndarray, starts: np.ndarray | None,
                dtype: npt.DTypeLike = np.int64) -> np.ndarray:
@@ -222,8 +223,7 @@ class ContextLayer:
         events = unit_events(units, starts, self.n_units)
         if events.steps.size == 0:
             return np.full(events.n_steps, -1, dtype=dtype)
-        at_events, _ = _native.context_filter(self.likelihoods(events), events.starts,
-                                              self.transmat, self.start)
+        at_events, _ = _native.context_filter(*self._chain(events))
         return _fill_steps(at_events, events, dtype=dtype)
 
     def follow(self, units: np.ndarray, state: FilterState) -> tuple[np.ndarray, FilterState]:
@@ -234,8 +234,7 @@ class ContextLayer:
         events = unit_events(units, None, self.n_units, before=state.unit)
         if events.steps.size == 0:
             return np.full(events.n_steps, state.label, dtype=np.int64), state
-        at_events, last = _native.context_filter(self.likelihoods(events), events.starts,
-                                                 self.transmat, self.start, state.posterior)
+        at_events, last = _native.context_filter(*self._chain(events), state.posterior)
         labels = _fill_steps(at_events, events, carry=state.label)
         return labels, FilterState(int(events.units[-1]), int(at_events[-1]), last)
 
@@ -302,15 +301,22 @@ MAX_ITER = 64
 TOL = 1e-6
 
 
-def _m_step(events: UnitEvents, gamma: np.ndarray, transitions: np.ndarray,
-            firsts: np.ndarray, n_units: int, pseudocount: float) -> ContextLayer:
-    """The parameters that maximise the expected log-likelihood (with a
-    pseudocount on every emission)."""
+def _initial_counts(events: UnitEvents, gamma: np.ndarray, n_units: int) -> np.ndarray:
+    """The emission counts ``(k, n_units + 1, n_units)`` of the events
+    weighted by ``gamma`` (e, k): the M-step's input for the first layer (the
+    native E-step gives them for the others)."""
     k = gamma.shape[1]
     cell = events.previous * n_units + events.units
     size = (n_units + 1) * n_units
-    counts = np.stack([np.bincount(cell, weights=gamma[:, j], minlength=size)
-                       for j in range(k)]).reshape(k, n_units + 1, n_units) + pseudocount
+    return np.stack([np.bincount(cell, weights=gamma[:, j], minlength=size)
+                     for j in range(k)]).reshape(k, n_units + 1, n_units)
+
+
+def _m_step(counts: np.ndarray, transitions: np.ndarray, firsts: np.ndarray,
+            pseudocount: float) -> ContextLayer:
+    """The parameters that maximise the expected log-likelihood (with a
+    pseudocount on every emission)."""
+    counts = counts + pseudocount
     emission = counts / counts.sum(axis=2, keepdims=True)
     trans = transitions + 1e-6
     transmat = trans / trans.sum(axis=1, keepdims=True)
@@ -318,14 +324,15 @@ def _m_step(events: UnitEvents, gamma: np.ndarray, transitions: np.ndarray,
     return ContextLayer(-1, emission, transmat, start)
 
 
-def _candidate(layer: ContextLayer, gamma: np.ndarray, log_likelihood: float,
-               ) -> ContextCandidate:
-    """The record of one EM iterate (``accepted`` False: the rule decides)."""
-    e = gamma.shape[0]
+def _candidate(layer: ContextLayer, occupancy: np.ndarray, log_likelihood: float,
+               n_events: int) -> ContextCandidate:
+    """The record of one EM iterate (``accepted`` False: the rule decides);
+    ``occupancy``: the expected events of each context."""
+    e = max(n_events, 1)
     diag = np.diag(layer.transmat)
     dwell = tuple(float("inf") if d >= 1.0 else float(1.0 / (1.0 - d)) for d in diag)
-    share = tuple(float(s) for s in gamma.sum(axis=0) / max(e, 1))
-    return ContextCandidate(layer.n_contexts, dwell, share, log_likelihood / max(e, 1), False)
+    share = tuple(float(s) for s in occupancy / e)
+    return ContextCandidate(layer.n_contexts, dwell, share, log_likelihood / e, False)
 
 
 def _persistent(candidate: ContextCandidate, min_dwell: float, min_share: float) -> bool:
@@ -360,14 +367,15 @@ def fit_context_layer(events: UnitEvents, init: np.ndarray, n_contexts: int, n_u
     transitions = np.full((k, k), (1.0 - stay) / max(k - 1, 1) * e)
     np.fill_diagonal(transitions, stay * e)
     firsts = gamma[events.starts].sum(axis=0)
-    layer = _m_step(events, gamma, transitions, firsts, n_units, pseudocount)
+    layer = _m_step(_initial_counts(events, gamma, n_units), transitions, firsts, pseudocount)
+    del gamma  # the native E-step keeps no per-event posterior
     kept: tuple[ContextLayer, ContextCandidate] | None = None
     previous = -np.inf
     for iteration in range(1, (max(max_iter, min_iter) if k > 1 else 1) + 1):
-        gamma, transitions, firsts, total = _native.context_posterior(
-            layer.likelihoods(events), events.starts, layer.transmat, layer.start)
-        layer = _m_step(events, gamma, transitions, firsts, n_units, pseudocount)
-        candidate = _candidate(layer, gamma, float(total))
+        counts, transitions, firsts, occupancy, total = _native.context_expected_counts(
+            *layer._chain(events))
+        layer = _m_step(counts, transitions, firsts, pseudocount)
+        candidate = _candidate(layer, occupancy, float(total), e)
         gain, previous = (float(total) - previous) / max(e, 1), float(total)
         if iteration < min_iter:
             continue
