@@ -210,7 +210,8 @@ class ContextLayer:
     def n_units(self) -> int:
         return int(self.emission.shape[2])
 
-    def _chain(self, events: UnitEvents) -> tuple[np.ndarray, ...]:
+    def _chain(self, events: UnitEvents) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                  np.ndarray, np.ndarray, np.ndarray]:
         """The arguments of the native chain routines for ``events``."""
         return (events.previous, events.units, events.starts, self.emission, self.transmat,
                 self.start)
