@@ -150,6 +150,18 @@ BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
     ("reproduce into an unwritable directory",
      lambda: _run("reproduce", "fourrooms", "--out", "/proc/results"),
      InvalidParameterError, r"--out: cannot write in directory /proc"),
+    ("reproduce a method the suite does not have",
+     lambda: _run("reproduce", "suite", "--methods", "defaults,lstm", "--out", str(TMP / "r")),
+     InvalidParameterError, r"--methods: unknown name 'lstm'; known: .*chmm"),
+    ("reproduce a world the suite does not have",
+     lambda: _run("reproduce", "peers", "--worlds", "mars", "--out", str(TMP / "r")),
+     InvalidParameterError, r"--worlds: unknown name 'mars'; known: development, held-out"),
+    ("reproduce an empty world list",
+     lambda: _run("reproduce", "suite", "--worlds", ",", "--out", str(TMP / "r")),
+     InvalidParameterError, r"--worlds: expected comma-separated names, got ','"),
+    ("select methods of an experiment outside the suite",
+     lambda: _run("reproduce", "rooms", "--methods", "defaults", "--out", str(TMP / "r")),
+     InvalidParameterError, r"--methods and --worlds select within suite and peers, not rooms"),
 ]
 
 
@@ -168,4 +180,5 @@ def test_no_output_is_made_by_a_refused_command() -> None:
     assert not Path(OUT).exists()
     assert not Path("/nonexistent").exists()
     assert not (TMP / "missing").exists()
+    assert not (TMP / "r").exists()  # a refused selection makes no output directory
     assert not [p for p in TMP.iterdir() if p.name.startswith(".")]  # no temporary file

@@ -413,3 +413,23 @@ def test_a_walk_larger_than_memory_is_one_line_naming_the_request(capsys):
     err = capsys.readouterr().err
     assert err.startswith("context-discovery: error: n_steps=5000000000 needs 55.0 GB")
     assert len(err.strip().splitlines()) == 1
+
+
+def test_reproduce_suite_and_peers_run_the_selection_only(tmp_path: Path) -> None:
+    args = ["--quick", "--quiet", "--out", str(tmp_path)]
+    assert main(["reproduce", "suite", "--methods", "defaults,flat-spectral",
+                 "--worlds", "chains-2,chain-1", *args]) == 0
+    report = _report(tmp_path, "suite")
+    runs = report["metrics"]["runs"]
+    assert [(r["world"], r["method"]) for r in runs] == [
+        ("chains-2", "defaults"), ("chains-2", "flat-spectral"),
+        ("chain-1", "defaults"), ("chain-1", "flat-spectral")]
+    assert all((r["n_levels"] is None) == (r["method"] == "flat-spectral") for r in runs)
+    assert set(report["summary"]) == {"chains-2", "chain-1"}
+    # the sample-efficiency curve belongs to the whole suite: not run on a selection
+    assert "sample_efficiency" not in report["metrics"] and report["figures"] == {}
+    assert main(["reproduce", "peers", "--methods", "defaults", "--worlds", "chain-1",
+                 *args]) == 0
+    peers = _report(tmp_path, "peers")["metrics"]["runs"]
+    assert [(r["world"], r["method"], r["n_contexts_found"]) for r in peers] == [
+        ("chain-1", "defaults", 1)]

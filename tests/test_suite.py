@@ -48,3 +48,24 @@ def test_run_suite_and_its_summary_serial_and_on_two_workers() -> None:
     strip = [{k: v for k, v in r.to_json().items() if k != "seconds_fit"} for r in runs]
     assert strip == [{k: v for k, v in r.to_json().items() if k != "seconds_fit"}
                      for r in parallel]
+
+
+def test_a_selection_names_methods_and_worlds_or_splits() -> None:
+    sel = suite.SuiteSelection.parse("defaults,paper,defaults", "held-out,paper")
+    assert sel.methods == ("defaults", "paper")
+    # the suite's order: the paper's world, then every held-out world
+    assert sel.worlds == tuple(w.name for w in suite_worlds()
+                               if w.name == "paper" or w.split == "held-out")
+    assert [w.name for w in sel.world_list()] == list(sel.worlds)
+    assert sel.methods_or(suite.SUITE_METHODS) == ("defaults", "paper")
+    everything = suite.SuiteSelection.parse(None, None)
+    assert everything.world_list() == suite_worlds()
+    assert everything.methods_or(suite.PEER_METHODS) == suite.PEER_METHODS
+
+
+def test_the_hierarchical_methods_record_their_levels() -> None:
+    runs = suite.run_suite(suite_worlds(names=["chains-2"]), ("defaults", "flat-spectral"),
+                           n_steps=30_000, test_steps=10_000, seeds=1)
+    assert runs[0].n_levels is not None and 2 <= runs[0].n_levels <= 9
+    assert runs[1].n_levels is None
+    assert suite.summarize(runs)["chains-2"]["defaults"]["levels"] == [runs[0].n_levels]

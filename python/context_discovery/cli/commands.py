@@ -35,6 +35,7 @@ from ..learning.hierarchy import HierarchicalTransitionModel
 from ..reproduction import figures as plots
 from ..reproduction import reproduce as repro
 from ..reproduction.experiments import ALTERNATIVE_OBJECT_SETS
+from ..reproduction.suite import SuiteSelection
 from ..worlds import FourRooms, GridWorld, RoomsWorld
 from ..worlds.simulation import Trajectory
 from ..worlds.simulation import simulate as simulate_walk
@@ -216,9 +217,11 @@ def _load_model_and_trajectory(args: argparse.Namespace
 # ------------------------------------------------------------ commands
 def reproduce(args: argparse.Namespace) -> int:
     console = repro.Console(args.quiet)
-    root = output_dir(args.out)
     names = list(repro.EXPERIMENTS) if args.experiment == "all" else [args.experiment]
-    repro.reproduce(names, root, args.quick, args.seed, console, args.jobs)
+    selection = SuiteSelection.parse(args.methods, args.worlds)
+    repro.check_selection(names, selection)  # before any output is made
+    root = output_dir(args.out)
+    repro.reproduce(names, root, args.quick, args.seed, console, args.jobs, selection)
     return 0
 
 

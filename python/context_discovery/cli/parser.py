@@ -159,6 +159,13 @@ def _add_reproduce(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--jobs", type=jobs_int, default=1, metavar="N",
                    help="independent runs (seeds x configurations) at once in worker "
                         "processes, -1: every core (default 1); the numbers do not change")
+    p.add_argument("--methods", default=None, metavar="M[,M...]",
+                   help="suite and peers only: the methods to run (defaults, paper, "
+                        "flat-spectral, hmm, hmm-4x, chmm; default: the experiment's own)")
+    p.add_argument("--worlds", default=None, metavar="W[,W...]",
+                   help="suite and peers only: the suite's worlds to run, or a split "
+                        "(development, held-out) for its worlds (default: all; the "
+                        "sample-efficiency curve only runs over all of them)")
     _common(p, "shifts every seed of the experiments by this much; 0 gives the reported numbers")
 
 

@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import InvalidParameterError
 from ..files import write_json
 from ..learning.hierarchy import HierarchicalTransitionModel
 from ..worlds.grids import FourRooms, GridWorld
@@ -37,8 +38,8 @@ from . import figures as plots
 from .experiments import StageSeconds
 
 __all__ = ["EXPERIMENTS", "HEATMAP_STEPS", "HEATMAP_STEPS_QUICK", "Console", "Report",
-           "ReportSeconds", "run", "reproduce", "versions", "environment", "test_room_walks",
-           "world_title", "fmt", "draw"]
+           "ReportSeconds", "run", "reproduce", "check_selection", "versions", "environment",
+           "test_room_walks", "world_title", "fmt", "draw"]
 
 PROG = "context-discovery"
 
@@ -434,41 +435,56 @@ def _suite_report(experiment: str, quick: bool, seed: int, runs: list[suite.Suit
 
 
 def _defaults_headline(runs: list[suite.SuiteRun]) -> str:
-    acc = [r.accuracy for r in runs if r.method == "defaults" and r.accuracy is not None]
-    right = np.mean([r.n_contexts_found == r.n_contexts_true for r in runs
-                     if r.method == "defaults"])
-    return (f"defaults: accuracy median {fmt(float(np.median(acc)))} [min {fmt(min(acc))}] "
-            f"over worlds x seeds, contexts found right in {right:.0%} of runs")
+    """One line on the defaults' runs (or on the runs when the defaults were
+    not selected): accuracy over the runs that have one, contexts right."""
+    ours = [r for r in runs if r.method == "defaults"]
+    name = "defaults" if ours else ", ".join(sorted({r.method for r in runs}))
+    ours = ours or runs
+    acc = [r.accuracy for r in ours if r.accuracy is not None]
+    right = np.mean([r.n_contexts_found == r.n_contexts_true for r in ours])
+    scored = (f"accuracy median {fmt(float(np.median(acc)))} [min {fmt(min(acc))}] over "
+              f"worlds x seeds" if acc else "no run with hidden contexts to score")
+    return f"{name}: {scored}, contexts found right in {right:.0%} of runs"
 
 
-def _run_suite(out: Path, quick: bool, seed: int, console: Console, n_jobs: int) -> Report:
-    """Every world of the suite (defaults, paper, flat spectral) and the
+def _run_suite(out: Path, quick: bool, seed: int, console: Console, n_jobs: int,
+               selection: suite.SuiteSelection) -> Report:
+    """The worlds of the suite (defaults, paper, flat spectral, or the
+    methods selected) and, over the whole suite with the defaults, the
     sample efficiency on the paper's world."""
     t0 = time.perf_counter()
     say = console.note if console.progress else None
     n, test, seeds = (200_000, 100_000, 1) if quick else (10_000_000, 1_000_000, 5)
-    runs = suite.run_suite(n_steps=n, test_steps=test, seeds=seeds, progress=say,
-                           n_jobs=n_jobs)
-    lengths = suite.TRAINING_LENGTHS[:2] if quick else suite.TRAINING_LENGTHS
-    efficiency = suite.sample_efficiency(SUITE["paper"], lengths, seeds=seeds,
-                                         test_steps=test, progress=say, n_jobs=n_jobs)
-    extra = {"sample_efficiency": [r.to_json() for r in efficiency]}
-    figure = draw(plots.sample_efficiency_figure, [r.n_steps for r in efficiency],
-                  [r.accuracy for r in efficiency], out / "sample_efficiency.png",
-                  title="the paper's world, defaults: held-out accuracy against training "
-                        "length", target=0.95)
+    methods = selection.methods_or(suite.SUITE_METHODS)
+    runs = suite.run_suite(selection.world_list(), methods, n_steps=n, test_steps=test,
+                           seeds=seeds, progress=say, n_jobs=n_jobs)
+    extra: dict[str, Any] = {}
+    figure = None
+    if selection.worlds is None and "defaults" in methods:
+        lengths = suite.TRAINING_LENGTHS[:2] if quick else suite.TRAINING_LENGTHS
+        efficiency = suite.sample_efficiency(SUITE["paper"], lengths, seeds=seeds,
+                                             test_steps=test, progress=say, n_jobs=n_jobs)
+        extra["sample_efficiency"] = [r.to_json() for r in efficiency]
+        figure = draw(plots.sample_efficiency_figure, [r.n_steps for r in efficiency],
+                      [r.accuracy for r in efficiency], out / "sample_efficiency.png",
+                      title="the paper's world, defaults: held-out accuracy against training "
+                            "length", target=0.95)
     report = _suite_report("suite", quick, seed, runs, extra, time.perf_counter() - t0,
                            _defaults_headline(runs))
-    report.figures["sample_efficiency"] = figure.name
+    if figure is not None:
+        report.figures["sample_efficiency"] = figure.name
     return report
 
 
-def _run_peers(out: Path, quick: bool, seed: int, console: Console, n_jobs: int) -> Report:
-    """The defaults and the peers (HMMs, cloned HMM, flat spectral) on every
-    world, one seed, 1M training steps (the HMMs take minutes at 10M)."""
+def _run_peers(out: Path, quick: bool, seed: int, console: Console, n_jobs: int,
+               selection: suite.SuiteSelection) -> Report:
+    """The defaults and the peers (HMMs, cloned HMM, flat spectral), or the
+    methods selected, on every world (or those selected), one seed, 1M
+    training steps (the HMMs take minutes at 10M)."""
     t0 = time.perf_counter()
     n, test = (50_000, 50_000) if quick else (1_000_000, 200_000)
-    runs = suite.run_suite(methods=suite.PEER_METHODS, n_steps=n, test_steps=test, seeds=1,
+    runs = suite.run_suite(selection.world_list(), selection.methods_or(suite.PEER_METHODS),
+                           n_steps=n, test_steps=test, seeds=1,
                            progress=console.note if console.progress else None, n_jobs=n_jobs)
     return _suite_report("peers", quick, seed, runs, {}, time.perf_counter() - t0,
                          _defaults_headline(runs))
@@ -480,26 +496,55 @@ _RUNNERS: dict[str, Callable[[Path, bool, int, Console, int], Report]] = {
     "rooms": _run_rooms,
     "rooms-alt": _run_rooms_alt,
     "continuous": _run_continuous,
-    "suite": _run_suite,
-    "peers": _run_peers,
 }
+
+_SUITE_RUNNERS: dict[str, Callable[[Path, bool, int, Console, int, suite.SuiteSelection],
+                                   Report]] = {"suite": _run_suite, "peers": _run_peers}
 
 
 def run(experiment: str, out: Path, quick: bool = False, seed: int = 0,
-        console: Console | None = None, n_jobs: int = 1) -> Report:
+        console: Console | None = None, n_jobs: int = 1,
+        selection: suite.SuiteSelection | None = None) -> Report:
     """Run one experiment, write its figures into ``out`` (an existing
     directory) and return its report (not written). ``n_jobs``: the
     experiment's independent runs at once (rooms, rooms-alt, continuous;
     :func:`~context_discovery.reproduction.sweep.sweep`), the same report
-    whatever it is."""
-    return _RUNNERS[experiment](out, quick, seed, console or Console(quiet=True), n_jobs)
+    whatever it is. ``selection``: the methods and worlds of ``suite`` and
+    ``peers`` (None: all of them).
+
+    Raises
+    ------
+    InvalidParameterError
+        For a ``selection`` given to an experiment that is not of the suite.
+    """
+    console = console or Console(quiet=True)
+    check_selection([experiment], selection)
+    if experiment in _SUITE_RUNNERS:
+        return _SUITE_RUNNERS[experiment](out, quick, seed, console, n_jobs,
+                                          selection or suite.SuiteSelection())
+    return _RUNNERS[experiment](out, quick, seed, console, n_jobs)
+
+
+def check_selection(names: Sequence[str], selection: suite.SuiteSelection | None) -> None:
+    """Raise :class:`~context_discovery.errors.InvalidParameterError` when
+    ``selection`` selects something and an experiment of ``names`` is not
+    of the suite (the check ``reproduce`` makes before any output)."""
+    if selection is None or selection == suite.SuiteSelection():
+        return
+    others = [n for n in names if n not in _SUITE_RUNNERS]
+    if others:
+        raise InvalidParameterError(
+            f"--methods and --worlds select within {' and '.join(SUITE_EXPERIMENTS)}, not "
+            f"{', '.join(others)}")
 
 
 def reproduce(names: Sequence[str], root: Path, quick: bool, seed: int,
-              console: Console, n_jobs: int = 1) -> list[Path]:
+              console: Console, n_jobs: int = 1,
+              selection: suite.SuiteSelection | None = None) -> list[Path]:
     """Run the experiments ``names`` and write ``root/<name>/report.json``
-    and the figures, making ``root`` and its per-experiment directories.
-    Returns the reports written."""
+    and the figures, making ``root`` and its per-experiment directories
+    (``selection``: see :func:`run`). Returns the reports written."""
+    check_selection(names, selection)
     written = []
     t_all = time.perf_counter()
     with console.bar(len(names), "reproduce", unit="experiment") as update:
@@ -507,7 +552,7 @@ def reproduce(names: Sequence[str], root: Path, quick: bool, seed: int,
             out = root / name
             out.mkdir(parents=True, exist_ok=True)
             t0 = time.perf_counter()
-            report = run(name, out, quick, seed, console, n_jobs)
+            report = run(name, out, quick, seed, console, n_jobs, selection)
             report.seconds.total = time.perf_counter() - t0
             path = write_json(out / "report.json", report.to_json())
             written.append(path)

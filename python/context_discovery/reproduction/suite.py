@@ -25,14 +25,15 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import InvalidParameterError
 from ..learning import metrics
-from ..worlds.suite import SUITE, SuiteWorld, suite_worlds
+from ..worlds.suite import SPLITS, SUITE, SuiteWorld, suite_worlds
 from .peers import PEERS, Peer
 from .results import median_min_max
 from .sweep import sweep
 
-__all__ = ["SuiteRun", "SUITE_METHODS", "PEER_METHODS", "TRAINING_LENGTHS", "run_suite",
-           "summarize", "sample_efficiency"]
+__all__ = ["SuiteRun", "SuiteSelection", "SUITE_METHODS", "PEER_METHODS", "TRAINING_LENGTHS",
+           "run_suite", "summarize", "sample_efficiency"]
 
 #: Methods of ``reproduce suite`` (all trained on the full walks).
 SUITE_METHODS: tuple[str, ...] = ("defaults", "paper", "flat-spectral")
@@ -40,6 +41,57 @@ SUITE_METHODS: tuple[str, ...] = ("defaults", "paper", "flat-spectral")
 PEER_METHODS: tuple[str, ...] = ("defaults", "hmm", "hmm-4x", "chmm", "flat-spectral")
 #: Training lengths of the sample-efficiency curve (paper's world).
 TRAINING_LENGTHS: tuple[int, ...] = (100_000, 300_000, 1_000_000, 3_000_000, 10_000_000)
+
+
+@dataclass(frozen=True)
+class SuiteSelection:
+    """The part of the suite a ``reproduce suite`` or ``reproduce peers``
+    run covers: ``methods`` (names of
+    :data:`~context_discovery.reproduction.peers.PEERS`) and ``worlds``
+    (names of :data:`~context_discovery.worlds.suite.SUITE`, in the
+    suite's order); None: the experiment's own methods, every world."""
+
+    methods: tuple[str, ...] | None = None
+    worlds: tuple[str, ...] | None = None
+
+    @classmethod
+    def parse(cls, methods: str | None, worlds: str | None) -> SuiteSelection:
+        """The selection of the command line's ``--methods`` and ``--worlds``
+        (comma-separated names; a split name, ``development`` or
+        ``held-out``, stands for its worlds).
+
+        Raises
+        ------
+        InvalidParameterError
+            For an empty list or a name the suite does not have.
+        """
+        named = _names("--worlds", worlds, (*SPLITS, *SUITE))
+        chosen = None if named is None else tuple(
+            w.name for w in suite_worlds()
+            if w.name in named or w.split in named)
+        return cls(_names("--methods", methods, tuple(PEERS)), chosen)
+
+    def methods_or(self, default: Sequence[str]) -> tuple[str, ...]:
+        """The methods selected, or ``default``."""
+        return tuple(default) if self.methods is None else self.methods
+
+    def world_list(self) -> list[SuiteWorld]:
+        """The worlds selected (all of them by default)."""
+        return suite_worlds(names=self.worlds)
+
+
+def _names(option: str, text: str | None, known: tuple[str, ...]) -> tuple[str, ...] | None:
+    """Comma-separated names of ``known`` (None stays None), duplicates dropped."""
+    if text is None:
+        return None
+    names = [part.strip() for part in text.split(",") if part.strip()]
+    if not names:
+        raise InvalidParameterError(f"{option}: expected comma-separated names, got {text!r}")
+    for name in names:
+        if name not in known:
+            raise InvalidParameterError(
+                f"{option}: unknown name {name!r}; known: {', '.join(known)}")
+    return tuple(dict.fromkeys(names))
 
 
 @dataclass(frozen=True)
@@ -58,6 +110,8 @@ class SuiteRun:
     n_contexts_found: int
     bits_per_step: float | None
     seconds_fit: float
+    #: Levels of the hierarchy (the hierarchical methods; None for the others).
+    n_levels: int | None = None
 
     def to_json(self) -> dict[str, Any]:
         return asdict(self)
@@ -95,9 +149,10 @@ def _world_seed_runs(world_name: str, index: int, methods: Sequence[str], n_step
         peer.fit(train.episodes, np.asarray(train.context))
         seconds = time.perf_counter() - t0
         accuracy, bits = _score(peer, test.episodes, test.context, test.informed)
+        levels = getattr(peer, "n_levels_", None)
         runs.append(SuiteRun(world.name, world.split, name, train_seed, test_seed, n_steps,
                              test_steps, accuracy, world.n_contexts, int(peer.n_contexts_),
-                             bits, seconds))
+                             bits, seconds, None if levels is None else int(levels)))
     return runs
 
 
@@ -154,7 +209,8 @@ def run_suite(
 def summarize(runs: Sequence[SuiteRun]) -> dict[str, dict[str, dict[str, Any]]]:
     """World -> method -> median / min / max accuracy over the seeds, the
     share of runs that found the true number of contexts, the median bits
-    per step and fit time."""
+    per step and fit time, and the levels of each run (None: not a
+    hierarchy)."""
     out: dict[str, dict[str, dict[str, Any]]] = {}
     for run in runs:
         out.setdefault(run.world, {}).setdefault(run.method, {"runs": []})["runs"].append(run)
@@ -171,6 +227,7 @@ def summarize(runs: Sequence[SuiteRun]) -> dict[str, dict[str, dict[str, Any]]]:
                                                  for r in group])),
                 "bits_per_step": float(np.median(bits)) if bits else None,
                 "seconds_fit": float(np.median([r.seconds_fit for r in group])),
+                "levels": [r.n_levels for r in group],
             }
     return out
 

@@ -26,6 +26,8 @@ class HierarchicalPeer:
     n_contexts_ : int
         The contexts of the model's context layer, or its top level's
         number of units when it has none.
+    n_levels_ : int
+        The model's levels.
     """
 
     def __init__(self, model: HierarchicalTransitionModel) -> None:
@@ -44,6 +46,7 @@ class HierarchicalPeer:
         self.model.fit(episodes)  # type: ignore[arg-type]
         found = self.model.n_contexts_  # None without a context layer
         self.n_contexts_ = int(self.model.levels_[-1].n_units if found is None else found)
+        self.n_levels_ = int(self.model.n_levels_)
         return self
 
     def transform(self, episodes: object) -> np.ndarray:
