@@ -428,6 +428,8 @@ def test_reproduce_suite_and_peers_run_the_selection_only(tmp_path: Path) -> Non
     assert set(report["summary"]) == {"chains-2", "chain-1"}
     # the sample-efficiency curve belongs to the whole suite: not run on a selection
     assert "sample_efficiency" not in report["metrics"] and report["figures"] == {}
+    assert report["command"] == ("context-discovery reproduce suite --quick --methods "
+                                 "defaults,flat-spectral --worlds chains-2,chain-1")
     assert main(["reproduce", "peers", "--methods", "defaults", "--worlds", "chain-1",
                  *args]) == 0
     peers = _report(tmp_path, "peers")["metrics"]["runs"]

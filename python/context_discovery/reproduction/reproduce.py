@@ -187,12 +187,14 @@ class Report:
     figures: dict[str, str]
     seconds: ReportSeconds
     headline: str
+    #: More arguments of the command (the suite's ``--methods`` and ``--worlds``).
+    arguments: tuple[str, ...] = ()
 
     @property
     def command(self) -> str:
         """The command that re-runs the experiment."""
         return " ".join([PROG, "reproduce", self.experiment] + (["--quick"] if self.quick else [])
-                        + ([f"--seed {self.seed}"] if self.seed else []))
+                        + ([f"--seed {self.seed}"] if self.seed else []) + list(self.arguments))
 
     def to_json(self) -> dict[str, Any]:
         found = versions()
@@ -420,7 +422,8 @@ def _run_continuous(out: Path, quick: bool, seed: int, console: Console, n_jobs:
 
 # ------------------------------------------------------------ the world suite
 def _suite_report(experiment: str, quick: bool, seed: int, runs: list[suite.SuiteRun],
-                  extra: dict[str, Any], seconds: float, headline: str) -> Report:
+                  extra: dict[str, Any], seconds: float, headline: str,
+                  selection: suite.SuiteSelection) -> Report:
     configuration = {"n_steps": runs[0].n_steps, "test_steps": runs[0].test_steps,
                      "methods": sorted({r.method for r in runs}),
                      "worlds": {w.name: {"split": w.split, "description": w.description,
@@ -431,7 +434,7 @@ def _suite_report(experiment: str, quick: bool, seed: int, runs: list[suite.Suit
     metrics = {"runs": [r.to_json() for r in runs], **extra}
     return Report(experiment, quick, seed, configuration, counts, summary, metrics, {},
                   ReportSeconds(seconds, StageSeconds(fit=sum(r.seconds_fit for r in runs)),
-                                0.0), headline)
+                                0.0), headline, selection.arguments())
 
 
 def _defaults_headline(runs: list[suite.SuiteRun]) -> str:
@@ -470,7 +473,7 @@ def _run_suite(out: Path, quick: bool, seed: int, console: Console, n_jobs: int,
                       title="the paper's world, defaults: held-out accuracy against training "
                             "length", target=0.95)
     report = _suite_report("suite", quick, seed, runs, extra, time.perf_counter() - t0,
-                           _defaults_headline(runs))
+                           _defaults_headline(runs), selection)
     if figure is not None:
         report.figures["sample_efficiency"] = figure.name
     return report
@@ -487,7 +490,7 @@ def _run_peers(out: Path, quick: bool, seed: int, console: Console, n_jobs: int,
                            n_steps=n, test_steps=test, seeds=1,
                            progress=console.note if console.progress else None, n_jobs=n_jobs)
     return _suite_report("peers", quick, seed, runs, {}, time.perf_counter() - t0,
-                         _defaults_headline(runs))
+                         _defaults_headline(runs), selection)
 
 
 _RUNNERS: dict[str, Callable[[Path, bool, int, Console, int], Report]] = {

@@ -71,6 +71,11 @@ class SuiteSelection:
             if w.name in named or w.split in named)
         return cls(_names("--methods", methods, tuple(PEERS)), chosen)
 
+    def arguments(self) -> tuple[str, ...]:
+        """The command line's arguments for this selection."""
+        return ((() if self.methods is None else ("--methods", ",".join(self.methods)))
+                + (() if self.worlds is None else ("--worlds", ",".join(self.worlds))))
+
     def methods_or(self, default: Sequence[str]) -> tuple[str, ...]:
         """The methods selected, or ``default``."""
         return tuple(default) if self.methods is None else self.methods
