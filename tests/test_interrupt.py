@@ -5,6 +5,8 @@ import subprocess
 import sys
 import time
 
+from sigint import default_sigint
+
 SCRIPT = """
 import sys, time
 import context_discovery as cd
@@ -23,7 +25,8 @@ sys.exit(1)
 
 def test_sigint_interrupts_simulate_within_a_second():
     proc = subprocess.Popen(
-        [sys.executable, "-c", SCRIPT], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        [sys.executable, "-c", SCRIPT], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        preexec_fn=default_sigint,
     )
     assert proc.stdout is not None
     assert proc.stdout.readline().strip() == "ready"

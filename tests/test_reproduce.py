@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
+from sigint import default_sigint
 
 import context_discovery as cd
 from context_discovery.reproduction import experiments, reproduce
@@ -93,7 +94,7 @@ def test_sigint_while_drawing_always_arrives_as_keyboard_interrupt(tmp_path: Pat
     """Matplotlib turned a Ctrl-C into a ValueError or dropped it in a
     finalizer ("Exception ignored"); reproduce.draw holds it instead."""
     proc = subprocess.run([sys.executable, "-c", DRAW_LOOP, "12", str(tmp_path)], env=ENV,
-                          capture_output=True, text=True, timeout=180)
+                          capture_output=True, text=True, timeout=180, preexec_fn=default_sigint)
     assert proc.returncode == 0, proc.stderr
     outcomes, _, unraisable = proc.stdout.strip().partition(" unraisable:")
     assert outcomes.split() == ["interrupted"] * 12, proc.stdout
@@ -116,7 +117,8 @@ sys.exit(cli.main(["reproduce", "fourrooms-partial", "--quick", "--quiet", "--ou
 @pytest.mark.parametrize("delay", [0.0, 0.05, 0.15, 0.3])
 def test_sigint_in_the_figure_stage_exits_130(tmp_path: Path, delay: float) -> None:
     proc = subprocess.Popen([sys.executable, "-c", FIGURE_STAGE, str(tmp_path)], env=ENV,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=default_sigint)
     assert proc.stdout is not None
     assert proc.stdout.readline().strip() == "drawing"
     time.sleep(delay)
