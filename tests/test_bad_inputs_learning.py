@@ -108,6 +108,8 @@ BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
     ("context_level above the top", _fit(n_clusters=(4, 2), context_level=2),
      InvalidParameterError, r"context_level must be an integer in \[-2, 1\], got 2"),
     ("context_level a float", _fit(context_level=1.5), InvalidTypeError, r"context_level"),
+    ("context_level an unknown word", _fit(context_level="deep"), InvalidParameterError,
+     r"context_level must be one of 'auto', got 'deep'"),
     ("min_dwell below one", _fit(min_dwell=0.5), InvalidParameterError, r"min_dwell"),
     ("min_dwell a string", _fit(min_dwell="50"), InvalidTypeError, r"min_dwell"),
     ("min_events zero", _fit(min_events=0), InvalidParameterError,

@@ -9,6 +9,7 @@ import pytest
 
 import context_discovery as cd
 from context_discovery.learning.contexts import fit_context_layer, unit_events
+from context_discovery.learning.hierarchy import AUTO_CONTEXT_LEVELS
 from context_discovery.learning.metrics import context_accuracy
 from context_discovery.worlds.suite import SUITE
 
@@ -138,3 +139,21 @@ def test_em_without_a_persistent_iterate_returns_the_last_one() -> None:
     assert min(cand.dwell) < 1e9  # nothing lasts 1e9 events
     # both run until the gain falls below tol: the same last iterate
     np.testing.assert_array_equal(never.transmat, always.transmat)
+
+
+def test_an_auto_context_level_keeps_the_layer_with_the_most_contexts() -> None:
+    world = SUITE["chains-2"]
+    train, test = world.walk(500_000, world.train_seeds[0]), world.walk(100_000,
+                                                                         world.test_seeds[0])
+    models = {level: cd.HierarchicalTransitionModel(n_restarts=1, context_level=level).fit(
+        train.episodes) for level in (*AUTO_CONTEXT_LEVELS, "auto")}
+    auto = models.pop("auto")
+    found = {level: m.n_contexts_ for level, m in models.items()}
+    # the most contexts, the higher level on a tie (here 2 and 2 contexts: level 5)
+    kept = max(found, key=lambda level: (found[level], level))
+    assert auto.context_layer_ is not None and auto.context_layer_.level == kept
+    assert auto.n_contexts_ == found[kept]
+    assert "level 3: 2, level 5: 2 context(s)" in auto.context_selection_.reason
+    # the layer kept is the one a model fixed at that level fits
+    np.testing.assert_array_equal(auto.transform(test.episodes, levels=[-1]),
+                                  models[kept].transform(test.episodes, levels=[-1]))
