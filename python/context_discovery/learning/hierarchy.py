@@ -547,12 +547,16 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         rows = self._rows_of(observations, seq0, self.levels_, [*levels, self.n_levels_ - 1])
 
         @functools.cache
+        def top_level(k: int) -> Level:
+            """The top level clustered into ``k`` units (kept: small)."""
+            return fit_level(top_data, self._settings(k, top_components, 0, seed))
+
         def top_units(k: int) -> np.ndarray:
-            """The top level's units with ``k`` clusters, at every step."""
+            """The top level's units with ``k`` clusters, at every step (not
+            kept: a row as long as the walk)."""
             if k == top.n_units:
                 return rows[-1]
-            clustered = fit_level(top_data, self._settings(k, top_components, 0, seed))
-            return self._rows_of(observations, seq0, [*lower, clustered], [-1])[0]
+            return self._rows_of(observations, seq0, [*lower, top_level(k)], [-1])[0]
 
         def fit_at(j: int) -> tuple[ContextLayer, ContextSelection]:
             level, n_units = levels[j], self.levels_[levels[j]].n_units
