@@ -231,7 +231,8 @@ def test_error_bad_jobs(tmp_path, capsys):
     assert "--jobs" in msg and "expected an integer >= 1 or -1" in msg
 
 
-@pytest.mark.parametrize("args", [["--seed", "-1"], ["--seed", "x"], ["--n-clusters", "3,a"]])
+@pytest.mark.parametrize("args", [["--seed", "-1"], ["--seed", "x"], ["--n-clusters", "3,a"],
+                                  ["--n-clusters", ","]])
 def test_error_bad_number_fit(tmp_path, capsys, args):
     # the option is refused (by the parser, before the missing trajectory matters)
     msg = _error(["fit", str(tmp_path / "t.npz"), "--out", str(tmp_path / "m.npz"), *args],

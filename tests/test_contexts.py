@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import context_discovery as cd
-from context_discovery.learning.contexts import fit_context_layer, unit_events
+from context_discovery.learning.contexts import fit_context_layer, supported_contexts, unit_events
 from context_discovery.learning.hierarchy import AUTO_CONTEXT_LEVELS
 from context_discovery.learning.metrics import context_accuracy
 from context_discovery.worlds.suite import SUITE
@@ -153,7 +153,44 @@ def test_an_auto_context_level_keeps_the_layer_with_the_most_contexts() -> None:
     kept = max(found, key=lambda level: (found[level], level))
     assert auto.context_layer_ is not None and auto.context_layer_.level == kept
     assert auto.n_contexts_ == found[kept]
-    assert "level 3: 2, level 5: 2 context(s)" in auto.context_selection_.reason
+    assert "level 3: 2 context(s), level 5: 2 context(s)" in auto.context_selection_.reason
     # the layer kept is the one a model fixed at that level fits
     np.testing.assert_array_equal(auto.transform(test.episodes, levels=[-1]),
                                   models[kept].transform(test.episodes, levels=[-1]))
+
+
+def test_the_number_of_contexts_is_bounded_by_the_events() -> None:
+    # five events per cell of each context's (30 + 1) x 30 table
+    assert supported_contexts(2 * 5 * 31 * 30, 30) == 2
+    assert supported_contexts(2 * 5 * 31 * 30 - 1, 30) == 1
+    assert supported_contexts(0, 30) == 1
+    # 200k steps of the paper's world: level 3 changes unit a few thousand
+    # times, too few for two contexts' tables; the reason says so
+    walk = cd.simulate(cd.RoomsWorld(), 200_000, seed=0).observations
+    model = cd.HierarchicalTransitionModel(n_restarts=1, context_level=None).fit(walk)
+    layer, selection = model.context_layer_, model.context_selection_
+    assert layer is not None and selection is not None
+    n_events = unit_events(model.transform(walk, levels=[layer.level])[0], None,
+                           layer.n_units).units.shape[0]
+    assert model.n_contexts_ == supported_contexts(n_events, layer.n_units) == 1
+    assert len(selection.candidates) == 1
+    assert f"the most level {layer.level}'s {n_events:,} events support" in selection.reason
+    # a number given is not bounded
+    given = cd.HierarchicalTransitionModel(n_restarts=1, context_level=None,
+                                           n_contexts=2).fit(walk)
+    assert given.n_contexts_ == 2
+
+
+def test_an_auto_level_with_too_few_events_is_not_tried() -> None:
+    # 1M steps of the paper's world: level 5 changes unit too rarely to fill
+    # the tables of max_contexts = 6 contexts, so only level 3's layer is fitted
+    walk = cd.simulate(cd.RoomsWorld(), 1_000_000, seed=0).observations
+    model = cd.HierarchicalTransitionModel(n_restarts=1).fit(walk)
+    assert model.context_layer_ is not None and model.context_layer_.level == 3
+    n_units = model.levels_[5].n_units
+    n_events = unit_events(model.transform(walk, levels=[5])[0], None, n_units).units.shape[0]
+    supported = supported_contexts(n_events, n_units)
+    assert supported < model.max_contexts
+    assert (f"level 5: not tried ({n_events:,} events support {supported} of 6 contexts)"
+            in model.context_selection_.reason)
+

@@ -317,15 +317,22 @@ def _context_chain(seed: int, n: int = 40, k: int = 3, v: int = 4):
     return previous, units, starts, emission, transmat, start
 
 
-def _expected_counts_reference(previous, units, starts, emission, transmat, start):
-    """Forward-backward in plain numpy, one event at a time."""
-    n, k, v = units.size, transmat.shape[0], emission.shape[2]
+def _forward_reference(previous, units, starts, emission, transmat, start):
+    """The normalised forward messages ``alpha`` (n, k) and their scales (n,)."""
+    n, k = units.size, transmat.shape[0]
     lik = emission[:, previous, units].T
     alpha, scale = np.zeros((n, k)), np.zeros(n)
     for t in range(n):
         a = start * lik[t] if starts[t] or t == 0 else (alpha[t - 1] @ transmat) * lik[t]
         scale[t] = a.sum()
         alpha[t] = a / scale[t]
+    return lik, alpha, scale
+
+
+def _expected_counts_reference(previous, units, starts, emission, transmat, start):
+    """Forward-backward in plain numpy, one event at a time."""
+    n, k, v = units.size, transmat.shape[0], emission.shape[2]
+    lik, alpha, scale = _forward_reference(previous, units, starts, emission, transmat, start)
     beta, gamma, trans = np.ones(k), np.zeros((n, k)), np.zeros((k, k))
     for t in range(n - 1, -1, -1):
         gamma[t] = alpha[t] * beta
@@ -349,9 +356,25 @@ def test_context_expected_counts_equal_the_reference(seed):
     want = _expected_counts_reference(*args)
     for g, w in zip(got, want, strict=True):
         np.testing.assert_allclose(g, w, rtol=1e-10, atol=1e-12)
-    # the filter's last posterior is the forward message after the last event
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_context_filter_is_the_forward_recursion_and_continues(seed):
+    args = _context_chain(seed)
+    _, alpha, _ = _forward_reference(*args)
     labels, last = _native.context_filter(*args)
-    assert labels.shape == (args[1].size,) and abs(last.sum() - 1) < 1e-12
+    # the most probable context given the events so far, and the last message
+    np.testing.assert_array_equal(labels, alpha.argmax(axis=1))
+    np.testing.assert_allclose(last, alpha[-1], rtol=1e-12)
+    # filtering in two pieces, the second from the first's posterior, is the same
+    cut = args[1].size // 4  # not an episode start: the prior is used
+    previous, units, starts, emission, transmat, start = args
+    head, prior = _native.context_filter(previous[:cut], units[:cut], starts[:cut], emission,
+                                         transmat, start)
+    tail, rest = _native.context_filter(previous[cut:], units[cut:], starts[cut:], emission,
+                                        transmat, start, prior)
+    np.testing.assert_array_equal(np.r_[head, tail], labels)
+    np.testing.assert_allclose(rest, last, rtol=1e-12)
 
 
 def test_context_chain_errors_name_the_argument():

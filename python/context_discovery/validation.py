@@ -36,6 +36,7 @@ __all__ = [
     "check_array_range",
     "as_float_array",
     "check_float",
+    "split_list",
 ]
 
 #: The largest seed: seeds are unsigned 64-bit integers.
@@ -248,3 +249,14 @@ def check_random_state_param(name: str, value: object) -> None:
     elif value is not None and not isinstance(value, np.random.RandomState):
         raise InvalidTypeError(f"{name} must be None, an integer or a "
                                f"numpy.random.RandomState, got {type(value).__name__} {value!r}")
+
+
+def split_list(name: str, text: str, what: str) -> list[str]:
+    """The non-empty, stripped parts of a comma-separated ``text`` (a
+    command-line list such as ``30,30,2`` or ``paper,tl``); none at all is an
+    :class:`~context_discovery.errors.InvalidParameterError` saying
+    ``expected comma-separated {what}``."""
+    parts = [part.strip() for part in text.split(",") if part.strip()]
+    if not parts:
+        raise InvalidParameterError(f"{name}: expected comma-separated {what}, got {text!r}")
+    return parts

@@ -36,6 +36,7 @@ from ..reproduction import figures as plots
 from ..reproduction import reproduce as repro
 from ..reproduction.experiments import ALTERNATIVE_OBJECT_SETS
 from ..reproduction.suite import SuiteSelection
+from ..validation import split_list
 from ..worlds import FourRooms, GridWorld, RoomsWorld
 from ..worlds.simulation import Trajectory
 from ..worlds.simulation import simulate as simulate_walk
@@ -343,9 +344,7 @@ def _levels_arg(text: str | None, n_levels: int, has_contexts: bool = False) -> 
     if text is None:
         return None
     out = []
-    for part in (p.strip() for p in text.split(",")):
-        if not part:
-            continue
+    for part in split_list("--levels", text, "integers"):
         try:
             v = int(part)
         except ValueError:
@@ -357,7 +356,7 @@ def _levels_arg(text: str | None, n_levels: int, has_contexts: bool = False) -> 
             raise InvalidParameterError(
                 f"--levels: level {part} does not exist (the model has {rows})")
         out.append(v % n_levels)
-    return out or None
+    return out
 
 
 def plot(args: argparse.Namespace) -> int:

@@ -33,6 +33,9 @@ import sys
 from collections.abc import Callable, Sequence
 from typing import Any, NoReturn
 
+from ..errors import InvalidParameterError
+from ..validation import split_list
+
 __all__ = ["main", "build_parser"]
 
 PROG = "context-discovery"
@@ -112,9 +115,10 @@ def jobs_int(text: str) -> int:
 
 def int_list(text: str) -> tuple[int, ...]:
     """Comma-separated positive integers, e.g. ``30,30,2``."""
-    parts = [p for p in text.replace(" ", "").split(",") if p]
-    if not parts:
-        raise argparse.ArgumentTypeError(f"expected comma-separated integers, got {text!r}")
+    try:
+        parts = split_list("--n-clusters", text, "integers")
+    except InvalidParameterError as e:  # argparse prints the message of its own type
+        raise argparse.ArgumentTypeError(str(e)) from None
     return tuple(positive_int(p) for p in parts)
 
 

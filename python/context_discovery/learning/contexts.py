@@ -29,6 +29,12 @@ context lasts fewer than ``min_dwell`` events on average (mean dwell
 ``1 / (1 - transmat[k, k])``), or whose rarest context holds less than
 ``min_share`` of the events. A source without hidden context gets ``K = 1``.
 The record of every candidate is kept (:class:`ContextCandidate`).
+
+The data bounds ``K`` too. Each context has a table of ``(n_units + 1) x
+n_units`` transition probabilities, so ``K`` contexts are fitted only where the
+level has at least :data:`EVENTS_PER_CELL` events per cell of their ``K``
+tables (:func:`supported_contexts`; the same five per cell as the depth rule
+of the levels): with fewer, EM finds splits of noise that still persist.
 """
 
 from __future__ import annotations
@@ -52,8 +58,14 @@ __all__ = [
     "UnitEvents",
     "fit_context_layer",
     "select_contexts",
+    "supported_contexts",
     "unit_events",
+    "EVENTS_PER_CELL",
 ]
+
+#: The fewest events per cell of the contexts' transition tables for ``K``
+#: contexts to be fitted (:func:`supported_contexts`).
+EVENTS_PER_CELL = 5
 
 
 @dataclass(frozen=True, eq=False)
@@ -389,16 +401,25 @@ def fit_context_layer(events: UnitEvents, init: np.ndarray, n_contexts: int, n_u
     return kept if kept is not None else (layer, candidate)
 
 
+def supported_contexts(n_events: int, n_units: int) -> int:
+    """The most contexts ``n_events`` events over ``n_units`` units support:
+    :data:`EVENTS_PER_CELL` per cell of each context's ``(n_units + 1) x
+    n_units`` table (at least 1)."""
+    return max(1, n_events // (EVENTS_PER_CELL * (n_units + 1) * n_units))
+
+
 def select_contexts(fit_k: Callable[[int], tuple[ContextLayer, ContextCandidate]],
                     max_contexts: int, min_dwell: float, min_share: float,
+                    limit: str = "the most allowed",
                     ) -> tuple[ContextLayer, ContextSelection]:
     """The persistence rule (module docstring): ``fit_k(K)`` for ``K = 1,
     2, ..., max_contexts`` until a candidate has a context that lasts fewer
     than ``min_dwell`` events or holds less than ``min_share`` of them; the
-    last accepted candidate is kept."""
+    last accepted candidate is kept. ``limit``: what set ``max_contexts``
+    (for the reason line)."""
     best, cand = fit_k(1)
     candidates = [ContextCandidate(1, cand.dwell, cand.share, cand.log_likelihood, True)]
-    reason = f"1 context: {max_contexts} allowed"
+    reason = f"1 context: {limit}"
     for k in range(2, max_contexts + 1):
         layer, cand = fit_k(k)
         short, rare = min(cand.dwell), min(cand.share)
@@ -411,5 +432,5 @@ def select_contexts(fit_k: Callable[[int], tuple[ContextLayer, ContextCandidate]
             reason = f"{k - 1} context(s): {why}"
             break
         best = layer
-        reason = f"{k} contexts: every one lasts >= {min_dwell:g} events (the most allowed)"
+        reason = f"{k} contexts: every one lasts >= {min_dwell:g} events ({limit})"
     return best, ContextSelection(best.n_contexts, "persistence", tuple(candidates), reason)

@@ -95,10 +95,12 @@ from ..validation import (
 from . import model_file, persistence, spectral
 from .chunks import Chunks
 from .contexts import (
+    EVENTS_PER_CELL,
     ContextLayer,
     ContextSelection,
     fit_context_layer,
     select_contexts,
+    supported_contexts,
     unit_events,
 )
 from .levels import (
@@ -136,10 +138,11 @@ PAPER_SCHEDULE: tuple[int, ...] = tuple(range(20, 0, -2))
 #: The default schedule: 30 clusters on each of 8 levels, then 2 (9 levels).
 DEFAULT_SCHEDULE: tuple[int, ...] = (30,) * 8 + (2,)
 
-#: The level the context layer reads by default (``context_level=None``).
+#: The level the context layer reads with ``context_level=None`` (one layer).
 DEFAULT_CONTEXT_LEVEL = 3
 
-#: The levels ``context_level="auto"`` tries (those below the top level).
+#: The levels the default ``context_level="auto"`` tries (those below the top
+#: level).
 AUTO_CONTEXT_LEVELS: tuple[int, ...] = (3, 5)
 
 #: The fewest events a level above the first is fitted on (``min_events``):
@@ -212,14 +215,14 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         context layer (the paper's model, :meth:`paper`).
     max_contexts : int, default 6
         The most contexts "auto" tries.
-    context_level : int, "auto" or None, default None
-        The level whose unit changes the context layer reads (negative:
-        counted from the top); None: level :data:`DEFAULT_CONTEXT_LEVEL`, or
-        the level below the top in a schedule of fewer levels. "auto": a
+    context_level : int, "auto" or None, default "auto"
+        The level whose unit changes the context layer reads. "auto": a
         layer on each level of :data:`AUTO_CONTEXT_LEVELS` below the top,
         keeping the one that finds the most contexts (the higher level on a
-        tie); not the default yet: measured on the development worlds only
-        (README).
+        tie: its events span more time); chosen on the development worlds
+        (README). An int fixes the level (negative: counted from the top);
+        None: level :data:`DEFAULT_CONTEXT_LEVEL`, or the level below the
+        top in a schedule of fewer levels (one layer, faster).
     min_dwell : float, default 50.0
         Events a context must last on average to count as one ("auto").
     min_events : int or None, default DEFAULT_MIN_EVENTS
@@ -306,7 +309,7 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         random_state: object = 0,
         n_contexts: int | str | None = "auto",
         max_contexts: int = 6,
-        context_level: int | str | None = None,
+        context_level: int | str | None = "auto",
         min_dwell: float = 50.0,
         min_events: int | None = DEFAULT_MIN_EVENTS,
         n_jobs: int | None = None,
@@ -558,33 +561,47 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
                 return rows[-1]
             return self._rows_of(observations, seq0, [*lower, top_level(k)], [-1])[0]
 
+        n_units = [self.levels_[level].n_units for level in levels]
+        events = [unit_events(rows[j], starts, n_units[j]) for j in range(len(levels))]
+        supported = [supported_contexts(e.units.shape[0], v) for e, v in zip(events, n_units,
+                                                                             strict=True)]
+
         def fit_at(j: int) -> tuple[ContextLayer, ContextSelection]:
-            level, n_units = levels[j], self.levels_[levels[j]].n_units
-            events = unit_events(rows[j], starts, n_units)
+            level, ev, v = levels[j], events[j], n_units[j]
 
             def fit_k(k: int) -> tuple[ContextLayer, Any]:
-                init = (np.zeros(events.units.shape[0], dtype=np.int64) if k == 1
-                        else top_units(k)[events.steps].astype(np.int64))
-                layer, candidate = fit_context_layer(events, init, k, n_units,
-                                                     float(self.min_dwell), _MIN_SHARE)
+                init = (np.zeros(ev.units.shape[0], dtype=np.int64) if k == 1
+                        else top_units(k)[ev.steps].astype(np.int64))
+                layer, candidate = fit_context_layer(ev, init, k, v, float(self.min_dwell),
+                                                     _MIN_SHARE)
                 return replace(layer, level=level), candidate
 
             if fixed is None:
-                return select_contexts(fit_k, int(self.max_contexts), float(self.min_dwell),
-                                       _MIN_SHARE)
+                most, limit = int(self.max_contexts), "the most allowed"
+                if supported[j] < most:
+                    most, limit = supported[j], (
+                        f"the most level {level}'s {ev.units.shape[0]:,} events support, "
+                        f"{EVENTS_PER_CELL} per cell of a context's {v + 1} x {v} table")
+                return select_contexts(fit_k, most, float(self.min_dwell), _MIN_SHARE, limit)
             layer, candidate = fit_k(fixed)
             return layer, ContextSelection(fixed, "given", (candidate,),
                                            f"{fixed} context(s): n_contexts={fixed} given")
 
-        fits = [fit_at(j) for j in range(len(levels))]
+        # a level above the lowest competes only when its events support every
+        # number of contexts the layer may report (fewer: its splits are noise)
+        needed = int(self.max_contexts) if fixed is None else fixed
+        fits = {j: fit_at(j) for j in range(len(levels)) if j == 0 or supported[j] >= needed}
         # the most contexts; on a tie the higher level (its events span more time)
-        best = max(range(len(fits)), key=lambda j: (fits[j][1].n_contexts, j))
+        best = max(fits, key=lambda j: (fits[j][1].n_contexts, j))
         layer, selection = fits[best]
         if len(levels) > 1:
-            tried = ", ".join(f"level {lv}: {f[1].n_contexts}"
-                              for lv, f in zip(levels, fits, strict=True))
+            tried = ", ".join(
+                f"level {lv}: {fits[j][1].n_contexts} context(s)" if j in fits else
+                f"level {lv}: not tried ({events[j].units.shape[0]:,} events support "
+                f"{supported[j]} of {needed} contexts)"
+                for j, lv in enumerate(levels))
             selection = replace(selection, reason=(
-                f"level {levels[best]} ({tried} context(s); the most, the higher level on a "
+                f"level {levels[best]} ({tried}; the most contexts, the higher level on a "
                 f"tie): {selection.reason}"))
         self._set_contexts(layer, selection)
 

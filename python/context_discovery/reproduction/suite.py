@@ -27,6 +27,7 @@ import numpy as np
 
 from ..errors import InvalidParameterError
 from ..learning import metrics
+from ..validation import split_list
 from ..worlds.suite import SPLITS, SUITE, SuiteWorld, suite_worlds
 from .peers import PEERS, Peer
 from .results import median_min_max
@@ -89,9 +90,7 @@ def _names(option: str, text: str | None, known: tuple[str, ...]) -> tuple[str, 
     """Comma-separated names of ``known`` (None stays None), duplicates dropped."""
     if text is None:
         return None
-    names = [part.strip() for part in text.split(",") if part.strip()]
-    if not names:
-        raise InvalidParameterError(f"{option}: expected comma-separated names, got {text!r}")
+    names = split_list(option, text, "names")
     for name in names:
         if name not in known:
             raise InvalidParameterError(
