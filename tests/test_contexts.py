@@ -159,26 +159,11 @@ def test_an_auto_context_level_keeps_the_layer_with_the_most_contexts() -> None:
                                   models[kept].transform(test.episodes, levels=[-1]))
 
 
-def test_the_number_of_contexts_is_bounded_by_the_events() -> None:
+def test_the_contexts_a_level_supports_are_five_events_per_cell() -> None:
     # five events per cell of each context's (30 + 1) x 30 table
     assert supported_contexts(2 * 5 * 31 * 30, 30) == 2
     assert supported_contexts(2 * 5 * 31 * 30 - 1, 30) == 1
     assert supported_contexts(0, 30) == 1
-    # 200k steps of the paper's world: level 3 changes unit a few thousand
-    # times, too few for two contexts' tables; the reason says so
-    walk = cd.simulate(cd.RoomsWorld(), 200_000, seed=0).observations
-    model = cd.HierarchicalTransitionModel(n_restarts=1, context_level=None).fit(walk)
-    layer, selection = model.context_layer_, model.context_selection_
-    assert layer is not None and selection is not None
-    n_events = unit_events(model.transform(walk, levels=[layer.level])[0], None,
-                           layer.n_units).units.shape[0]
-    assert model.n_contexts_ == supported_contexts(n_events, layer.n_units) == 1
-    assert len(selection.candidates) == 1
-    assert f"the most level {layer.level}'s {n_events:,} events support" in selection.reason
-    # a number given is not bounded
-    given = cd.HierarchicalTransitionModel(n_restarts=1, context_level=None,
-                                           n_contexts=2).fit(walk)
-    assert given.n_contexts_ == 2
 
 
 def test_an_auto_level_with_too_few_events_is_not_tried() -> None:
@@ -193,4 +178,8 @@ def test_an_auto_level_with_too_few_events_is_not_tried() -> None:
     assert supported < model.max_contexts
     assert (f"level 5: not tried ({n_events:,} events support {supported} of 6 contexts)"
             in model.context_selection_.reason)
-
+    # the layer kept is the one a model fixed on level 3 fits
+    fixed = cd.HierarchicalTransitionModel(n_restarts=1, context_level=3).fit(walk)
+    assert model.n_contexts_ == fixed.n_contexts_ == 2
+    np.testing.assert_array_equal(model.transform(walk[:50_000], levels=[-1]),
+                                  fixed.transform(walk[:50_000], levels=[-1]))

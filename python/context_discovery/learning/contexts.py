@@ -30,11 +30,15 @@ context lasts fewer than ``min_dwell`` events on average (mean dwell
 ``min_share`` of the events. A source without hidden context gets ``K = 1``.
 The record of every candidate is kept (:class:`ContextCandidate`).
 
-The data bounds ``K`` too. Each context has a table of ``(n_units + 1) x
-n_units`` transition probabilities, so ``K`` contexts are fitted only where the
-level has at least :data:`EVENTS_PER_CELL` events per cell of their ``K``
-tables (:func:`supported_contexts`; the same five per cell as the depth rule
-of the levels): with fewer, EM finds splits of noise that still persist.
+How many contexts a level's events can tell apart: each context has a table
+of ``(n_units + 1) x n_units`` transition probabilities, and
+:func:`supported_contexts` counts how many such tables the events fill with
+:data:`EVENTS_PER_CELL` events per cell (the same five per cell as the depth
+rule of the levels). The hierarchy lets a higher level's layer compete with
+the lowest one's only when its events support every ``K`` it may report
+(with fewer, EM finds splits of noise that still persist); the rule does not
+bound the lowest level's ``K`` (that loses short walks: 300k steps of the
+paper's world support one context by it, yet hold two).
 """
 
 from __future__ import annotations
@@ -410,16 +414,14 @@ def supported_contexts(n_events: int, n_units: int) -> int:
 
 def select_contexts(fit_k: Callable[[int], tuple[ContextLayer, ContextCandidate]],
                     max_contexts: int, min_dwell: float, min_share: float,
-                    limit: str = "the most allowed",
                     ) -> tuple[ContextLayer, ContextSelection]:
     """The persistence rule (module docstring): ``fit_k(K)`` for ``K = 1,
     2, ..., max_contexts`` until a candidate has a context that lasts fewer
     than ``min_dwell`` events or holds less than ``min_share`` of them; the
-    last accepted candidate is kept. ``limit``: what set ``max_contexts``
-    (for the reason line)."""
+    last accepted candidate is kept."""
     best, cand = fit_k(1)
     candidates = [ContextCandidate(1, cand.dwell, cand.share, cand.log_likelihood, True)]
-    reason = f"1 context: {limit}"
+    reason = f"1 context: {max_contexts} allowed"
     for k in range(2, max_contexts + 1):
         layer, cand = fit_k(k)
         short, rare = min(cand.dwell), min(cand.share)
@@ -432,5 +434,5 @@ def select_contexts(fit_k: Callable[[int], tuple[ContextLayer, ContextCandidate]
             reason = f"{k - 1} context(s): {why}"
             break
         best = layer
-        reason = f"{k} contexts: every one lasts >= {min_dwell:g} events ({limit})"
+        reason = f"{k} contexts: every one lasts >= {min_dwell:g} events (the most allowed)"
     return best, ContextSelection(best.n_contexts, "persistence", tuple(candidates), reason)

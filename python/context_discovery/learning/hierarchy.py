@@ -95,7 +95,6 @@ from ..validation import (
 from . import model_file, persistence, spectral
 from .chunks import Chunks
 from .contexts import (
-    EVENTS_PER_CELL,
     ContextLayer,
     ContextSelection,
     fit_context_layer,
@@ -219,7 +218,10 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         The level whose unit changes the context layer reads. "auto": a
         layer on each level of :data:`AUTO_CONTEXT_LEVELS` below the top,
         keeping the one that finds the most contexts (the higher level on a
-        tie: its events span more time); chosen on the development worlds
+        tie: its events span more time); a level above the lowest is tried
+        only when its events support ``max_contexts`` contexts
+        (:func:`~context_discovery.learning.contexts.supported_contexts`),
+        so short walks use level 3 alone; chosen on the development worlds
         (README). An int fixes the level (negative: counted from the top);
         None: level :data:`DEFAULT_CONTEXT_LEVEL`, or the level below the
         top in a schedule of fewer levels (one layer, faster).
@@ -276,10 +278,13 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
     -----
     How the numbers are chosen. The number of *contexts* comes from the data
     (``n_contexts="auto"``, the persistence rule of
-    :func:`~context_discovery.learning.contexts.select_contexts`); fix it with
-    ``n_contexts=K``, or drop the layer with ``n_contexts=None`` (the paper's
-    model). The *levels* follow the schedule ``n_clusters`` (30 clusters on
-    each of 8 levels, then 2, by default) as far as the data supports them:
+    :func:`~context_discovery.learning.contexts.select_contexts`), and so
+    does the level the context layer reads
+    (``context_level="auto"``: levels 3 and 5, the one with the more
+    contexts); fix them with ``n_contexts=K`` and ``context_level=L``, or
+    drop the layer with ``n_contexts=None`` (the paper's model). The
+    *levels* follow the schedule ``n_clusters`` (30 clusters on each of 8
+    levels, then 2, by default) as far as the data supports them:
     a level above the first is added only while its sequence has at least
     ``min_events`` events (5,000 by default: about five per cell of a
     30 x 30 transition table); the first shorter sequence becomes the top level
@@ -577,18 +582,15 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
                 return replace(layer, level=level), candidate
 
             if fixed is None:
-                most, limit = int(self.max_contexts), "the most allowed"
-                if supported[j] < most:
-                    most, limit = supported[j], (
-                        f"the most level {level}'s {ev.units.shape[0]:,} events support, "
-                        f"{EVENTS_PER_CELL} per cell of a context's {v + 1} x {v} table")
-                return select_contexts(fit_k, most, float(self.min_dwell), _MIN_SHARE, limit)
+                return select_contexts(fit_k, int(self.max_contexts), float(self.min_dwell),
+                                       _MIN_SHARE)
             layer, candidate = fit_k(fixed)
             return layer, ContextSelection(fixed, "given", (candidate,),
                                            f"{fixed} context(s): n_contexts={fixed} given")
 
         # a level above the lowest competes only when its events support every
-        # number of contexts the layer may report (fewer: its splits are noise)
+        # number of contexts the layer may report (fewer: its splits are noise;
+        # the lowest level is always fitted: bounding its K loses short walks)
         needed = int(self.max_contexts) if fixed is None else fixed
         fits = {j: fit_at(j) for j in range(len(levels)) if j == 0 or supported[j] >= needed}
         # the most contexts; on a tie the higher level (its events span more time)
