@@ -354,6 +354,7 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
             n_restarts=1,
             random_state=random_state,
             n_contexts=None,
+            context_level=None,  # no layer; the parameters as before "auto" became the default
             min_events=None,
         )
 
