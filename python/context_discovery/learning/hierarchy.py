@@ -219,8 +219,9 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         layer on each level of :data:`AUTO_CONTEXT_LEVELS` below the top,
         keeping the one that finds the most contexts (the higher level on a
         tie: its events span more time); a level above the lowest is tried
-        only when its events support ``max_contexts`` contexts
-        (:func:`~context_discovery.learning.contexts.supported_contexts`),
+        only when its events support ``max_contexts`` contexts (the
+        ``n_contexts`` given, if one is;
+        :func:`~context_discovery.learning.contexts.supported_contexts`),
         so short walks use level 3 alone; chosen on the development worlds
         (README). An int fixes the level (negative: counted from the top);
         None: level :data:`DEFAULT_CONTEXT_LEVEL`, or the level below the
