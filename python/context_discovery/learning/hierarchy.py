@@ -561,15 +561,17 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
             """The top level clustered into ``k`` units (kept: small)."""
             return fit_level(top_data, self._settings(k, top_components, 0, seed))
 
-        def top_units(k: int) -> np.ndarray:
-            """The top level's units with ``k`` clusters, at every step (not
-            kept: a row as long as the walk)."""
-            if k == top.n_units:
-                return rows[-1]
-            return self._rows_of(observations, seq0, [*lower, top_level(k)], [-1])[0]
-
         n_units = [self.levels_[level].n_units for level in levels]
         events = [unit_events(rows[j], starts, n_units[j]) for j in range(len(levels))]
+
+        @functools.cache
+        def top_inits(k: int) -> list[np.ndarray]:
+            """The top level's units with ``k`` clusters at each level's events
+            (kept: as long as the events; the walk-long row is made once per
+            ``k`` for every level tried, and not kept)."""
+            row = (rows[-1] if k == top.n_units else
+                   self._rows_of(observations, seq0, [*lower, top_level(k)], [-1])[0])
+            return [row[e.steps].astype(np.int64) for e in events]
         supported = [supported_contexts(e.units.shape[0], v) for e, v in zip(events, n_units,
                                                                              strict=True)]
 
@@ -578,7 +580,7 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
 
             def fit_k(k: int) -> tuple[ContextLayer, Any]:
                 init = (np.zeros(ev.units.shape[0], dtype=np.int64) if k == 1
-                        else top_units(k)[ev.steps].astype(np.int64))
+                        else top_inits(k)[j])
                 layer, candidate = fit_context_layer(ev, init, k, v, float(self.min_dwell),
                                                      _MIN_SHARE)
                 return replace(layer, level=level), candidate
