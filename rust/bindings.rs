@@ -471,6 +471,31 @@ fn transition_counts<'py>(
     ))
 }
 
+/// `(codes, counts)`, int64: the distinct `pairs[t] * n_units + units[t]`
+/// over the steps with a pair and a unit (both >= 0), increasing.
+#[pyfunction]
+fn pair_unit_counts<'py>(
+    py: Python<'py>,
+    pairs: &Bound<'py, PyAny>,
+    units: &Bound<'py, PyAny>,
+    n_pairs: i64,
+    n_units: i64,
+) -> PyResult<(Ids<'py>, Ids<'py>)> {
+    let pairs = array::<i64, Ix1>(pairs, "pairs", "a 1-D int64 array")?;
+    let pairs = seq_slice(&pairs, "pairs")?;
+    let size = |v: i64, name: &str| {
+        usize::try_from(v).map_err(|_| {
+            InvalidParameterError::new_err(format!("{name} must be at least 0, got {v}"))
+        })
+    };
+    let (n_pairs, n_units) = (size(n_pairs, "n_pairs")?, size(n_units, "n_units")?);
+    with_int_slice!(units, "units", u => {
+        let (codes, counts) =
+            detached(py, || counting::pair_unit_counts(pairs, u, n_pairs, n_units))?;
+        Ok((codes.into_pyarray(py), counts.into_pyarray(py)))
+    })
+}
+
 /// `(values, starts)` of the maximal runs, int64.
 #[pyfunction]
 #[pyo3(signature = (seq, starts=None))]
@@ -1182,6 +1207,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(transitions, m)?)?;
     m.add_function(wrap_pyfunction!(lookup_transitions, m)?)?;
     m.add_function(wrap_pyfunction!(transition_counts, m)?)?;
+    m.add_function(wrap_pyfunction!(pair_unit_counts, m)?)?;
     m.add_function(wrap_pyfunction!(run_length, m)?)?;
     m.add_function(wrap_pyfunction!(propagate_labels, m)?)?;
     m.add_function(wrap_pyfunction!(transform_levels, m)?)?;

@@ -31,6 +31,7 @@ macro_rules! symbol_impl {
             fn index(self) -> Option<u64> {
                 u32::try_from(self).ok().map(u64::from)
             }
+            #[inline(always)]
             fn value(self) -> i128 {
                 i128::from(self)
             }
@@ -356,39 +357,9 @@ pub fn transition_counts(nodes: &[i64], n_nodes: usize) -> Result<Csr> {
     }
     let m = n_nodes as u64;
     // `(code, count)` of each nonzero entry, in row-major order.
-    let entries: Vec<(u64, i64)> =
-        if m.saturating_mul(m) <= DENSE_PAIRS && nodes.len() < u32::MAX as usize {
-            let mut table = alloc::vec_filled((m * m) as usize, 0u32, "the count table")?;
-            node_pairs(nodes, n_nodes, |c| {
-                table[c as usize] += 1;
-                Ok(())
-            })?;
-            let nnz = table.iter().filter(|&&n| n > 0).count();
-            let mut entries = alloc::vec_with_capacity(nnz, "the count matrix entries")?;
-            entries.extend(
-                table
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, &n)| n > 0)
-                    .map(|(c, &n)| (c as u64, i64::from(n))),
-            );
-            entries
-        } else {
-            let mut codes =
-                alloc::vec_with_capacity(nodes.len().saturating_sub(1), "the transition codes")?;
-            node_pairs(nodes, n_nodes, |c| {
-                try_push(&mut codes, c, "the transition codes")
-            })?;
-            codes.sort_unstable();
-            let nnz = codes.chunk_by(|a, b| a == b).count();
-            let mut entries = alloc::vec_with_capacity(nnz, "the count matrix entries")?;
-            entries.extend(
-                codes
-                    .chunk_by(|a, b| a == b)
-                    .map(|run| (run[0], run.len() as i64)),
-            );
-            entries
-        };
+    let mut tally = Tally::new(m.saturating_mul(m), nodes.len(), "the transition codes")?;
+    node_pairs(nodes, n_nodes, |c| tally.add(c))?;
+    let entries = tally.entries("the count matrix entries")?;
     let mut csr = Csr {
         indptr: alloc::vec_filled(n_nodes + 1, 0i64, "the count matrix's indptr")?,
         indices: alloc::vec_with_capacity(entries.len(), "the count matrix's indices")?,
@@ -403,6 +374,117 @@ pub fn transition_counts(nodes: &[i64], n_nodes: usize) -> Result<Csr> {
         csr.indptr[i + 1] += csr.indptr[i];
     }
     Ok(csr)
+}
+
+/// Counts of codes below `top`: a dense table when `top` is at most
+/// [`DENSE_PAIRS`] (O(n)), else the codes themselves, sorted at the end
+/// (O(n log n)).
+enum Tally {
+    Dense(Vec<u32>),
+    Sorted(Vec<u64>),
+}
+
+impl Tally {
+    /// For at most `n` codes below `top`; `what` names the codes in a
+    /// capacity error.
+    fn new(top: u64, n: usize, what: &str) -> Result<Self> {
+        if top <= DENSE_PAIRS && n < u32::MAX as usize {
+            Ok(Tally::Dense(alloc::vec_filled(
+                top as usize,
+                0u32,
+                "the count table",
+            )?))
+        } else {
+            Ok(Tally::Sorted(alloc::vec_with_capacity(n, what)?))
+        }
+    }
+
+    /// Count `code` (below `top`, checked by the caller).
+    #[inline(always)]
+    fn add(&mut self, code: u64) -> Result<()> {
+        match self {
+            Tally::Dense(table) => {
+                table[code as usize] += 1;
+                Ok(())
+            }
+            Tally::Sorted(codes) => try_push(codes, code, "the counted codes"),
+        }
+    }
+
+    /// `(code, count)` of each code counted, by increasing code.
+    fn entries(self, what: &str) -> Result<Vec<(u64, i64)>> {
+        match self {
+            Tally::Dense(table) => {
+                let nnz = table.iter().filter(|&&n| n > 0).count();
+                let mut entries = alloc::vec_with_capacity(nnz, what)?;
+                entries.extend(
+                    table
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, &n)| n > 0)
+                        .map(|(c, &n)| (c as u64, i64::from(n))),
+                );
+                Ok(entries)
+            }
+            Tally::Sorted(mut codes) => {
+                codes.sort_unstable();
+                let nnz = codes.chunk_by(|a, b| a == b).count();
+                let mut entries = alloc::vec_with_capacity(nnz, what)?;
+                entries.extend(
+                    codes
+                        .chunk_by(|a, b| a == b)
+                        .map(|run| (run[0], run.len() as i64)),
+                );
+                Ok(entries)
+            }
+        }
+    }
+}
+
+/// Counts of `pair * n_units + unit` over the steps `t` with a pair
+/// (`pairs[t] >= 0`) and a unit (`units[t] >= 0`); -1 marks neither. The
+/// distinct codes, increasing, and how often each occurs (the conditioned
+/// counts of the next-observation model).
+pub fn pair_unit_counts<T: Symbol>(
+    pairs: &[i64],
+    units: &[T],
+    n_pairs: usize,
+    n_units: usize,
+) -> Result<(Vec<i64>, Vec<i64>)> {
+    if pairs.len() != units.len() {
+        return Err(core_err!(
+            Sequence,
+            "pairs and units must have the same length, got {} and {}",
+            pairs.len(),
+            units.len()
+        ));
+    }
+    let (np, nu) = (n_pairs as u64, n_units as u64);
+    let top = np
+        .checked_mul(nu)
+        .filter(|&t| t < i64::MAX as u64)
+        .ok_or_else(|| {
+            core_err!(
+                InvalidParameter,
+                "n_pairs * n_units must be below 2**63, got {n_pairs} * {n_units}"
+            )
+        })?;
+    let mut tally = Tally::new(top, pairs.len(), "the pair-unit codes")?;
+    for (t, (&a, &u)) in pairs.iter().zip(units).enumerate() {
+        let u = u.value();
+        if a < -1 || a >= n_pairs as i64 || u < -1 || u >= i128::from(nu) {
+            return Err(core_err!(
+                Sequence,
+                "step {t} has pair {a} and unit {u}: pairs must be in [-1, {n_pairs}) and units \
+                 in [-1, {n_units})"
+            ));
+        }
+        if a >= 0 && u >= 0 {
+            tally.add(a as u64 * nu + u as u64)?;
+        }
+    }
+    let entries = tally.entries("the pair-unit counts")?;
+    Ok(entries.into_iter().map(|(c, n)| (c as i64, n)).unzip())
 }
 
 /// Maximal runs of equal symbols: each run's value and first index. A run

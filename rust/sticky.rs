@@ -14,6 +14,24 @@
 
 use crate::{alloc, core_err, Result};
 
+/// `$f::<K>(args)` with `K` the number of contexts `$k` when it is 1 to 8
+/// (loops over contexts with constant bounds), else `$f::<0>(args)`.
+macro_rules! with_width {
+    ($k:expr, $f:ident($($arg:expr),*)) => {
+        match $k {
+            1 => $f::<1>($($arg),*),
+            2 => $f::<2>($($arg),*),
+            3 => $f::<3>($($arg),*),
+            4 => $f::<4>($($arg),*),
+            5 => $f::<5>($($arg),*),
+            6 => $f::<6>($($arg),*),
+            7 => $f::<7>($($arg),*),
+            8 => $f::<8>($($arg),*),
+            _ => $f::<0>($($arg),*),
+        }
+    };
+}
+
 /// The events: `previous -> units` at each, and the episode starts.
 #[derive(Clone, Copy)]
 pub struct Events<'a> {
@@ -105,6 +123,18 @@ impl<'a> Problem<'a> {
         self.starts.len()
     }
 
+    /// The number of contexts: `K` when the caller fixed it at compile time
+    /// (the loops over contexts then have constant bounds and unroll, with
+    /// the same operations in the same order), else the chain's.
+    #[inline(always)]
+    fn width<const K: usize>(&self) -> usize {
+        if K == 0 {
+            self.k
+        } else {
+            K
+        }
+    }
+
     /// `P(event t | context j)`.
     #[inline]
     fn lik(&self, t: usize, j: usize) -> f64 {
@@ -112,10 +142,13 @@ impl<'a> Problem<'a> {
     }
 
     /// `alpha_t` (unnormalised) into `out` from the normalised `prev`.
-    fn step(&self, t: usize, prev: Option<&[f64]>, out: &mut [f64]) {
-        let k = self.k;
+    #[inline(always)]
+    fn step<const K: usize>(&self, t: usize, prev: Option<&[f64]>, out: &mut [f64]) {
+        let k = self.width::<K>();
+        let out = &mut out[..k];
         match prev {
             Some(p) if !self.starts[t] => {
+                let p = &p[..k];
                 for (j, o) in out.iter_mut().enumerate() {
                     let mut s = 0.0;
                     for (i, &pi) in p.iter().enumerate() {
@@ -147,11 +180,16 @@ impl<'a> Problem<'a> {
         Ok(c)
     }
 
-    /// The normalised forward messages (`n x k`) and the scale of each event.
-    fn forward(&self) -> Result<(Vec<f64>, Vec<f64>)> {
-        let (n, k) = (self.n(), self.k);
+    /// The normalised forward messages (`n x k`), the scale of each event
+    /// and the log-likelihood (the sum of the scales' logarithms in event
+    /// order, taken here where it costs nothing: each step waits on the one
+    /// before).
+    fn forward<const K: usize>(&self) -> Result<(Vec<f64>, Vec<f64>, f64)> {
+        let (n, k) = (self.n(), self.width::<K>());
         let mut alpha = alloc::vec_filled(n * k, 0.0f64, "the forward messages")?;
         let mut scale = alloc::vec_filled(n, 0.0f64, "the message scales")?;
+        // -0.0: the start of `Iterator::sum` for floats
+        let mut log_likelihood = -0.0f64;
         for t in 0..n {
             let (done, rest) = alpha.split_at_mut(t * k);
             let prev = if t == 0 {
@@ -160,10 +198,11 @@ impl<'a> Problem<'a> {
                 Some(&done[(t - 1) * k..])
             };
             let cur = &mut rest[..k];
-            self.step(t, prev, cur);
+            self.step::<K>(t, prev, cur);
             scale[t] = Self::normalise(t, cur)?;
+            log_likelihood += scale[t].ln();
         }
-        Ok((alpha, scale))
+        Ok((alpha, scale, log_likelihood))
     }
 }
 
@@ -182,9 +221,14 @@ pub struct Expected {
 /// Forward-backward over all events, summed into the counts of an M-step.
 pub fn expected_counts(events: Events<'_>, chain: Chain<'_>) -> Result<Expected> {
     let p = Problem::new(events, chain)?;
-    let (n, k) = (p.n(), p.k);
+    with_width!(p.k, expected_counts_of(&p))
+}
+
+/// [`expected_counts`] with `K` contexts (`K == p.k`), or any number (`K == 0`).
+fn expected_counts_of<const K: usize>(p: &Problem<'_>) -> Result<Expected> {
+    let (n, k, chain) = (p.n(), p.width::<K>(), p.chain);
     // the forward messages become the posteriors in place, from the end
-    let (mut post, scale) = p.forward()?;
+    let (mut post, scale, log_likelihood) = p.forward::<K>()?;
     let mut transitions = vec![0.0f64; k * k];
     let mut firsts = vec![0.0f64; k];
     let mut beta = vec![1.0f64; k];
@@ -227,7 +271,6 @@ pub fn expected_counts(events: Events<'_>, chain: Chain<'_>) -> Result<Expected>
             occupancy[j] += g;
         }
     }
-    let log_likelihood = scale.iter().map(|c| c.ln()).sum();
     Ok(Expected {
         emission,
         transitions,
@@ -256,12 +299,18 @@ pub fn filter(events: Events<'_>, chain: Chain<'_>, prior: Option<&[f64]>) -> Re
             "prior must hold {k} probabilities"
         ));
     }
+    with_width!(k, filter_of(&p, prior))
+}
+
+/// [`filter`] with `K` contexts (`K == p.k`), or any number (`K == 0`).
+fn filter_of<const K: usize>(p: &Problem<'_>, prior: Option<&[f64]>) -> Result<Filtered> {
+    let k = p.width::<K>();
     let mut labels = alloc::vec_with_capacity(p.n(), "the filtered contexts")?;
     let mut prev = prior.map_or_else(|| vec![0.0f64; k], <[f64]>::to_vec);
     let mut cur = vec![0.0f64; k];
     for t in 0..p.n() {
         let have_prev = t > 0 || prior.is_some();
-        p.step(t, if have_prev { Some(&prev) } else { None }, &mut cur);
+        p.step::<K>(t, if have_prev { Some(&prev) } else { None }, &mut cur);
         Problem::normalise(t, &mut cur)?;
         let mut best = 0;
         for j in 1..k {

@@ -8,7 +8,12 @@ import numpy as np
 import pytest
 
 import context_discovery as cd
-from context_discovery.learning.contexts import fit_context_layer, supported_contexts, unit_events
+from context_discovery.learning.contexts import (
+    _fill_steps,
+    fit_context_layer,
+    supported_contexts,
+    unit_events,
+)
 from context_discovery.learning.hierarchy import AUTO_CONTEXT_LEVELS
 from context_discovery.learning.metrics import context_accuracy
 from context_discovery.worlds.suite import SUITE
@@ -102,6 +107,36 @@ def test_unit_events_mark_changes_and_episode_starts() -> None:
     np.testing.assert_array_equal(ev.units, [2, 0, 1, 3])
     np.testing.assert_array_equal(ev.previous, [4, 2, 4, 1])
     np.testing.assert_array_equal(ev.starts, [True, False, True, False])
+
+
+def _held_labels(at_events, steps, step_starts, n, carry):
+    """_fill_steps step by step: the latest event's label within the episode."""
+    out, label, k = [], carry, 0
+    for t in range(n):
+        if step_starts is not None and step_starts[t] and t > steps[0]:
+            label = -1  # a new episode after the first event: nothing known yet
+        if k < len(steps) and steps[k] == t:
+            label, k = int(at_events[k]), k + 1
+        out.append(label)
+    return out
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_fill_steps_holds_each_event_within_its_episode(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 80))
+    units = rng.integers(-1, 4, n).astype(np.int8)
+    starts = None if seed % 3 == 0 else rng.random(n) < 0.15
+    before = -1 if seed % 2 else int(rng.integers(0, 4))
+    events = unit_events(units, starts, 4, before=before)
+    if events.steps.size == 0:
+        return
+    at_events = rng.integers(0, 3, events.steps.size)
+    carry = -1 if seed % 4 < 2 else 2
+    for dtype in (np.int64, np.int8):
+        got = _fill_steps(at_events, events, carry=carry, dtype=dtype)
+        assert got.dtype == dtype
+        assert got.tolist() == _held_labels(at_events, events.steps, starts, n, carry)
 
 
 def _two_regimes(n_events: int = 20_000, dwell: int = 400, seed: int = 0,

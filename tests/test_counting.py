@@ -119,6 +119,32 @@ def test_random_node_sequences(n_nodes_and_nodes):
                      reference.transition_counts(nodes, n_nodes))
 
 
+UNIT_DTYPES = [np.int8, np.int16, np.int32, np.int64, np.uint8, np.uint64]
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.sampled_from(UNIT_DTYPES), st.one_of(st.integers(1, 30), st.integers(150_000, 200_000)),
+       st.integers(1, 40), st.integers(0, 300), st.randoms(use_true_random=False))
+def test_random_pair_unit_counts(dtype, n_pairs, n_units, n, rnd):
+    # n_pairs * n_units above 2**22 takes the sorted path instead of the dense table
+    low = -1 if np.issubdtype(dtype, np.signedinteger) else 0
+    pairs = np.array([rnd.randint(-1, n_pairs - 1) for _ in range(n)], dtype=np.int64)
+    units = np.array([rnd.randint(low, n_units - 1) for _ in range(n)], dtype=dtype)
+    got = counting.pair_unit_counts(pairs, units, n_pairs, n_units)
+    ref = reference.pair_unit_counts(pairs, units, n_pairs, n_units)
+    for a, b in zip(got, ref, strict=True):
+        assert a.dtype == np.int64
+        np.testing.assert_array_equal(a, b)
+
+
+def test_pair_unit_counts_known():
+    pairs = np.array([0, 2, 2, -1, 1, 2, 0])
+    units = np.array([1, 0, 0, 1, -1, 0, 1], dtype=np.int8)
+    for impl in (counting, reference):
+        codes, counts = impl.pair_unit_counts(pairs, units, 3, 2)
+        assert codes.tolist() == [1, 4] and counts.tolist() == [2, 3]
+
+
 @settings(max_examples=100, deadline=None)
 @given(sequences(min_size=1))
 def test_invariants(seq):
@@ -481,3 +507,12 @@ def test_symbol_counts_counts_symbol_pairs():
     expected[0, 2], expected[2, 0], expected[2, 2] = 2, 1, 1
     np.testing.assert_array_equal(counts.toarray(), expected)
     assert counting.symbol_counts(np.array([1, 0])).shape == (2, 2)
+
+
+@IMPLS
+@pytest.mark.parametrize("pairs, units", [([0, 3], [0, 0]), ([0, -2], [0, 0]),
+                                          ([0, 1], [0, 2]), ([0, 1], [0, -2]), ([0], [0, 1])],
+                         ids=["pair-high", "pair-low", "unit-high", "unit-low", "lengths"])
+def test_pair_unit_counts_out_of_range_rejected(impl, pairs, units):
+    with pytest.raises(ValueError, match="pair|unit|length"):
+        impl.pair_unit_counts(np.array(pairs), np.array(units), 3, 2)

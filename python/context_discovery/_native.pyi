@@ -118,6 +118,9 @@ def lookup_transitions(
 def transition_counts(
     nodes: npt.NDArray[np.int64], n_nodes: int
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], npt.NDArray[np.int64]]: ...
+def pair_unit_counts(
+    pairs: npt.NDArray[np.int64], units: npt.NDArray[np.integer], n_pairs: int, n_units: int
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]: ...
 def run_length(
     seq: npt.NDArray[np.integer], starts: npt.NDArray[np.bool_] | None = None
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]: ...

@@ -293,19 +293,21 @@ def _fill_steps(at_events: np.ndarray, events: UnitEvents, carry: int = -1,
                 dtype: npt.DTypeLike = np.int64) -> np.ndarray:
     """Each event's label held until the next event, in ``dtype``: -1 from
     an episode start to its first event, ``carry`` before the first event of
-    a piece that continues an episode."""
-    n = events.n_steps
-    marks = np.zeros(n, dtype=np.int32)
-    marks[events.steps] = 1
-    latest = np.cumsum(marks, dtype=np.int32)
-    latest -= 1  # the latest event at or before each step, -1 before the first
-    labels = np.asarray(at_events, dtype=dtype)[np.maximum(latest, 0)]
-    labels[: events.steps[0]] = carry
+    a piece that continues an episode (``events.steps`` is not empty)."""
+    n, steps = events.n_steps, events.steps
+    values = np.asarray(at_events, dtype=dtype)
     if events.step_starts is not None:
-        # a fresh episode forgets the previous one's last event
-        episode = np.cumsum(events.step_starts, dtype=np.int32)
-        stale = episode[events.steps][np.maximum(latest, 0)] != episode
-        labels[stale & (latest >= 0)] = -1
+        # a fresh episode forgets the previous one's last event: its start
+        # holds -1 until its first event (an event at the start itself wins:
+        # it comes second among equal steps, so the start's run is empty)
+        fresh = np.flatnonzero(events.step_starts)
+        fresh = fresh[fresh > steps[0]]
+        order = np.argsort(np.concatenate([fresh, steps]), kind="stable")
+        steps = np.concatenate([fresh, steps])[order]
+        values = np.concatenate([np.full(fresh.size, -1, dtype=dtype), values])[order]
+    labels = np.empty(n, dtype=dtype)
+    labels[: steps[0]] = carry
+    labels[steps[0]:] = np.repeat(values, np.diff(steps, append=n))
     return labels
 
 

@@ -26,6 +26,7 @@ __all__ = [
     "transitions",
     "lookup_transitions",
     "transition_counts",
+    "pair_unit_counts",
     "run_length",
     "as_sequence",
     "symbol_counts",
@@ -175,6 +176,37 @@ def transition_counts(nodes: np.ndarray, n_nodes: int) -> sparse.csr_array:
     counts = sparse.csr_array((data, indices, indptr), shape=(int(n_nodes), int(n_nodes)))
     counts.has_sorted_indices = True
     return counts
+
+
+def pair_unit_counts(
+    pairs: np.ndarray, units: np.ndarray, n_pairs: int, n_units: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """How often each (pair, unit) occurs: the codes ``pairs[t] * n_units +
+    units[t]`` over the steps that have both, counted in one pass.
+
+    Parameters
+    ----------
+    pairs : array_like of int, shape (n,)
+        A pair id in ``[0, n_pairs)`` per step, -1 for none (such as the
+        ``nodes`` of :func:`transitions`).
+    units : array_like of int, shape (n,)
+        A unit in ``[0, n_units)`` per step, -1 for none; any integer dtype
+        (not copied).
+    n_pairs, n_units : int
+        The ranges of the ids.
+
+    Returns
+    -------
+    codes : ndarray of int64, shape (m,)
+        The distinct codes, increasing.
+    counts : ndarray of int64, shape (m,)
+        The steps with each code.
+    """
+    n_pairs = check_int("n_pairs", n_pairs, 0)
+    n_units = check_int("n_units", n_units, 0)
+    ids = np.ascontiguousarray(as_int_array(pairs, "pairs"), dtype=np.int64)
+    return _native.pair_unit_counts(ids, np.ascontiguousarray(as_int_array(units, "units")),
+                                    n_pairs, n_units)
 
 
 def run_length(

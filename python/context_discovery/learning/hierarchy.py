@@ -482,17 +482,24 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
                     best, best_top = levels, top
             assert best is not None
             self._set_fitted(best, np.asarray(scores, dtype=np.float64))
-            self._fit_contexts(observations, seq0, best_top, comps[-1],
+            # every level's units over the training walk, in one pass: the
+            # context layer's events and the prediction counts (chunks: later)
+            rows = (None if seq0 is None else
+                    self._units(seq0.symbols, seq0.starts, list(range(self.n_levels_))))
+            self._fit_contexts(observations, seq0, rows, best_top, comps[-1],
                                int(seeds[self.best_restart_][-1]))
         # the training walk's units become the prediction counts (a few MB;
         # the walk itself is not kept)
-        every = list(range(self.n_outputs_))
         if seq0 is None:  # chunks: their units, one chunk at a time
             chunks = cast(Chunks, observations)
             prediction = NextObservationModel().fit_chunks(
-                zip(chunks, self._chunk_rows(chunks, every), strict=True))
+                zip(chunks, self._chunk_rows(chunks, list(range(self.n_outputs_))),
+                    strict=True))
         else:
-            units = self._rows(seq0.symbols, seq0.starts, every)
+            assert rows is not None
+            layer = self.context_layer_
+            units = list(rows) if layer is None else [
+                *rows, layer.labels(rows[layer.level], seq0.starts, dtype=rows.dtype)]
             prediction = NextObservationModel().fit(seq0.symbols, units, starts=seq0.starts)
         self._set_prediction(prediction)
         return self
@@ -543,18 +550,23 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         self.n_outputs_ = self.n_levels_ + 1
 
     def _fit_contexts(self, observations: object, seq0: LevelSequence | None,
-                      top_data: LevelData, top_components: int | None, seed: int) -> None:
+                      level_rows: np.ndarray | None, top_data: LevelData,
+                      top_components: int | None, seed: int) -> None:
         """The context layer (``n_contexts`` not None), started from the top
         level clustered into as many units as contexts; with
         ``context_level="auto"`` one layer per level of
-        :data:`AUTO_CONTEXT_LEVELS`, the one with the most contexts kept."""
+        :data:`AUTO_CONTEXT_LEVELS`, the one with the most contexts kept.
+        ``level_rows``: every level's units over the training walk (None for
+        chunks: the rows needed are made here)."""
         if self.n_contexts is None:
             return
         fixed, levels = self._context_params(self.n_levels_)
         lower, top = self.levels_[:-1], self.levels_[-1]
         starts = None if seq0 is None else seq0.starts
-        # the events of every level tried and the fitted top level's units, in one pass
-        rows = self._rows_of(observations, seq0, self.levels_, [*levels, self.n_levels_ - 1])
+        # the events of every level tried and the fitted top level's units
+        wanted = [*levels, self.n_levels_ - 1]
+        rows = (self._rows_of(observations, seq0, self.levels_, wanted) if level_rows is None
+                else level_rows[wanted])
 
         @functools.cache
         def top_level(k: int) -> Level:

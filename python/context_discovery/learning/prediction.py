@@ -44,17 +44,6 @@ _DENSE_LIMIT = 50_000_000
 _CHUNK = 65_536
 
 
-def _sparse_counts(keys: np.ndarray, top: int) -> tuple[np.ndarray, np.ndarray]:
-    """The distinct ``keys`` below ``top`` (sorted, int64) and how often each
-    occurs; ``top`` itself marks a step not to count."""
-    if top <= _DENSE_LIMIT:
-        counts = np.bincount(keys, minlength=top + 1)[:top]
-        distinct = np.flatnonzero(counts)
-        return distinct.astype(np.int64), counts[distinct].astype(np.int64)
-    distinct, counts = np.unique(keys[keys < top], return_counts=True)
-    return distinct.astype(np.int64), counts.astype(np.int64)
-
-
 def _distinct(values: np.ndarray) -> np.ndarray:
     """The distinct non-negative ``values``, sorted (int64)."""
     if values.size and values.max() < _DENSE_LIMIT:
@@ -101,7 +90,8 @@ def _checked_pieces(pieces: Iterable[tuple[object, object]]
 
 
 def _unit_row(units: object, name: str, n: int) -> np.ndarray:
-    row = as_int_array(units, name).astype(np.int64, copy=False)
+    """The units of ``n`` steps, checked; integers of any dtype (not copied)."""
+    row = as_int_array(units, name)
     if row.shape != (n,):
         raise InvalidParameterError(f"{name} must have shape ({n},) like the observations, "
                                     f"got {row.shape}")
@@ -174,9 +164,8 @@ class NextObservationModel:
         for li, row in enumerate(units):
             u = _unit_row(row, f"units[{li}]", x.shape[0])[:-1]
             n_units = int(u.max()) + 1 if u.size else 0
-            top = len(self.pair_keys_) * n_units
-            keys, counts = _sparse_counts(
-                np.where((u >= 0) & (pair_of_step >= 0), pair_of_step * n_units + u, top), top)
+            keys, counts = counting.pair_unit_counts(pair_of_step, u, len(self.pair_keys_),
+                                                     n_units)
             self.level_units_.append(n_units)
             self.level_keys_.append(keys)
             self.level_counts_.append(counts)
@@ -309,7 +298,7 @@ class NextObservationModel:
         self._check_level(level)
         if units is None:
             raise InvalidParameterError(f"units are needed to predict at level {level}")
-        return a, b, _unit_row(units, "units", n)[:-1][inside]
+        return a, b, _unit_row(units, "units", n)[:-1][inside].astype(np.int64)
 
     # ------------------------------------------------------- prediction
     def _flat_of(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -372,7 +361,7 @@ class NextObservationModel:
         p_flat = self._flat_of(a, b)
         out = [p_flat]
         for li in range(self.n_levels_):
-            u = _unit_row(rows[li], f"units[{li}]", n)[:-1][inside]
+            u = _unit_row(rows[li], f"units[{li}]", n)[:-1][inside].astype(np.int64)
             out.append(self._conditioned_of(a, b, u, li, p_flat))
         return np.vstack(out)
 

@@ -15,7 +15,13 @@ to build the output arrays, never inside the loops. It is slow (a few
 microseconds per step) and meant for cross-checking, not for experiments.
 """
 
-from .counting import lookup_transitions, run_length, transition_counts, transitions
+from .counting import (
+    lookup_transitions,
+    pair_unit_counts,
+    run_length,
+    transition_counts,
+    transitions,
+)
 from .rng import SplitMix64, Xoshiro256StarStar
 from .walk import MOVES, generate_room, neighborhood_code, simulate
 
@@ -29,5 +35,6 @@ __all__ = [
     "transitions",
     "lookup_transitions",
     "transition_counts",
+    "pair_unit_counts",
     "run_length",
 ]

@@ -11,7 +11,8 @@ import scipy.sparse
 from ...errors import InvalidParameterError, InvalidTypeError, SequenceError
 from ...validation import as_int_array
 
-__all__ = ["transitions", "lookup_transitions", "transition_counts", "run_length"]
+__all__ = ["transitions", "lookup_transitions", "transition_counts", "pair_unit_counts",
+           "run_length"]
 
 #: Largest symbol the counting functions accept (as the Rust core: 2**32 - 1).
 _MAX_SYMBOL = (1 << 32) - 1
@@ -156,6 +157,27 @@ def transition_counts(nodes: Any, n_nodes: int) -> scipy.sparse.csr_array:
         ),
         shape=(n_nodes, n_nodes),
     )
+
+
+def pair_unit_counts(pairs: Any, units: Any, n_pairs: int,
+                     n_units: int) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct ``pairs[t] * n_units + units[t]`` over the steps where both
+    are ``>= 0`` (-1 marks none), increasing, and how often each occurs."""
+    a = [int(v) for v in as_int_array(pairs, "pairs").tolist()]
+    u = [int(v) for v in as_int_array(units, "units").tolist()]
+    if len(a) != len(u):
+        raise SequenceError(f"pairs and units must have the same length, got {len(a)} and "
+                            f"{len(u)}")
+    counts: dict[int, int] = {}
+    for t, (pair, unit) in enumerate(zip(a, u, strict=True)):
+        if not (-1 <= pair < n_pairs and -1 <= unit < n_units):
+            raise SequenceError(f"step {t} has pair {pair} and unit {unit}")
+        if pair >= 0 and unit >= 0:
+            code = pair * n_units + unit
+            counts[code] = counts.get(code, 0) + 1
+    codes = sorted(counts)
+    return (np.array(codes, dtype=np.int64),
+            np.array([counts[c] for c in codes], dtype=np.int64))
 
 
 def run_length(seq: Any, starts: Any = None) -> tuple[np.ndarray, np.ndarray]:
