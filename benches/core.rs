@@ -1,13 +1,15 @@
 //! Criterion benchmarks of the simulator core: the rooms-world walk (with
 //! observation encoding and room regeneration), one room generation, and
 //! transition counting, the level chain (transform and the fit-side level
-//! step) and parallel walkers. Run with `cargo bench --no-default-features`.
+//! step), parallel walkers, and the context layer's E-step. Run with
+//! `cargo bench --no-default-features`.
 
 use std::hint::black_box;
 
 use _native::chain::{next_level, transform_levels};
-use _native::counting::{transition_counts, transitions};
+use _native::counting::{pair_unit_counts, transition_counts, transitions};
 use _native::rooms::{RoomsSpec, Shape};
+use _native::sticky::{expected_counts, Chain, Events};
 use _native::walk::{fill_many, Job, Outputs, Walker};
 use _native::world::Observation;
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
@@ -200,5 +202,80 @@ fn walkers(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, walk, room_generation, counting, chain, walkers);
+/// The context layer's E-step on 200,000 events of a level with 30 units
+/// (about level 5's events in 10M steps of the rooms world), with 2, 3 and
+/// 6 contexts; and the prediction counts of one level over 10M steps.
+fn contexts(c: &mut Criterion) {
+    const E: usize = 200_000;
+    const V: usize = 30;
+    // a fixed pseudo-random walk over the units (an LCG: no dependency)
+    let mut state = 12345u64;
+    let mut next = move || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (state >> 33) as usize
+    };
+    let units: Vec<i64> = (0..E).map(|_| (next() % V) as i64).collect();
+    let previous: Vec<i64> = std::iter::once(V as i64)
+        .chain(units[..E - 1].iter().copied())
+        .collect();
+    let mut starts = vec![false; E];
+    starts[0] = true;
+    let events = Events {
+        previous: &previous,
+        units: &units,
+        starts: &starts,
+    };
+    let mut group = c.benchmark_group("contexts");
+    group.throughput(Throughput::Elements(E as u64));
+    group.sample_size(20);
+    for k in [2usize, 3, 6] {
+        let emission: Vec<f64> = (0..k * (V + 1) * V)
+            .map(|i| (1.0 + (i % 7) as f64) / (4.0 * V as f64))
+            .collect();
+        let stay = 0.99;
+        let transmat: Vec<f64> = (0..k * k)
+            .map(|i| {
+                if i / k == i % k {
+                    stay
+                } else {
+                    (1.0 - stay) / (k - 1) as f64
+                }
+            })
+            .collect();
+        let start = vec![1.0 / k as f64; k];
+        let chain = Chain {
+            emission: &emission,
+            n_units: V,
+            transmat: &transmat,
+            start: &start,
+        };
+        group.bench_function(format!("e_step_200k_events_{k}_contexts"), |b| {
+            b.iter(|| expected_counts(black_box(events), chain).unwrap())
+        });
+    }
+    group.finish();
+
+    const N: usize = 10_000_000;
+    let pairs: Vec<i64> = (0..N).map(|_| (next() % 5000) as i64).collect();
+    let level: Vec<i8> = (0..N).map(|t| ((t / 40) % 30) as i8).collect();
+    let mut group = c.benchmark_group("prediction");
+    group.throughput(Throughput::Elements(N as u64));
+    group.sample_size(10);
+    group.bench_function("pair_unit_counts_10M", |b| {
+        b.iter(|| pair_unit_counts(black_box(&pairs), &level, 5000, 30).unwrap())
+    });
+    group.finish();
+}
+
+criterion_group!(
+    benches,
+    walk,
+    room_generation,
+    counting,
+    chain,
+    walkers,
+    contexts
+);
 criterion_main!(benches);
