@@ -19,6 +19,7 @@ __all__ = [
     "lookup_transitions",
     "memory_limit",
     "next_level",
+    "pair_unit_counts",
     "propagate_labels",
     "rng_first_values",
     "run_length",
