@@ -16,6 +16,7 @@ from context_discovery.errors import (
     SequenceError,
 )
 from context_discovery.learning.hierarchy import HierarchicalTransitionModel as H
+from context_discovery.learning.prediction import NextObservationModel
 
 X = np.tile(np.arange(6), 50)
 FITTED = H(n_clusters=(3, 2), min_count=0, n_restarts=1).fit(X)
@@ -95,6 +96,19 @@ BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
     ("transition_counts uint64 above 2**63",
      lambda: counting.transition_counts(np.array([0, 2**63 + 5], dtype=np.uint64), 3),
      SequenceError, r"got 9223372036854775813"),
+    ("pair_unit_counts n_pairs 2**64",
+     lambda: counting.pair_unit_counts(np.array([0, 1]), np.array([0, 1]), 2**64, 2),
+     InvalidParameterError, r"n_pairs .* got 18446744073709551616"),
+    ("pair_unit_counts float units",
+     lambda: counting.pair_unit_counts(np.array([0, 1]), np.array([0.5, 1.0]), 2, 2),
+     InvalidTypeError, r"units must hold integers"),
+    ("pair_unit_counts 2-D pairs",
+     lambda: counting.pair_unit_counts(np.zeros((2, 2), dtype=np.int64), np.array([0, 1]), 2, 2),
+     InvalidParameterError, r"pairs"),
+    ("prediction units above 2**63",
+     lambda: NextObservationModel().fit(np.array([0, 1, 0]),
+                                        [np.array([0, 2**63 + 5, 1], dtype=np.uint64)]),
+     InvalidParameterError, r"n_units .* got 9223372036854775814"),
     ("coverage no scored step", lambda: metrics.coverage(np.array([0, 1]), np.zeros(2, bool)),
      InvalidParameterError, r"no step to score"),
     ("coverage mask of ints", lambda: metrics.coverage(np.array([0, 1]), np.array([1, 0])),

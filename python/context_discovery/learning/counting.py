@@ -202,8 +202,8 @@ def pair_unit_counts(
     counts : ndarray of int64, shape (m,)
         The steps with each code.
     """
-    n_pairs = check_int("n_pairs", n_pairs, 0)
-    n_units = check_int("n_units", n_units, 0)
+    n_pairs = check_int("n_pairs", n_pairs, 0, 2**63 - 1)
+    n_units = check_int("n_units", n_units, 0, 2**63 - 1)
     ids = np.ascontiguousarray(as_int_array(pairs, "pairs"), dtype=np.int64)
     return _native.pair_unit_counts(ids, np.ascontiguousarray(as_int_array(units, "units")),
                                     n_pairs, n_units)
