@@ -107,6 +107,7 @@ from .levels import (
     LevelData,
     LevelSequence,
     LevelSettings,
+    SymbolSequence,
     checked_symbols,
     fit_level,
     level0,
@@ -481,6 +482,9 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
                 if best is None or scores[-1] < min(scores[:-1]):
                     best, best_top = levels, top
             assert best is not None
+            # level 0's tables and node stream are done with (several hundred
+            # MB at 10M steps): not held through the context layer and counts
+            del data0, lift0
             self._set_fitted(best, np.asarray(scores, dtype=np.float64))
             # every level's units over the training walk, in one pass: the
             # context layer's events and the prediction counts (chunks: later)
@@ -549,7 +553,7 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         self.n_contexts_ = layer.n_contexts
         self.n_outputs_ = self.n_levels_ + 1
 
-    def _fit_contexts(self, observations: object, seq0: LevelSequence | None,
+    def _fit_contexts(self, observations: object, seq0: SymbolSequence | None,
                       level_rows: np.ndarray | None, top_data: LevelData,
                       top_components: int | None, seed: int) -> None:
         """The context layer (``n_contexts`` not None), started from the top
@@ -623,7 +627,7 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
                 f"tie): {selection.reason}"))
         self._set_contexts(layer, selection)
 
-    def _rows_of(self, observations: object, seq0: LevelSequence | None,
+    def _rows_of(self, observations: object, seq0: SymbolSequence | None,
                  levels: list[Level], chosen: list[int]) -> np.ndarray:
         """Rows ``chosen`` of the units of ``levels`` over the training walk
         (chunks joined row by row: a byte per step and row)."""

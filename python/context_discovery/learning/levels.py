@@ -47,6 +47,7 @@ __all__ = [
     "normalized_cut",
     "checked_symbols",
     "level0_sequence",
+    "SymbolSequence",
     "units_dtype",
 ]
 
@@ -410,7 +411,18 @@ def checked_symbols(observations: object) -> tuple[np.ndarray, np.ndarray | None
     return seq, starts
 
 
-def level0_sequence(observations: object) -> LevelSequence:
+@dataclass(frozen=True, eq=False)
+class SymbolSequence:
+    """Level 0's sequence as ``fit`` and ``transform`` read it: int64
+    symbols, one per step, and the episode starts (bool, True at step 0),
+    of one length. Unlike a :class:`LevelSequence` it holds no times (step
+    ``t`` is time ``t``), so a walk costs 9 bytes a step here, not 17."""
+
+    symbols: np.ndarray
+    starts: np.ndarray
+
+
+def level0_sequence(observations: object) -> SymbolSequence:
     """Validate observations (array or list of episodes) as level 0's
     sequence: int64 symbols, one step each."""
     seq, starts = checked_symbols(observations)
@@ -418,7 +430,7 @@ def level0_sequence(observations: object) -> LevelSequence:
     starts = np.zeros(seq.shape[0], dtype=bool) if starts is None else starts.copy()
     if seq.size:
         starts[0] = True
-    return LevelSequence(seq, np.arange(seq.shape[0], dtype=np.int64), starts, None)
+    return SymbolSequence(seq, starts)
 
 
 def units_dtype(levels: Sequence[Level]) -> str:
@@ -431,7 +443,7 @@ def units_dtype(levels: Sequence[Level]) -> str:
 
 
 def level0(observations: object, collapse: bool) -> tuple[
-        LevelData, Callable[[np.ndarray], LevelSequence], LevelSequence | None]:
+        LevelData, Callable[[np.ndarray], LevelSequence], SymbolSequence | None]:
     """Level 0 of ``fit``: its :class:`LevelData` (which does not depend on
     the seed: computed once for all restarts), the function making level 1's
     sequence from level 0's units (what :func:`next_sequence` of level 0's
@@ -458,8 +470,9 @@ def level0(observations: object, collapse: bool) -> tuple[
     _check_length(seq.symbols.shape[0])
     data = level_data(seq.symbols, seq.starts, None)
     assert data.nodes is not None
-    one_step_each = LevelSequence(seq.symbols, seq.times, seq.starts,
-                                  np.ones(seq.symbols.shape[0], dtype=np.float64))
+    n = seq.symbols.shape[0]
+    one_step_each = LevelSequence(seq.symbols, np.arange(n, dtype=np.int64), seq.starts,
+                                  np.ones(n, dtype=np.float64))
     stream = node_stream(data.nodes, one_step_each, collapse)
     return data, lambda units: next_sequence(stream, units, collapse), seq
 

@@ -33,7 +33,7 @@ from ..files import npz_array, npz_int
 from ..memory import check_memory
 from ..validation import as_bool_array, as_int_array, check_int
 from . import chunks, counting
-from .levels import LevelSequence, level0_sequence
+from .levels import SymbolSequence, level0_sequence
 
 __all__ = ["NextObservationMixin", "NextObservationModel"]
 
@@ -497,7 +497,7 @@ class NextObservationMixin:
 
     def _prediction_input(
         self, observations: np.ndarray | Sequence[np.ndarray], level: int | None
-    ) -> tuple[LevelSequence, np.ndarray | None, int | None]:
+    ) -> tuple[SymbolSequence, np.ndarray | None, int | None]:
         """The checked sequence, its units at ``level`` (None for the flat
         model) and the level's index."""
         self._check_fitted()
