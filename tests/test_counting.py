@@ -137,6 +137,16 @@ def test_random_pair_unit_counts(dtype, n_pairs, n_units, n, rnd):
         np.testing.assert_array_equal(a, b)
 
 
+@pytest.mark.parametrize("n, n_nodes", [(0, 3), (10, 4), (3_000_000, 7), (2_500_000, 2_000_000)])
+def test_node_occurrences_is_the_bincount_of_the_valid_ids(n, n_nodes):
+    # above 2**20 ids it counts in pieces (of n_nodes when that is larger)
+    nodes = np.random.default_rng(n).integers(-1, n_nodes, n)
+    expected = np.bincount(nodes[nodes >= 0], minlength=n_nodes)
+    got = counting.node_occurrences(nodes, n_nodes)
+    assert got.dtype == np.int64 and got.shape == (n_nodes,)
+    np.testing.assert_array_equal(got, expected)
+
+
 def test_pair_unit_counts_known():
     pairs = np.array([0, 2, 2, -1, 1, 2, 0])
     units = np.array([1, 0, 0, 1, -1, 0, 1], dtype=np.int8)

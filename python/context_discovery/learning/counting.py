@@ -27,6 +27,7 @@ __all__ = [
     "lookup_transitions",
     "transition_counts",
     "pair_unit_counts",
+    "node_occurrences",
     "run_length",
     "as_sequence",
     "symbol_counts",
@@ -209,6 +210,41 @@ def pair_unit_counts(
                                     n_pairs, n_units)
 
 
+#: Ids counted at once by :func:`node_occurrences` (at least; see there).
+_PIECE = 1 << 20
+
+
+def node_occurrences(nodes: np.ndarray, n_nodes: int) -> np.ndarray:
+    """How often each node id occurs.
+
+    Parameters
+    ----------
+    nodes : ndarray of int64, shape (n,)
+        Ids in ``[0, n_nodes)``; -1 marks none (such as the ``nodes`` of
+        :func:`transitions`).
+    n_nodes : int
+        Number of ids.
+
+    Returns
+    -------
+    ndarray of int64, shape (n_nodes,)
+        Counted in pieces of at least ``2**20`` ids (and of ``n_nodes``, so
+        the per-piece tables add up to no more than the ids themselves): no
+        temporary as long as ``nodes``.
+    """
+    n_nodes = check_int("n_nodes", n_nodes, 0, _MAX_NODES)
+    arr = as_int_array(nodes, "nodes")
+    counts = np.zeros(n_nodes, dtype=np.int64)
+    piece = max(_PIECE, n_nodes)
+    for lo in range(0, arr.shape[0], piece):
+        ids = arr[lo:lo + piece]
+        if ids.min() < -1 or ids.max() >= n_nodes:
+            raise SequenceError(f"node ids must be in [-1, {n_nodes - 1}] (n_nodes = "
+                                f"{n_nodes}), got {ids.min()} to {ids.max()}")
+        counts += np.bincount(ids[ids >= 0], minlength=n_nodes)
+    return counts
+
+
 def run_length(
     seq: SequenceLike, starts: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -236,7 +272,7 @@ def symbol_counts(seq: SequenceLike, n_symbols: int | None = None) -> sparse.csr
         ``n_symbols`` defaults to ``max(seq) + 1``.
     """
     nodes, pairs = transitions(seq)
-    occ = np.bincount(nodes[nodes >= 0], minlength=pairs.shape[0]).astype(np.float64)
+    occ = node_occurrences(nodes, pairs.shape[0]).astype(np.float64)
     if n_symbols is None:
         flat = as_sequence(seq)[0]
         n = int(flat.max()) + 1 if flat.size else 0

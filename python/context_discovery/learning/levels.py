@@ -205,9 +205,9 @@ def level_data(seq: np.ndarray, starts: np.ndarray, durations: np.ndarray | None
     starts, and the steps each element covers or None)."""
     nodes, pairs = counting.transitions(seq, starts)
     m = pairs.shape[0]
-    occurrences = np.bincount(nodes[nodes >= 0], minlength=m).astype(np.float64)
-    return LevelData(nodes, pairs, counting.transition_counts(nodes, m), occurrences, durations,
-                     int(np.count_nonzero(nodes >= 0)))
+    occurrences = counting.node_occurrences(nodes, m)
+    return LevelData(nodes, pairs, counting.transition_counts(nodes, m),
+                     occurrences.astype(np.float64), durations, int(occurrences.sum()))
 
 
 @dataclass(frozen=True)

@@ -156,8 +156,7 @@ class NextObservationModel:
         # episode boundary), in one pass in the core
         pair_of_step, pairs = counting.transitions(
             x, None if starts is None else np.ascontiguousarray(starts, dtype=bool))
-        self._set_pairs(_distinct(x), pairs, np.bincount(pair_of_step[pair_of_step >= 0],
-                                                         minlength=len(pairs)))
+        self._set_pairs(_distinct(x), pairs, counting.node_occurrences(pair_of_step, len(pairs)))
         self.level_units_: list[int] = []
         self.level_keys_: list[np.ndarray] = []
         self.level_counts_: list[np.ndarray] = []

@@ -90,7 +90,7 @@ class FlatSpectralPeer:
         self.vocabulary_ = np.unique(seq)
         codes = encode(seq, self.vocabulary_)
         nodes, pairs = counting.transitions(codes, starts)
-        weight = np.bincount(nodes[nodes >= 0], minlength=pairs.shape[0]).astype(np.float64)
+        weight = counting.node_occurrences(nodes, pairs.shape[0]).astype(np.float64)
         size = self.vocabulary_.size
         counts = sp.csr_array((weight, (pairs[:, 0], pairs[:, 1])), shape=(size, size))
         labels = observation_clusters(counts, self.n_contexts, self.variant,  # type: ignore[arg-type]
