@@ -411,6 +411,53 @@ mod tests {
         assert_eq!(rest.labels, all[4..]);
     }
 
+    /// A chain of `k` contexts over `v` units with uneven probabilities, and
+    /// `n` events of one episode (a fixed pseudo-random walk over the units).
+    fn uneven(k: usize, v: usize, n: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>, Events3) {
+        let row = |len: usize, seed: usize| -> Vec<f64> {
+            let raw: Vec<f64> = (0..len)
+                .map(|i| 1.0 + ((i * 7 + seed * 13) % 11) as f64)
+                .collect();
+            let total: f64 = raw.iter().sum();
+            raw.iter().map(|x| x / total).collect()
+        };
+        let emission: Vec<f64> = (0..k * (v + 1)).flat_map(|r| row(v, r)).collect();
+        let transmat: Vec<f64> = (0..k).flat_map(|r| row(k, r + 100)).collect();
+        let start = row(k, 7);
+        let units: Vec<i64> = (0..n).map(|t| ((t * 31 + t / 5) % v) as i64).collect();
+        (emission, transmat, start, events(&units))
+    }
+
+    type Events3 = (Vec<i64>, Vec<i64>, Vec<bool>);
+
+    #[test]
+    fn fixed_widths_give_the_general_loops_floats_bit_for_bit() {
+        for k in 1..=9 {
+            let (emission, transmat, start, e) = uneven(k, 5, 400);
+            let chain = Chain {
+                emission: &emission,
+                n_units: 5,
+                transmat: &transmat,
+                start: &start,
+            };
+            let p = Problem::new(ev(&e), chain).unwrap();
+            let general = expected_counts_of::<0>(&p).unwrap();
+            let fixed = expected_counts(ev(&e), chain).unwrap();
+            assert_eq!(general.emission, fixed.emission, "k = {k}");
+            assert_eq!(general.transitions, fixed.transitions, "k = {k}");
+            assert_eq!(general.firsts, fixed.firsts, "k = {k}");
+            assert_eq!(general.occupancy, fixed.occupancy, "k = {k}");
+            assert_eq!(
+                general.log_likelihood.to_bits(),
+                fixed.log_likelihood.to_bits()
+            );
+            let general = filter_of::<0>(&p, None).unwrap();
+            let fixed = filter(ev(&e), chain, None).unwrap();
+            assert_eq!(general.labels, fixed.labels, "k = {k}");
+            assert_eq!(general.last, fixed.last, "k = {k}");
+        }
+    }
+
     #[test]
     fn an_episode_start_restarts_the_chain() {
         let mut e = events(&[0, 0, 0, 1]);
