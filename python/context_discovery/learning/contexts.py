@@ -302,8 +302,9 @@ def _fill_steps(at_events: np.ndarray, events: UnitEvents, carry: int = -1,
         # it comes second among equal steps, so the start's run is empty)
         fresh = np.flatnonzero(events.step_starts)
         fresh = fresh[fresh > steps[0]]
-        order = np.argsort(np.concatenate([fresh, steps]), kind="stable")
-        steps = np.concatenate([fresh, steps])[order]
+        bounds = np.concatenate([fresh, steps])
+        order = np.argsort(bounds, kind="stable")
+        steps = bounds[order]
         values = np.concatenate([np.full(fresh.size, -1, dtype=dtype), values])[order]
     labels = np.empty(n, dtype=dtype)
     labels[: steps[0]] = carry
