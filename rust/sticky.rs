@@ -165,9 +165,10 @@ impl<'a> Problem<'a> {
         }
     }
 
-    /// Normalise `a` in place and return its sum, or an error when the event
-    /// is impossible under every context.
-    fn normalise(t: usize, a: &mut [f64]) -> Result<f64> {
+    /// Normalise `a` in place and return its sum and the sum's inverse (by
+    /// which it was multiplied), or an error when the event is impossible
+    /// under every context.
+    fn normalise(t: usize, a: &mut [f64]) -> Result<(f64, f64)> {
         let c: f64 = a.iter().sum();
         if !(c > 0.0 && c.is_finite()) {
             return Err(core_err!(
@@ -176,20 +177,19 @@ impl<'a> Problem<'a> {
                  probabilities must be positive and finite"
             ));
         }
-        a.iter_mut().for_each(|x| *x /= c);
-        Ok(c)
+        let inv = 1.0 / c;
+        a.iter_mut().for_each(|x| *x *= inv);
+        Ok((c, inv))
     }
 
-    /// The normalised forward messages (`n x k`), the scale of each event
-    /// and the log-likelihood (the sum of the scales' logarithms in event
-    /// order, taken here where it costs nothing: each step waits on the one
-    /// before).
+    /// The normalised forward messages (`n x k`), the inverse of each
+    /// event's scale and the log-likelihood (the sum of the scales'
+    /// logarithms, [`LogSum`]).
     fn forward<const K: usize>(&self) -> Result<(Vec<f64>, Vec<f64>, f64)> {
         let (n, k) = (self.n(), self.width::<K>());
         let mut alpha = alloc::vec_filled(n * k, 0.0f64, "the forward messages")?;
-        let mut scale = alloc::vec_filled(n, 0.0f64, "the message scales")?;
-        // -0.0: the start of `Iterator::sum` for floats
-        let mut log_likelihood = -0.0f64;
+        let mut inv_scale = alloc::vec_filled(n, 0.0f64, "the message scales")?;
+        let mut log_likelihood = LogSum::default();
         for t in 0..n {
             let (done, rest) = alpha.split_at_mut(t * k);
             let prev = if t == 0 {
@@ -199,10 +199,53 @@ impl<'a> Problem<'a> {
             };
             let cur = &mut rest[..k];
             self.step::<K>(t, prev, cur);
-            scale[t] = Self::normalise(t, cur)?;
-            log_likelihood += scale[t].ln();
+            let (c, inv) = Self::normalise(t, cur)?;
+            inv_scale[t] = inv;
+            log_likelihood.add(c);
         }
-        Ok((alpha, scale, log_likelihood))
+        Ok((alpha, inv_scale, log_likelihood.value()))
+    }
+}
+
+/// The sum of the logarithms of positive finite factors, kept as a running
+/// product whose binary exponent is moved out at each factor: a logarithm
+/// per event would cost as much as the rest of the forward step.
+struct LogSum {
+    /// The product's mantissa, in `[1, 2)`.
+    mantissa: f64,
+    /// The product's binary exponent.
+    exponent: i64,
+    /// The logarithms of the factors that would leave the normal range.
+    rest: f64,
+}
+
+impl Default for LogSum {
+    fn default() -> Self {
+        LogSum {
+            mantissa: 1.0,
+            exponent: 0,
+            rest: 0.0,
+        }
+    }
+}
+
+impl LogSum {
+    const EXPONENT_BITS: u64 = 0x7ff << 52;
+    const ONE: u64 = 1023 << 52;
+
+    fn add(&mut self, factor: f64) {
+        let product = self.mantissa * factor;
+        if product.is_normal() {
+            let bits = product.to_bits();
+            self.exponent += ((bits & Self::EXPONENT_BITS) >> 52) as i64 - 1023;
+            self.mantissa = f64::from_bits((bits & !Self::EXPONENT_BITS) | Self::ONE);
+        } else {
+            self.rest += factor.ln();
+        }
+    }
+
+    fn value(&self) -> f64 {
+        self.mantissa.ln() + self.exponent as f64 * std::f64::consts::LN_2 + self.rest
     }
 }
 
@@ -228,7 +271,7 @@ pub fn expected_counts(events: Events<'_>, chain: Chain<'_>) -> Result<Expected>
 fn expected_counts_of<const K: usize>(p: &Problem<'_>) -> Result<Expected> {
     let (n, k, chain) = (p.n(), p.width::<K>(), p.chain);
     // the forward messages become the posteriors in place, from the end
-    let (mut post, scale, log_likelihood) = p.forward::<K>()?;
+    let (mut post, inv_scale, log_likelihood) = p.forward::<K>()?;
     let mut transitions = vec![0.0f64; k * k];
     let mut firsts = vec![0.0f64; k];
     let mut beta = vec![1.0f64; k];
@@ -248,7 +291,7 @@ fn expected_counts_of<const K: usize>(p: &Problem<'_>) -> Result<Expected> {
         }
         // xi(i, j) = alpha_{t-1}(i) a_ij lik_t(j) beta_t(j) / c_t
         for (j, x) in next.iter_mut().enumerate() {
-            *x = p.lik(t, j) * beta[j] / scale[t];
+            *x = p.lik(t, j) * beta[j] * inv_scale[t];
         }
         for i in 0..k {
             let a = post[(t - 1) * k + i];
@@ -387,6 +430,28 @@ mod tests {
         }
         let post = expected_counts(ev(&e), chain()).unwrap();
         assert!((post.log_likelihood - f64::ln(total)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn log_sum_is_the_sum_of_logarithms_far_beyond_the_range_of_a_product() {
+        // a million factors in (1e-3, 1]: the product underflows after ~100
+        let mut sum = LogSum::default();
+        let mut expected = 0.0f64;
+        let mut x = 0.5f64;
+        for _ in 0..1_000_000 {
+            x = (x * 997.0 + 0.123).fract().max(1e-3);
+            sum.add(x);
+            expected += x.ln();
+        }
+        assert!((sum.value() - expected).abs() <= 1e-9 * expected.abs());
+        // factors that would leave the normal range are taken by their logarithm
+        let mut tiny = LogSum::default();
+        for f in [1e-310, 0.5, f64::MAX, 2.0] {
+            tiny.add(f);
+        }
+        let direct: f64 = [1e-310f64, 0.5, f64::MAX, 2.0].iter().map(|f| f.ln()).sum();
+        assert!((tiny.value() - direct).abs() < 1e-9);
+        assert_eq!(LogSum::default().value(), 0.0);
     }
 
     #[test]

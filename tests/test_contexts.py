@@ -10,7 +10,9 @@ import pytest
 import context_discovery as cd
 from context_discovery.learning.contexts import (
     _fill_steps,
+    _prefix,
     fit_context_layer,
+    select_contexts,
     supported_contexts,
     unit_events,
 )
@@ -176,6 +178,37 @@ def test_em_without_a_persistent_iterate_returns_the_last_one() -> None:
     np.testing.assert_array_equal(never.transmat, always.transmat)
 
 
+def test_em_reads_the_first_max_events_events() -> None:
+    events, regime = _two_regimes()
+    init = (np.arange(len(regime)) // 400) % 2
+    head = _prefix(events, 5_000)
+    assert head.units.shape[0] == 5_000 and head.n_steps == events.steps[5_000]
+    capped, cand = fit_context_layer(events, init, 2, 6, max_events=5_000)
+    alone, alone_cand = fit_context_layer(head, init[:5_000], 2, 6, max_events=None)
+    np.testing.assert_array_equal(capped.emission, alone.emission)
+    assert cand == alone_cand and cand.steps_per_event == head.n_steps / 5_000
+    whole, whole_cand = fit_context_layer(events, init, 2, 6, max_events=None)
+    assert whole_cand.steps_per_event == events.n_steps / events.units.shape[0]
+    assert not np.array_equal(whole.emission, capped.emission)  # more events, other counts
+
+
+def test_a_context_must_last_min_dwell_steps() -> None:
+    # the regimes last 400 events, here 400 steps: 50 events but not 1,000 steps
+    events, regime = _two_regimes()
+    init = (np.arange(len(regime)) // 400) % 2
+
+    def fit_k(k: int):  # type: ignore[no-untyped-def]
+        return fit_context_layer(events, init % k, k, 6, 50.0, 0.02, min_dwell_steps=steps)
+
+    for steps, found in ((100.0, 2), (1_000.0, 1)):
+        layer, selection = select_contexts(fit_k, 3, 50.0, 0.02, steps)
+        assert layer.n_contexts == selection.n_contexts == found
+        two = selection.candidates[1]
+        assert two.accepted == (found == 2)
+        assert min(two.dwell_steps) == pytest.approx(min(two.dwell) * two.steps_per_event)
+    assert "steps (< 1000)" in selection.reason
+
+
 def test_an_auto_context_level_keeps_the_layer_with_the_most_contexts() -> None:
     world = SUITE["chains-2"]
     train, test = world.walk(500_000, world.train_seeds[0]), world.walk(100_000,
@@ -184,11 +217,16 @@ def test_an_auto_context_level_keeps_the_layer_with_the_most_contexts() -> None:
         train.episodes) for level in (*AUTO_CONTEXT_LEVELS, "auto")}
     auto = models.pop("auto")
     found = {level: m.n_contexts_ for level, m in models.items()}
-    # the most contexts, the higher level on a tie (here 2 and 2 contexts: level 5)
-    kept = max(found, key=lambda level: (found[level], level))
+    # the most contexts; on a tie the one whose least lasting context lasts
+    # the most steps (here 2 contexts on every level)
+    lasting = {level: min([c for c in m.context_selection_.candidates
+                           if c.n_contexts == m.n_contexts_][-1].dwell_steps)
+               for level, m in models.items()}
+    kept = max(found, key=lambda level: (found[level], lasting[level], level))
     assert auto.context_layer_ is not None and auto.context_layer_.level == kept
     assert auto.n_contexts_ == found[kept]
-    assert "level 3: 2 context(s), level 5: 2 context(s)" in auto.context_selection_.reason
+    assert ("level 0: 2 context(s), level 3: 2 context(s), level 5: 2 context(s)"
+            in auto.context_selection_.reason)
     # the layer kept is the one a model fixed at that level fits
     np.testing.assert_array_equal(auto.transform(test.episodes, levels=[-1]),
                                   models[kept].transform(test.episodes, levels=[-1]))

@@ -28,7 +28,12 @@ in turn and keeps the largest ``K`` before the first whose least persistent
 context lasts fewer than ``min_dwell`` events on average (mean dwell
 ``1 / (1 - transmat[k, k])``), or whose rarest context holds less than
 ``min_share`` of the events. A source without hidden context gets ``K = 1``.
-The record of every candidate is kept (:class:`ContextCandidate`).
+A layer on a level whose events are a step or two apart can also be held to
+a length in steps (``min_dwell_steps``; the hierarchy sets it for levels
+below its reference level, :mod:`~context_discovery.learning.hierarchy`).
+The record of every candidate is kept (:class:`ContextCandidate`), with
+each context's mean stay in events and in steps (``dwell_steps``, which can
+be compared between levels).
 
 How many contexts a level's events can tell apart: each context has a table
 of ``(n_units + 1) x n_units`` transition probabilities, and
@@ -43,8 +48,9 @@ paper's world support one context by it, yet hold two).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import numpy.typing as npt
@@ -65,6 +71,7 @@ __all__ = [
     "supported_contexts",
     "unit_events",
     "EVENTS_PER_CELL",
+    "MAX_EM_EVENTS",
 ]
 
 #: The fewest events per cell of the contexts' transition tables for ``K``
@@ -169,6 +176,9 @@ class ContextCandidate:
         Training log-likelihood per event.
     accepted : bool
         Whether it passed the persistence test.
+    steps_per_event : float
+        Steps of the walk per event of the level (the events EM was fitted
+        on); ``nan`` in model files written before it was recorded.
     """
 
     n_contexts: int
@@ -176,6 +186,13 @@ class ContextCandidate:
     share: tuple[float, ...]
     log_likelihood: float
     accepted: bool
+    steps_per_event: float = math.nan
+
+    @property
+    def dwell_steps(self) -> tuple[float, ...]:
+        """Mean steps per stay in each context: ``dwell`` in steps of the
+        walk, comparable between levels (their events are not)."""
+        return tuple(d * self.steps_per_event for d in self.dwell)
 
 
 @dataclass(frozen=True)
@@ -319,6 +336,8 @@ def _fill_steps(at_events: np.ndarray, events: UnitEvents, carry: int = -1,
 MIN_ITER = 16
 MAX_ITER = 64
 TOL = 1e-6
+#: The most events EM reads (:func:`fit_context_layer`).
+MAX_EM_EVENTS = 1_000_000
 
 
 def _initial_counts(events: UnitEvents, gamma: np.ndarray, n_units: int) -> np.ndarray:
@@ -345,31 +364,53 @@ def _m_step(counts: np.ndarray, transitions: np.ndarray, firsts: np.ndarray,
 
 
 def _candidate(layer: ContextLayer, occupancy: np.ndarray, log_likelihood: float,
-               n_events: int) -> ContextCandidate:
-    """The record of one EM iterate (``accepted`` False: the rule decides);
-    ``occupancy``: the expected events of each context."""
-    e = max(n_events, 1)
+               events: UnitEvents) -> ContextCandidate:
+    """The record of one EM iterate on ``events`` (``accepted`` False: the
+    rule decides); ``occupancy``: the expected events of each context."""
+    e = max(events.units.shape[0], 1)
     diag = np.diag(layer.transmat)
     dwell = tuple(float("inf") if d >= 1.0 else float(1.0 / (1.0 - d)) for d in diag)
     share = tuple(float(s) for s in occupancy / e)
-    return ContextCandidate(layer.n_contexts, dwell, share, log_likelihood / e, False)
+    return ContextCandidate(layer.n_contexts, dwell, share, log_likelihood / e, False,
+                            events.n_steps / e)
 
 
-def _persistent(candidate: ContextCandidate, min_dwell: float, min_share: float) -> bool:
-    return min(candidate.dwell) >= min_dwell and min(candidate.share) >= min_share
+def _prefix(events: UnitEvents, n: int) -> UnitEvents:
+    """The first ``n`` events, as the events of the walk's steps before the
+    next one (all of them when there are ``n`` or fewer)."""
+    if events.units.shape[0] <= n:
+        return events
+    n_steps = int(events.steps[n])
+    return UnitEvents(events.units[:n], events.previous[:n], events.starts[:n],
+                      events.steps[:n], n_steps,
+                      None if events.step_starts is None else events.step_starts[:n_steps])
+
+
+def _persistent(candidate: ContextCandidate, min_dwell: float, min_share: float,
+                min_dwell_steps: float = 0.0) -> bool:
+    return (min(candidate.dwell) >= min_dwell and min(candidate.share) >= min_share
+            and min(candidate.dwell_steps) >= min_dwell_steps)
 
 
 def fit_context_layer(events: UnitEvents, init: np.ndarray, n_contexts: int, n_units: int,
                       min_dwell: float = 0.0, min_share: float = 0.0,
                       min_iter: int = MIN_ITER, max_iter: int = MAX_ITER, tol: float = TOL,
-                      pseudocount: float = 0.5) -> tuple[ContextLayer, ContextCandidate]:
+                      pseudocount: float = 0.5, max_events: int | None = MAX_EM_EVENTS,
+                      min_dwell_steps: float = 0.0) -> tuple[ContextLayer, ContextCandidate]:
     """EM for ``n_contexts`` contexts, started from the labels ``init`` of the
     events (int, shape (e,), values in ``[0, n_contexts)``, -1 for none).
+
+    EM reads the first ``max_events`` events (None: all of them): a low
+    level has an event every step or two, millions of them, and the
+    contexts' tables need far fewer (:data:`MAX_EM_EVENTS`, a million, are
+    36 times :data:`EVENTS_PER_CELL` in every cell of six contexts' 31 x 30
+    tables).
 
     EM runs ``min_iter`` iterations, then on while an iteration gains at
     least ``tol`` nats per event (at most ``max_iter``). Past ``min_iter`` it
     keeps the latest *persistent* iterate (every context lasting
-    ``min_dwell`` events and holding ``min_share`` of them), and stops when
+    ``min_dwell`` events, and ``min_dwell_steps`` steps, and holding
+    ``min_share`` of the events), and stops when
     one stops being persistent: maximum likelihood alone can trade a lasting
     context for the level's short-range structure (a context of a few
     events), which is not what the layer is for. With no persistent iterate
@@ -378,6 +419,9 @@ def fit_context_layer(events: UnitEvents, init: np.ndarray, n_contexts: int, n_u
     Returns the layer (its ``level`` is -1: the caller sets it) and the
     candidate record (``accepted`` False: :func:`select_contexts` decides).
     """
+    if max_events is not None:
+        events = _prefix(events, max_events)
+        init = init[: events.units.shape[0]]
     e, k = events.units.shape[0], n_contexts
     gamma = np.full((e, k), 1e-3)
     known = (init >= 0) & (init < k)
@@ -395,11 +439,11 @@ def fit_context_layer(events: UnitEvents, init: np.ndarray, n_contexts: int, n_u
         counts, transitions, firsts, occupancy, total = _native.context_expected_counts(
             *layer._chain(events))
         layer = _m_step(counts, transitions, firsts, pseudocount)
-        candidate = _candidate(layer, occupancy, float(total), e)
+        candidate = _candidate(layer, occupancy, float(total), events)
         gain, previous = (float(total) - previous) / max(e, 1), float(total)
         if iteration < min_iter:
             continue
-        if _persistent(candidate, min_dwell, min_share):
+        if _persistent(candidate, min_dwell, min_share, min_dwell_steps):
             kept = (layer, candidate)
         elif kept is not None:
             break  # it stopped lasting: keep the last iterate that did
@@ -417,25 +461,33 @@ def supported_contexts(n_events: int, n_units: int) -> int:
 
 def select_contexts(fit_k: Callable[[int], tuple[ContextLayer, ContextCandidate]],
                     max_contexts: int, min_dwell: float, min_share: float,
-                    ) -> tuple[ContextLayer, ContextSelection]:
+                    min_dwell_steps: float = 0.0) -> tuple[ContextLayer, ContextSelection]:
     """The persistence rule (module docstring): ``fit_k(K)`` for ``K = 1,
     2, ..., max_contexts`` until a candidate has a context that lasts fewer
-    than ``min_dwell`` events or holds less than ``min_share`` of them; the
-    last accepted candidate is kept."""
+    than ``min_dwell`` events (or ``min_dwell_steps`` steps) or holds less
+    than ``min_share`` of them; the last accepted candidate is kept."""
     best, cand = fit_k(1)
-    candidates = [ContextCandidate(1, cand.dwell, cand.share, cand.log_likelihood, True)]
+    candidates = [replace(cand, accepted=True)]
     reason = f"1 context: {max_contexts} allowed"
     for k in range(2, max_contexts + 1):
         layer, cand = fit_k(k)
-        short, rare = min(cand.dwell), min(cand.share)
-        ok = _persistent(cand, min_dwell, min_share)
-        candidates.append(ContextCandidate(k, cand.dwell, cand.share, cand.log_likelihood, ok))
+        ok = _persistent(cand, min_dwell, min_share, min_dwell_steps)
+        candidates.append(replace(cand, accepted=ok))
         if not ok:
-            why = (f"a context of {k} lasts {short:.0f} events (< {min_dwell:g})"
-                   if short < min_dwell else
-                   f"a context of {k} holds {rare:.1%} of the events (< {min_share:.0%})")
-            reason = f"{k - 1} context(s): {why}"
+            reason = f"{k - 1} context(s): {_why_not(cand, min_dwell, min_share, min_dwell_steps)}"
             break
         best = layer
         reason = f"{k} contexts: every one lasts >= {min_dwell:g} events (the most allowed)"
     return best, ContextSelection(best.n_contexts, "persistence", tuple(candidates), reason)
+
+
+def _why_not(cand: ContextCandidate, min_dwell: float, min_share: float,
+             min_dwell_steps: float) -> str:
+    """Why a candidate is not persistent (:func:`_persistent` is False)."""
+    k, short, rare = cand.n_contexts, min(cand.dwell), min(cand.share)
+    if short < min_dwell:
+        return f"a context of {k} lasts {short:.0f} events (< {min_dwell:g})"
+    if min(cand.dwell_steps) < min_dwell_steps:
+        return (f"a context of {k} lasts {min(cand.dwell_steps):.0f} steps "
+                f"(< {min_dwell_steps:.0f})")
+    return f"a context of {k} holds {rare:.1%} of the events (< {min_share:.0%})"

@@ -142,8 +142,9 @@ DEFAULT_SCHEDULE: tuple[int, ...] = (30,) * 8 + (2,)
 DEFAULT_CONTEXT_LEVEL = 3
 
 #: The levels the default ``context_level="auto"`` tries (those below the top
-#: level).
-AUTO_CONTEXT_LEVELS: tuple[int, ...] = (3, 5)
+#: level): the observations' own level, whose events follow contexts of any
+#: length, and two above it, whose events span more time (rarer cues).
+AUTO_CONTEXT_LEVELS: tuple[int, ...] = (0, 3, 5)
 
 #: The fewest events a level above the first is fitted on (``min_events``):
 #: about five per cell of a 30-cluster level's transition table (chosen on
@@ -168,6 +169,19 @@ ProgressCallback = Callable[[int, int], None]
 #: The least share of the events a context must hold ("auto" contexts).
 _MIN_SHARE = 0.02
 
+
+
+def _reference_level(n_levels: int) -> int:
+    """The context layer's reference level: :data:`DEFAULT_CONTEXT_LEVEL`,
+    or the level below the top in a schedule too short for it."""
+    return max(min(DEFAULT_CONTEXT_LEVEL, n_levels - 2), 0)
+
+
+def _least_dwell(selection: ContextSelection) -> float:
+    """The mean stay, in steps, of the least lasting context of the chosen
+    candidate (``inf`` for one context)."""
+    chosen = [c for c in selection.candidates if c.n_contexts == selection.n_contexts]
+    return min(chosen[-1].dwell_steps)
 
 
 class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
@@ -217,18 +231,24 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         The most contexts "auto" tries.
     context_level : int, "auto" or None, default "auto"
         The level whose unit changes the context layer reads. "auto": a
-        layer on each level of :data:`AUTO_CONTEXT_LEVELS` below the top,
-        keeping the one that finds the most contexts (the higher level on a
-        tie: its events span more time); a level above the lowest is tried
-        only when its events support ``max_contexts`` contexts (the
-        ``n_contexts`` given, if one is;
+        layer on each level of :data:`AUTO_CONTEXT_LEVELS` below the top
+        (0, 3 and 5; with fewer than 5 levels, 0 and the level below the
+        top), keeping the one that finds the most contexts and, on
+        a tie, the one whose least lasting context lasts the most steps (a
+        split of a level's short-range structure lasts less); a level above
+        :data:`DEFAULT_CONTEXT_LEVEL` is tried only when its events support
+        ``max_contexts`` contexts (the ``n_contexts`` given, if one is;
         :func:`~context_discovery.learning.contexts.supported_contexts`),
-        so short walks use level 3 alone; chosen on the development worlds
+        so short walks use levels 0 and 3; chosen on the development worlds
         (README). An int fixes the level (negative: counted from the top);
         None: level :data:`DEFAULT_CONTEXT_LEVEL`, or the level below the
         top in a schedule of fewer levels (one layer, faster).
     min_dwell : float, default 50.0
-        Events a context must last on average to count as one ("auto").
+        Events a context must last on average to count as one ("auto"). A
+        layer below level :data:`DEFAULT_CONTEXT_LEVEL` (the level below the
+        top in a shorter schedule), whose events are a step or two, must
+        also find contexts that last, in steps, as long as ``min_dwell``
+        events of that level.
     min_events : int or None, default DEFAULT_MIN_EVENTS
         The depth from the data: a level above the first is fitted only on
         a sequence of at least this many events; the first sequence with
@@ -282,9 +302,9 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
     (``n_contexts="auto"``, the persistence rule of
     :func:`~context_discovery.learning.contexts.select_contexts`), and so
     does the level the context layer reads
-    (``context_level="auto"``: levels 3 and 5, the one with the more
-    contexts); fix them with ``n_contexts=K`` and ``context_level=L``, or
-    drop the layer with ``n_contexts=None`` (the paper's model). The
+    (``context_level="auto"``: levels 0, 3 and 5, the one with the more
+    contexts, the longest lasting on a tie); fix them with ``n_contexts=K``
+    and ``context_level=L``, or drop the layer with ``n_contexts=None`` (the paper's model). The
     *levels* follow the schedule ``n_clusters`` (30 clusters on each of 8
     levels, then 2, by default) as far as the data supports them:
     a level above the first is added only while its sequence has at least
@@ -405,13 +425,15 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         to try)``; only called when ``n_contexts`` is not None for the level."""
         check_int("max_contexts", self.max_contexts, 1, 127)
         check_float("min_dwell", self.min_dwell, 1.0)
-        default = max(min(DEFAULT_CONTEXT_LEVEL, n_levels - 2), 0)
+        default = _reference_level(n_levels)
         if self.context_level is None:
             levels: tuple[int, ...] = (default,)
         elif isinstance(self.context_level, str):
             check_choice("context_level", self.context_level, ("auto",))
-            # the levels below the top (the top level starts the layer)
-            levels = tuple(lv for lv in AUTO_CONTEXT_LEVELS if lv < n_levels - 1) or (default,)
+            # the levels below the top (the top level starts the layer) and the
+            # reference level (the one below the top in a short schedule)
+            levels = tuple(sorted({lv for lv in AUTO_CONTEXT_LEVELS if lv < n_levels - 1}
+                                  | {default}))
         else:
             level = check_int("context_level", self.context_level, -n_levels, n_levels - 1)
             levels = (level % n_levels,)
@@ -567,8 +589,10 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         fixed, levels = self._context_params(self.n_levels_)
         lower, top = self.levels_[:-1], self.levels_[-1]
         starts = None if seq0 is None else seq0.starts
-        # the events of every level tried and the fitted top level's units
-        wanted = [*levels, self.n_levels_ - 1]
+        # the events of every level tried, of the reference level and the
+        # fitted top level's units
+        reference = _reference_level(self.n_levels_)
+        wanted = [*levels, self.n_levels_ - 1, reference]
         rows = (self._rows_of(observations, seq0, self.levels_, wanted) if level_rows is None
                 else level_rows[wanted])
 
@@ -579,13 +603,21 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
 
         n_units = [self.levels_[level].n_units for level in levels]
         events = [unit_events(rows[j], starts, n_units[j]) for j in range(len(levels))]
+        # a layer below the reference level: its contexts must last, in steps,
+        # as long as min_dwell of the reference level's events (a low level's
+        # events are a step or two: min_dwell of them is short-range structure)
+        min_steps = 0.0
+        if any(level < reference for level in levels):
+            changes = unit_events(rows[len(levels) + 1], starts,
+                                  self.levels_[reference].n_units).units.size
+            min_steps = float(self.min_dwell) * rows.shape[1] / max(changes, 1)
 
         @functools.cache
         def top_inits(k: int) -> list[np.ndarray]:
             """The top level's units with ``k`` clusters at each level's events
             (kept: as long as the events; the walk-long row is made once per
             ``k`` for every level tried, and not kept)."""
-            row = (rows[-1] if k == top.n_units else
+            row = (rows[len(levels)] if k == top.n_units else
                    self._rows_of(observations, seq0, [*lower, top_level(k)], [-1])[0])
             return [row[e.steps].astype(np.int64) for e in events]
         supported = [supported_contexts(e.units.shape[0], v) for e, v in zip(events, n_units,
@@ -598,23 +630,27 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
                 init = (np.zeros(ev.units.shape[0], dtype=np.int64) if k == 1
                         else top_inits(k)[j])
                 layer, candidate = fit_context_layer(ev, init, k, v, float(self.min_dwell),
-                                                     _MIN_SHARE)
+                                                     _MIN_SHARE, min_dwell_steps=steps)
                 return replace(layer, level=level), candidate
 
+            steps = min_steps if level < reference else 0.0
             if fixed is None:
                 return select_contexts(fit_k, int(self.max_contexts), float(self.min_dwell),
-                                       _MIN_SHARE)
+                                       _MIN_SHARE, steps)
             layer, candidate = fit_k(fixed)
             return layer, ContextSelection(fixed, "given", (candidate,),
                                            f"{fixed} context(s): n_contexts={fixed} given")
 
-        # a level above the lowest competes only when its events support every
-        # number of contexts the layer may report (fewer: its splits are noise;
-        # the lowest level is always fitted: bounding its K loses short walks)
+        # a level above the reference competes only when its events support
+        # every number of contexts the layer may report (fewer: its splits are
+        # noise); the levels up to the reference are always fitted (bounding
+        # their K loses short walks; the lower ones have the more events)
         needed = int(self.max_contexts) if fixed is None else fixed
-        fits = {j: fit_at(j) for j in range(len(levels)) if j == 0 or supported[j] >= needed}
-        # the most contexts; on a tie the higher level (its events span more time)
-        best = max(fits, key=lambda j: (fits[j][1].n_contexts, j))
+        fits = {j: fit_at(j) for j, level in enumerate(levels)
+                if j == 0 or level <= reference or supported[j] >= needed}
+        # the most contexts; on a tie the contexts that last longest (in
+        # steps: a split of a level's short-range structure lasts less)
+        best = max(fits, key=lambda j: (fits[j][1].n_contexts, _least_dwell(fits[j][1]), j))
         layer, selection = fits[best]
         if len(levels) > 1:
             tried = ", ".join(
@@ -623,8 +659,8 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
                 f"{supported[j]} of {needed} contexts)"
                 for j, lv in enumerate(levels))
             selection = replace(selection, reason=(
-                f"level {levels[best]} ({tried}; the most contexts, the higher level on a "
-                f"tie): {selection.reason}"))
+                f"level {levels[best]} ({tried}; the most contexts, on a tie the longest "
+                f"lasting): {selection.reason}"))
         self._set_contexts(layer, selection)
 
     def _rows_of(self, observations: object, seq0: SymbolSequence | None,

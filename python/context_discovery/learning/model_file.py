@@ -20,6 +20,7 @@ The estimator's ``save`` / ``load`` put these arrays in a pickle-free archive
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -64,7 +65,8 @@ def _selection_json(selection: ContextSelection) -> dict[str, Any]:
             "reason": selection.reason,
             "candidates": [{"n_contexts": c.n_contexts, "dwell": list(c.dwell),
                             "share": list(c.share), "log_likelihood": c.log_likelihood,
-                            "accepted": c.accepted} for c in selection.candidates]}
+                            "accepted": c.accepted, "steps_per_event": c.steps_per_event}
+                           for c in selection.candidates]}
 
 
 def restore_contexts(arrays: Mapping[str, np.ndarray], where: str,
@@ -86,7 +88,10 @@ def restore_contexts(arrays: Mapping[str, np.ndarray], where: str,
             int(raw["n_contexts"]), str(raw["rule"]),
             tuple(ContextCandidate(int(c["n_contexts"]), tuple(map(float, c["dwell"])),
                                    tuple(map(float, c["share"])), float(c["log_likelihood"]),
-                                   bool(c["accepted"])) for c in raw["candidates"]),
+                                   bool(c["accepted"]),
+                                   # not in files written before it was recorded
+                                   float(c.get("steps_per_event", math.nan)))
+                  for c in raw["candidates"]),
             str(raw["reason"]))
     except (KeyError, TypeError, ValueError) as err:
         raise FileFormatError(f"{where}: contexts/selection is malformed ({err})") from None
