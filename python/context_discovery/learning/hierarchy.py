@@ -592,7 +592,8 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         # the events of every level tried, of the reference level and the
         # fitted top level's units
         reference = _reference_level(self.n_levels_)
-        wanted = [*levels, self.n_levels_ - 1, reference]
+        extra = [] if reference in levels else [reference]
+        wanted = [*levels, self.n_levels_ - 1, *extra]
         rows = (self._rows_of(observations, seq0, self.levels_, wanted) if level_rows is None
                 else level_rows[wanted])
 
@@ -608,8 +609,8 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         # events are a step or two: min_dwell of them is short-range structure)
         min_steps = 0.0
         if any(level < reference for level in levels):
-            changes = unit_events(rows[len(levels) + 1], starts,
-                                  self.levels_[reference].n_units).units.size
+            changes = (events[levels.index(reference)].units.size if reference in levels else
+                       unit_events(rows[-1], starts, self.levels_[reference].n_units).units.size)
             min_steps = float(self.min_dwell) * rows.shape[1] / max(changes, 1)
 
         @functools.cache
