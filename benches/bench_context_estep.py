@@ -1,6 +1,7 @@
 """One E-step of the context layer (``_native.context_expected_counts``) on
-random events, the median of several calls per number of contexts. Run it
-with two installed builds to compare them side by side:
+random events, the median of several calls per number of contexts after one
+untimed call (the first calls of a process are the slowest). Run it with two
+installed builds to compare them side by side:
 
     python benches/bench_context_estep.py [n_events] [repeats]   # 1,000,000 and 7
 """
@@ -40,6 +41,7 @@ def main(n_events: int = 1_000_000, repeats: int = 7) -> None:
     ev = events(n_events)
     for k in (2, 3, 6):
         params = chain(k)
+        _native.context_expected_counts(*ev, *params)  # warm-up, not timed
         seconds = []
         for _ in range(repeats):
             t0 = time.perf_counter()

@@ -203,6 +203,7 @@ def test_a_context_must_last_min_dwell_steps() -> None:
     for steps, found in ((100.0, 2), (1_000.0, 1)):
         layer, selection = select_contexts(fit_k, 3, 50.0, 0.02, steps)
         assert layer.n_contexts == selection.n_contexts == found
+        assert selection.chosen.n_contexts == found and selection.chosen.accepted
         two = selection.candidates[1]
         assert two.accepted == (found == 2)
         assert min(two.dwell_steps) == pytest.approx(min(two.dwell) * two.steps_per_event)
@@ -219,8 +220,7 @@ def test_an_auto_context_level_keeps_the_layer_with_the_most_contexts() -> None:
     found = {level: m.n_contexts_ for level, m in models.items()}
     # the most contexts; on a tie the one whose least lasting context lasts
     # the most steps (here 2 contexts on every level)
-    lasting = {level: min([c for c in m.context_selection_.candidates
-                           if c.n_contexts == m.n_contexts_][-1].dwell_steps)
+    lasting = {level: min(m.context_selection_.chosen.dwell_steps)
                for level, m in models.items()}
     kept = max(found, key=lambda level: (found[level], lasting[level], level))
     assert auto.context_layer_ is not None and auto.context_layer_.level == kept

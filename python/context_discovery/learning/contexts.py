@@ -214,6 +214,11 @@ class ContextSelection:
     candidates: tuple[ContextCandidate, ...]
     reason: str
 
+    @property
+    def chosen(self) -> ContextCandidate:
+        """The candidate with the number of contexts kept."""
+        return [c for c in self.candidates if c.n_contexts == self.n_contexts][-1]
+
 
 @dataclass(frozen=True, eq=False)
 class ContextLayer:

@@ -177,13 +177,6 @@ def _reference_level(n_levels: int) -> int:
     return max(min(DEFAULT_CONTEXT_LEVEL, n_levels - 2), 0)
 
 
-def _least_dwell(selection: ContextSelection) -> float:
-    """The mean stay, in steps, of the least lasting context of the chosen
-    candidate (``inf`` for one context)."""
-    chosen = [c for c in selection.candidates if c.n_contexts == selection.n_contexts]
-    return min(chosen[-1].dwell_steps)
-
-
 class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
     """Hierarchy of spectrally clustered transitions (Hemion 2016).
 
@@ -651,7 +644,8 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
                 if j == 0 or level <= reference or supported[j] >= needed}
         # the most contexts; on a tie the contexts that last longest (in
         # steps: a split of a level's short-range structure lasts less)
-        best = max(fits, key=lambda j: (fits[j][1].n_contexts, _least_dwell(fits[j][1]), j))
+        best = max(fits, key=lambda j: (fits[j][1].n_contexts,
+                                        min(fits[j][1].chosen.dwell_steps), j))
         layer, selection = fits[best]
         if len(levels) > 1:
             tried = ", ".join(
