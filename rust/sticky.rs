@@ -9,8 +9,10 @@
 //! (`emission` is `k x (v + 1) x v`, row-major), read from the table at each
 //! event, so no `n x k` likelihood array is ever made. `transmat` is `k x k`.
 //! `starts[t]` marks the first event of an episode: the chain restarts there
-//! from `start`, and no transition is counted into it. Messages are rescaled
-//! at every event, so any length works in `f64`.
+//! from `start`, and no transition is counted into it. Any length works in
+//! `f64`: the filter normalises its messages at every event; the E-step
+//! rescales them by exact powers of two when they leave a wide range, and
+//! divides by nothing inside its loops.
 
 use crate::{alloc, core_err, Result};
 
@@ -165,88 +167,121 @@ impl<'a> Problem<'a> {
         }
     }
 
-    /// Normalise `a` in place and return its sum and the sum's inverse (by
-    /// which it was multiplied), or an error when the event is impossible
+    /// Normalise `a` in place, or an error when the event is impossible
     /// under every context.
-    fn normalise(t: usize, a: &mut [f64]) -> Result<(f64, f64)> {
+    fn normalise(t: usize, a: &mut [f64]) -> Result<()> {
         let c: f64 = a.iter().sum();
         if !(c > 0.0 && c.is_finite()) {
-            return Err(core_err!(
-                InvalidParameter,
-                "event {t} has likelihood {c} under every context: the emission \
-                 probabilities must be positive and finite"
-            ));
+            return Err(impossible(t, c));
         }
         let inv = 1.0 / c;
         a.iter_mut().for_each(|x| *x *= inv);
-        Ok((c, inv))
+        Ok(())
     }
 
-    /// The normalised forward messages (`n x k`), the inverse of each
-    /// event's scale and the log-likelihood (the sum of the scales'
-    /// logarithms, [`LogSum`]).
-    fn forward<const K: usize>(&self) -> Result<(Vec<f64>, Vec<f64>, f64)> {
+    /// The forward pass of the E-step: each event's messages are
+    /// `P(events up to t, context at t)` times a power of two. No division
+    /// on the chain from one event to the next (a normalisation costs as much
+    /// as the rest of the step): the messages are rescaled only when their
+    /// sum leaves `[LOW, HIGH]`, by an exact power of two ([`rescale`]), so
+    /// the scale of every event is known without rounding. An episode start
+    /// carries the previous sum on (the likelihood of the episodes before):
+    /// one scale runs through all the events.
+    fn forward<const K: usize>(&self) -> Result<Forward> {
         let (n, k) = (self.n(), self.width::<K>());
         let mut alpha = alloc::vec_filled(n * k, 0.0f64, "the forward messages")?;
-        let mut inv_scale = alloc::vec_filled(n, 0.0f64, "the message scales")?;
-        let mut log_likelihood = LogSum::default();
+        let mut lifts = Vec::new();
+        let mut exponent: i64 = 0;
         for t in 0..n {
             let (done, rest) = alpha.split_at_mut(t * k);
-            let prev = if t == 0 {
-                None
-            } else {
-                Some(&done[(t - 1) * k..])
-            };
             let cur = &mut rest[..k];
-            self.step::<K>(t, prev, cur);
-            let (c, inv) = Self::normalise(t, cur)?;
-            inv_scale[t] = inv;
-            log_likelihood.add(c);
+            if t > 0 && !self.starts[t] {
+                self.step::<K>(t, Some(&done[(t - 1) * k..]), cur);
+            } else {
+                self.step::<K>(t, None, cur);
+                if t > 0 {
+                    let carried: f64 = done[(t - 1) * k..].iter().sum();
+                    cur.iter_mut().for_each(|x| *x *= carried);
+                }
+            }
+            let c: f64 = cur.iter().sum();
+            if !(c > 0.0 && c.is_finite()) {
+                return Err(impossible(t, c));
+            }
+            if !(LOW..=HIGH).contains(&c) {
+                let added = rescale(cur, c);
+                exponent += added;
+                lifts.push((t, added));
+            }
         }
-        Ok((alpha, inv_scale, log_likelihood.value()))
-    }
-}
-
-/// The sum of the logarithms of positive finite factors, kept as a running
-/// product whose binary exponent is moved out at each factor: a logarithm
-/// per event would cost as much as the rest of the forward step.
-struct LogSum {
-    /// The product's mantissa, in `[1, 2)`.
-    mantissa: f64,
-    /// The product's binary exponent.
-    exponent: i64,
-    /// The logarithms of the factors that would leave the normal range.
-    rest: f64,
-}
-
-impl Default for LogSum {
-    fn default() -> Self {
-        LogSum {
-            mantissa: 1.0,
-            exponent: 0,
-            rest: 0.0,
-        }
-    }
-}
-
-impl LogSum {
-    const EXPONENT_BITS: u64 = 0x7ff << 52;
-    const ONE: u64 = 1023 << 52;
-
-    fn add(&mut self, factor: f64) {
-        let product = self.mantissa * factor;
-        if product.is_normal() {
-            let bits = product.to_bits();
-            self.exponent += ((bits & Self::EXPONENT_BITS) >> 52) as i64 - 1023;
-            self.mantissa = f64::from_bits((bits & !Self::EXPONENT_BITS) | Self::ONE);
+        let total = if n == 0 {
+            1.0
         } else {
-            self.rest += factor.ln();
-        }
+            alpha[(n - 1) * k..].iter().sum()
+        };
+        Ok(Forward {
+            alpha,
+            lifts,
+            exponent,
+            total,
+        })
     }
+}
 
-    fn value(&self) -> f64 {
-        self.mantissa.ln() + self.exponent as f64 * std::f64::consts::LN_2 + self.rest
+/// The forward messages of all events (`n x k`), the events at which they
+/// were rescaled and by which binary exponent, the exponent added in all,
+/// and the last event's sum (`P(all events)` times `2^exponent`).
+struct Forward {
+    alpha: Vec<f64>,
+    lifts: Vec<(usize, i64)>,
+    exponent: i64,
+    total: f64,
+}
+
+impl Forward {
+    fn log_likelihood(&self) -> f64 {
+        self.total.ln() - self.exponent as f64 * std::f64::consts::LN_2
     }
+}
+
+/// Messages are rescaled ([`rescale`]) when their sum leaves `[LOW, HIGH]`:
+/// far from the subnormal range even for a context `2^-900` times less
+/// probable than the others.
+const LOW: f64 = 1.0 / (1u128 << 100) as f64;
+const HIGH: f64 = (1u128 << 100) as f64;
+
+/// Multiply `a` (summing to `c`, positive and finite) by `2^100` or
+/// `2^-100` until its sum is in `[LOW, HIGH]`; returns the binary exponent
+/// added. Exact (a power of two), at most 11 rounds (`2^-1074 <= c <
+/// 2^1024`).
+fn rescale(a: &mut [f64], mut c: f64) -> i64 {
+    let mut added = 0;
+    while c < LOW {
+        a.iter_mut().for_each(|x| *x *= HIGH);
+        c *= HIGH;
+        added += 100;
+    }
+    while c > HIGH {
+        a.iter_mut().for_each(|x| *x *= LOW);
+        c *= LOW;
+        added -= 100;
+    }
+    added
+}
+
+/// `2^e` (0 or infinite out of range).
+fn pow2(e: i64) -> f64 {
+    2.0f64.powi(e.clamp(-2000, 2000) as i32)
+}
+
+/// The error for event `t`, impossible under every context (its messages
+/// sum to `c`).
+fn impossible(t: usize, c: f64) -> crate::CoreError {
+    core_err!(
+        InvalidParameter,
+        "event {t} has likelihood {c} under every context: the emission \
+         probabilities must be positive and finite"
+    )
 }
 
 /// What one E-step gives, summed over the events under the posterior of
@@ -268,50 +303,79 @@ pub fn expected_counts(events: Events<'_>, chain: Chain<'_>) -> Result<Expected>
 }
 
 /// [`expected_counts`] with `K` contexts (`K == p.k`), or any number (`K == 0`).
+///
+/// Backwards from the last event, in one pass, with no division: `beta` is
+/// rescaled as the forward messages are ([`rescale`]), and with `A_t`, `B_t`
+/// the exponents of `alpha_t`, `beta_t` and `A` that of the last event, the
+/// posterior of event `t` is `alpha_t beta_t 2^(A - A_t - B_t) / total`
+/// (`total`: the last event's sum), the transition into it
+/// `alpha_{t-1}(i) a_ij lik_t(j) beta_t(j) 2^(A - A_{t-1} - B_t) / total`.
+/// The counts are summed from the last event to the first.
 fn expected_counts_of<const K: usize>(p: &Problem<'_>) -> Result<Expected> {
     let (n, k, chain) = (p.n(), p.width::<K>(), p.chain);
-    // the forward messages become the posteriors in place, from the end
-    let (mut post, inv_scale, log_likelihood) = p.forward::<K>()?;
+    let forward = p.forward::<K>()?;
+    let alpha = &forward.alpha;
+    let mut lifts = forward.lifts.iter().rev().peekable();
+    let mut emission = alloc::vec_filled(k * p.table, 0.0f64, "the expected emission counts")?;
+    let mut occupancy = vec![0.0f64; k];
     let mut transitions = vec![0.0f64; k * k];
     let mut firsts = vec![0.0f64; k];
     let mut beta = vec![1.0f64; k];
     let mut next = vec![0.0f64; k];
+    // 2^(A - A_t - B_t) / total, kept exact to the power of two
+    let mut weight = 1.0 / forward.total;
     for t in (0..n).rev() {
-        // alpha_t is read for the last time here (xi at t + 1 is done)
         for j in 0..k {
-            post[t * k + j] *= beta[j];
-        }
-        if p.starts[t] || t == 0 {
-            firsts
-                .iter_mut()
-                .zip(&post[t * k..(t + 1) * k])
-                .for_each(|(f, g)| *f += g);
-            beta.fill(1.0);
-            continue;
-        }
-        // xi(i, j) = alpha_{t-1}(i) a_ij lik_t(j) beta_t(j) / c_t
-        for (j, x) in next.iter_mut().enumerate() {
-            *x = p.lik(t, j) * beta[j] * inv_scale[t];
-        }
-        for i in 0..k {
-            let a = post[(t - 1) * k + i];
-            let mut b = 0.0;
-            for j in 0..k {
-                let w = chain.transmat[i * k + j] * next[j];
-                transitions[i * k + j] += a * w;
-                b += w;
-            }
-            beta[i] = b;
-        }
-    }
-    // summed in event order
-    let mut emission = alloc::vec_filled(k * p.table, 0.0f64, "the expected emission counts")?;
-    let mut occupancy = vec![0.0f64; k];
-    for t in 0..n {
-        for j in 0..k {
-            let g = post[t * k + j];
+            let g = alpha[t * k + j] * beta[j] * weight;
             emission[j * p.table + p.cells[t]] += g;
             occupancy[j] += g;
+            if p.starts[t] || t == 0 {
+                firsts[j] += g;
+            }
+        }
+        // A_{t-1} = A_t minus the exponent added at t
+        let lifted = match lifts.peek() {
+            Some(&&(at, added)) if at == t => {
+                lifts.next();
+                added
+            }
+            _ => 0,
+        };
+        if t == 0 {
+            break;
+        }
+        if p.starts[t] {
+            // every context before a start leads into the same restart
+            let b: f64 = (0..k).map(|j| chain.start[j] * p.lik(t, j) * beta[j]).sum();
+            beta.fill(b);
+        } else {
+            for (j, x) in next.iter_mut().enumerate() {
+                *x = p.lik(t, j) * beta[j];
+            }
+            let w = if lifted == 0 {
+                weight
+            } else {
+                weight * pow2(lifted)
+            };
+            for i in 0..k {
+                let a = alpha[(t - 1) * k + i] * w;
+                let mut b = 0.0;
+                for j in 0..k {
+                    let x = chain.transmat[i * k + j] * next[j];
+                    transitions[i * k + j] += a * x;
+                    b += x;
+                }
+                beta[i] = b;
+            }
+        }
+        let c: f64 = beta.iter().sum();
+        let rescaled = if (LOW..=HIGH).contains(&c) || !(c > 0.0 && c.is_finite()) {
+            0
+        } else {
+            rescale(&mut beta, c)
+        };
+        if lifted != rescaled {
+            weight *= pow2(lifted - rescaled);
         }
     }
     Ok(Expected {
@@ -319,7 +383,7 @@ fn expected_counts_of<const K: usize>(p: &Problem<'_>) -> Result<Expected> {
         transitions,
         firsts,
         occupancy,
-        log_likelihood,
+        log_likelihood: forward.log_likelihood(),
     })
 }
 
@@ -432,26 +496,57 @@ mod tests {
         assert!((post.log_likelihood - f64::ln(total)).abs() < 1e-12);
     }
 
+    /// The log-likelihood as the sum of the normalised filter's scales (a
+    /// logarithm per event), for comparison.
+    fn log_likelihood_by_filtering(e: &Events3, chain: Chain<'_>) -> f64 {
+        let p = Problem::new(ev(e), chain).unwrap();
+        let (mut prev, mut cur) = (vec![0.0; p.k], vec![0.0; p.k]);
+        let mut total = 0.0;
+        for t in 0..p.n() {
+            p.step::<0>(t, if t > 0 { Some(&prev) } else { None }, &mut cur);
+            let c: f64 = cur.iter().sum();
+            total += c.ln();
+            cur.iter_mut().for_each(|x| *x /= c);
+            std::mem::swap(&mut prev, &mut cur);
+        }
+        total
+    }
+
     #[test]
-    fn log_sum_is_the_sum_of_logarithms_far_beyond_the_range_of_a_product() {
-        // a million factors in (1e-3, 1]: the product underflows after ~100
-        let mut sum = LogSum::default();
-        let mut expected = 0.0f64;
-        let mut x = 0.5f64;
-        for _ in 0..1_000_000 {
-            x = (x * 997.0 + 0.123).fract().max(1e-3);
-            sum.add(x);
-            expected += x.ln();
+    fn rescaled_messages_give_the_log_likelihood_of_long_sequences() {
+        // 20,000 events of likelihood ~1/5: the product is ~1e-14000, rescaled
+        // ~460 times; a start every 997 events restarts the chain
+        for k in [1, 3] {
+            let (emission, transmat, start, mut e) = uneven(k, 5, 20_000);
+            for t in (997..20_000).step_by(997) {
+                e.2[t] = true;
+                e.0[t] = 5;
+            }
+            let chain = Chain {
+                emission: &emission,
+                n_units: 5,
+                transmat: &transmat,
+                start: &start,
+            };
+            let want = log_likelihood_by_filtering(&e, chain);
+            let got = expected_counts(ev(&e), chain).unwrap();
+            assert!(want < -20_000.0, "k = {k}: {want}");
+            assert!(
+                (got.log_likelihood - want).abs() <= 1e-9 * want.abs(),
+                "k = {k}"
+            );
+            // the posteriors still sum to one an event
+            assert!((got.occupancy.iter().sum::<f64>() - 20_000.0).abs() < 1e-6);
+            assert!((got.firsts.iter().sum::<f64>() - 21.0).abs() < 1e-9);
         }
-        assert!((sum.value() - expected).abs() <= 1e-9 * expected.abs());
-        // factors that would leave the normal range are taken by their logarithm
-        let mut tiny = LogSum::default();
-        for f in [1e-310, 0.5, f64::MAX, 2.0] {
-            tiny.add(f);
-        }
-        let direct: f64 = [1e-310f64, 0.5, f64::MAX, 2.0].iter().map(|f| f.ln()).sum();
-        assert!((tiny.value() - direct).abs() < 1e-9);
-        assert_eq!(LogSum::default().value(), 0.0);
+        // rescaling of many rounds, up and down
+        let mut a = [1e-300, 3e-301];
+        assert_eq!(rescale(&mut a, 1.3e-300), 900);
+        assert!((LOW..=HIGH).contains(&(a[0] + a[1])));
+        assert_eq!(a[0] / a[1], 1e-300 / 3e-301);
+        let mut b = [1e300, f64::MAX / 2.0];
+        assert_eq!(rescale(&mut b, f64::MAX), -1000);
+        assert!((LOW..=HIGH).contains(&(b[0] + b[1])));
     }
 
     #[test]

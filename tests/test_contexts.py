@@ -9,6 +9,7 @@ import pytest
 
 import context_discovery as cd
 from context_discovery.learning.contexts import (
+    MAX_EM_EVENTS,
     _fill_steps,
     _prefix,
     fit_context_layer,
@@ -230,6 +231,32 @@ def test_an_auto_context_level_keeps_the_layer_with_the_most_contexts() -> None:
     # the layer kept is the one a model fixed at that level fits
     np.testing.assert_array_equal(auto.transform(test.episodes, levels=[-1]),
                                   models[kept].transform(test.episodes, levels=[-1]))
+
+
+def test_em_reads_fewer_events_of_a_level_below_the_reference(monkeypatch) -> None:
+    # level 0 of chains-2 changes unit about every step: EM reads the first
+    # MAX_EM_EVENTS_LOW of its events (here lowered to 20,000), the levels
+    # from the reference (3) up the first MAX_EM_EVENTS
+    from context_discovery.learning import hierarchy
+
+    calls: list[tuple[float, int | None, int]] = []
+    real = hierarchy.fit_context_layer
+
+    def spy(events, *args, **kwargs):  # type: ignore[no-untyped-def]
+        layer, candidate = real(events, *args, **kwargs)
+        calls.append((kwargs["min_dwell_steps"], kwargs["max_events"], events.units.shape[0]))
+        return layer, candidate
+
+    monkeypatch.setattr(hierarchy, "fit_context_layer", spy)
+    monkeypatch.setattr(hierarchy, "MAX_EM_EVENTS_LOW", 20_000)
+    world = SUITE["chains-2"]
+    cd.HierarchicalTransitionModel(n_restarts=1).fit(world.walk(300_000, world.train_seeds[0])
+                                                     .episodes)
+    low = [c for c in calls if c[0] > 0]
+    high = [c for c in calls if c[0] == 0]
+    assert low and high
+    assert all(cap == 20_000 and n > 20_000 for _, cap, n in low)
+    assert all(cap == MAX_EM_EVENTS for _, cap, _ in high)
 
 
 def test_the_contexts_a_level_supports_are_five_events_per_cell() -> None:

@@ -349,9 +349,10 @@ def _expected_counts_reference(previous, units, starts, emission, transmat, star
     return counts, trans, firsts, gamma.sum(axis=0), np.log(scale).sum()
 
 
-@pytest.mark.parametrize("seed", range(5))
-def test_context_expected_counts_equal_the_reference(seed):
-    args = _context_chain(seed)
+# 3,000 events of likelihood ~1/4: the messages are rescaled ~60 times
+@pytest.mark.parametrize(("seed", "n"), [*((s, 40) for s in range(5)), (5, 3000), (6, 3000)])
+def test_context_expected_counts_equal_the_reference(seed, n):
+    args = _context_chain(seed, n)
     got = _native.context_expected_counts(*args)
     want = _expected_counts_reference(*args)
     for g, w in zip(got, want, strict=True):

@@ -72,6 +72,7 @@ __all__ = [
     "unit_events",
     "EVENTS_PER_CELL",
     "MAX_EM_EVENTS",
+    "MAX_EM_EVENTS_LOW",
 ]
 
 #: The fewest events per cell of the contexts' transition tables for ``K``
@@ -343,6 +344,10 @@ MAX_ITER = 64
 TOL = 1e-6
 #: The most events EM reads (:func:`fit_context_layer`).
 MAX_EM_EVENTS = 1_000_000
+#: The most events EM reads on a level below the hierarchy's reference level
+#: (an event every step or two; the hierarchy holds such a layer's contexts
+#: to a length in steps: ``min_dwell_steps``).
+MAX_EM_EVENTS_LOW = 250_000
 
 
 def _initial_counts(events: UnitEvents, gamma: np.ndarray, n_units: int) -> np.ndarray:

@@ -95,6 +95,8 @@ from ..validation import (
 from . import model_file, persistence, spectral
 from .chunks import Chunks
 from .contexts import (
+    MAX_EM_EVENTS,
+    MAX_EM_EVENTS_LOW,
     ContextLayer,
     ContextSelection,
     fit_context_layer,
@@ -624,10 +626,15 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
                 init = (np.zeros(ev.units.shape[0], dtype=np.int64) if k == 1
                         else top_inits(k)[j])
                 layer, candidate = fit_context_layer(ev, init, k, v, float(self.min_dwell),
-                                                     _MIN_SHARE, min_dwell_steps=steps)
+                                                     _MIN_SHARE, max_events=cap,
+                                                     min_dwell_steps=steps)
                 return replace(layer, level=level), candidate
 
-            steps = min_steps if level < reference else 0.0
+            # a level below the reference: held to min_steps, and EM on fewer
+            # of its events (they are a step or two each)
+            low = level < reference
+            steps = min_steps if low else 0.0
+            cap = MAX_EM_EVENTS_LOW if low else MAX_EM_EVENTS
             if fixed is None:
                 return select_contexts(fit_k, int(self.max_contexts), float(self.min_dwell),
                                        _MIN_SHARE, steps)
