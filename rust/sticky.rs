@@ -211,7 +211,7 @@ impl<'a> Problem<'a> {
             if !(LOW..=HIGH).contains(&c) {
                 let added = rescale(cur, c);
                 exponent += added;
-                lifts.push((t, added));
+                alloc::try_push(&mut lifts, (t, added), "the rescaled events")?;
             }
         }
         let total = if n == 0 {
