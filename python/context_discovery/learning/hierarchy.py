@@ -205,7 +205,10 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         strongest neighbour's unit (not applied at the top level); 0 or 1
         embeds every node.
     n_init : int, default 10
-        k-means restarts within each level.
+        k-means restarts within each level. Fewer fit faster (3: about 0.8x
+        the time) but less reliably: with 3 or 5, some runs on the suite's
+        development worlds found the wrong number of contexts (README, "Fit
+        time").
     n_restarts : int, default 5
         Whole-hierarchy restarts with different seeds; the one kept is the
         one whose top-level partition has the smallest normalised cut
