@@ -4,7 +4,9 @@ run_suite / summarize on tiny walks (serial and on two workers alike)."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
+from context_discovery.errors import InvalidParameterError
 from context_discovery.reproduction import suite
 from context_discovery.worlds.suite import SPLITS, SUITE, suite_worlds
 
@@ -69,3 +71,23 @@ def test_the_hierarchical_methods_record_their_levels() -> None:
     assert runs[0].n_levels is not None and 2 <= runs[0].n_levels <= 9
     assert runs[1].n_levels is None
     assert suite.summarize(runs)["chains-2"]["defaults"]["levels"] == [runs[0].n_levels]
+
+
+def test_validation_runs_score_development_worlds_on_their_validation_seeds() -> None:
+    world = SUITE["chains-2"]
+    args = dict(methods=("flat-spectral",), n_steps=20_000, test_steps=10_000, seeds=2)
+    runs = suite.run_suite([world], scored_on="validation", **args)
+    assert [(r.train_seed, r.test_seed) for r in runs] == list(
+        zip(world.train_seeds[:2], world.validation_seeds[:2], strict=True))
+    tested = suite.run_suite([world], **args)
+    assert [r.test_seed for r in tested] == list(world.test_seeds[:2])
+    assert [r.accuracy for r in runs] != [r.accuracy for r in tested]
+
+
+def test_validation_runs_refuse_held_out_worlds_and_unknown_seed_splits() -> None:
+    with pytest.raises(InvalidParameterError, match=r"held-out: tl"):
+        suite.run_suite(suite_worlds(names=["paper", "tl"]), ("flat-spectral",),
+                        n_steps=1_000, seeds=1, scored_on="validation")
+    with pytest.raises(InvalidParameterError, match=r"scored_on"):
+        suite.run_suite(suite_worlds(names=["paper"]), ("flat-spectral",), n_steps=1_000,
+                        seeds=1, scored_on="train")

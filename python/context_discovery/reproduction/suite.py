@@ -12,7 +12,9 @@ nothing is chosen per world. The methods other than the defaults are given
 the true number of contexts.
 
 Regenerate: ``context-discovery reproduce suite`` (``--quick``: short walks,
-one seed) and ``context-discovery reproduce peers``.
+one seed) and ``context-discovery reproduce peers``. Defaults are chosen by
+the same runs scored on the validation seeds of the development worlds
+(``run_suite(..., scored_on="validation")``; ``benches/validate_defaults.py``).
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ import numpy as np
 
 from ..errors import InvalidParameterError
 from ..learning import metrics
-from ..validation import split_list
+from ..validation import check_choice, split_list
 from ..worlds.suite import SPLITS, SUITE, SuiteWorld, suite_worlds
 from .peers import PEERS, Peer
 from .results import median_min_max
@@ -139,12 +141,13 @@ def _score(peer: Peer, test_episodes: list[np.ndarray], context: np.ndarray,
 
 def _world_seed_runs(world_name: str, index: int, methods: Sequence[str], n_steps: int,
                      test_steps: int, factories: Mapping[str, Callable[[int], Peer]] | None,
-                     ) -> list[SuiteRun]:
-    """Every method on the ``index``-th training / test seed pair of one
-    world (one task of :func:`run_suite`)."""
+                     scored_on: str = "test") -> list[SuiteRun]:
+    """Every method on the ``index``-th training / test (or validation) seed
+    pair of one world (one task of :func:`run_suite`)."""
     world = SUITE[world_name]
     factories = PEERS if factories is None else factories
-    train_seed, test_seed = world.train_seeds[index], world.test_seeds[index]
+    scored = world.validation_seeds if scored_on == "validation" else world.test_seeds
+    train_seed, test_seed = world.train_seeds[index], scored[index]
     train, test = world.walk(n_steps, train_seed), world.walk(test_steps, test_seed)
     runs = []
     for name in methods:
@@ -169,6 +172,7 @@ def run_suite(
     factories: Mapping[str, Callable[[int], Peer]] | None = None,
     progress: Callable[[str], None] | None = None,
     n_jobs: int = 1,
+    scored_on: str = "test",
 ) -> list[SuiteRun]:
     """Every method on every world for the first ``seeds`` training seeds.
 
@@ -193,9 +197,24 @@ def run_suite(
         Worker processes for the (world, seed) tasks
         (:func:`~context_discovery.reproduction.sweep.sweep`); the runs are
         the same whatever ``n_jobs``.
+    scored_on : {"test", "validation"}, default "test"
+        The seeds of the walks the methods are scored on (``test_seed`` of
+        each run). ``"validation"``, for choosing defaults, takes
+        development worlds only.
+
+    Raises
+    ------
+    InvalidParameterError
+        ``scored_on`` is neither, or ``"validation"`` with a held-out world.
     """
+    check_choice("scored_on", scored_on, ("test", "validation"))
     chosen = suite_worlds() if worlds is None else worlds
-    tasks = [(w.name, i, tuple(methods), n_steps, test_steps, factories)
+    held_out = [w.name for w in chosen if w.split != "development"]
+    if scored_on == "validation" and held_out:
+        raise InvalidParameterError(
+            f"scored_on='validation' takes development worlds only; held-out: "
+            f"{', '.join(held_out)} (held-out worlds are scored on their test seeds)")
+    tasks = [(w.name, i, tuple(methods), n_steps, test_steps, factories, scored_on)
              for w in chosen for i in range(min(seeds, len(w.train_seeds)))]
     runs: list[SuiteRun] = []
     for done in sweep(_world_seed_runs, tasks, n_jobs):
