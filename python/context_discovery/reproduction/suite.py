@@ -23,7 +23,7 @@ import math
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -42,6 +42,9 @@ __all__ = ["SuiteRun", "SuiteSelection", "SUITE_METHODS", "PEER_METHODS", "TRAIN
 SUITE_METHODS: tuple[str, ...] = ("defaults", "paper", "flat-spectral")
 #: Methods of ``reproduce peers`` (the HMMs are slow: shorter walks, one seed).
 PEER_METHODS: tuple[str, ...] = ("defaults", "hmm", "hmm-4x", "chmm", "flat-spectral")
+#: The seeds a run is scored on: the test seeds (what is reported) or the
+#: validation seeds (what defaults are chosen on; development worlds only).
+ScoredOn = Literal["test", "validation"]
 #: Training lengths of the sample-efficiency curve (paper's world).
 TRAINING_LENGTHS: tuple[int, ...] = (100_000, 300_000, 1_000_000, 3_000_000, 10_000_000)
 
@@ -141,7 +144,7 @@ def _score(peer: Peer, test_episodes: list[np.ndarray], context: np.ndarray,
 
 def _world_seed_runs(world_name: str, index: int, methods: Sequence[str], n_steps: int,
                      test_steps: int, factories: Mapping[str, Callable[[int], Peer]] | None,
-                     scored_on: str = "test") -> list[SuiteRun]:
+                     scored_on: ScoredOn = "test") -> list[SuiteRun]:
     """Every method on the ``index``-th training / test (or validation) seed
     pair of one world (one task of :func:`run_suite`)."""
     world = SUITE[world_name]
@@ -172,7 +175,7 @@ def run_suite(
     factories: Mapping[str, Callable[[int], Peer]] | None = None,
     progress: Callable[[str], None] | None = None,
     n_jobs: int = 1,
-    scored_on: str = "test",
+    scored_on: ScoredOn = "test",
 ) -> list[SuiteRun]:
     """Every method on every world for the first ``seeds`` training seeds.
 
@@ -205,7 +208,8 @@ def run_suite(
     Raises
     ------
     InvalidParameterError
-        ``scored_on`` is neither, or ``"validation"`` with a held-out world.
+        ``scored_on`` is neither ``"test"`` nor ``"validation"``, or
+        ``"validation"`` with a held-out world.
     """
     check_choice("scored_on", scored_on, ("test", "validation"))
     chosen = suite_worlds() if worlds is None else worlds
