@@ -58,7 +58,7 @@ def main() -> None:
             acc = entry["accuracy"]
             summary = ("n/a" if acc["median"] is None else
                        f"{acc['median']:.3f} [{acc['min']:.3f}, {acc['max']:.3f}]")
-            right = round(entry["contexts_right"] * len(entry["contexts_found"]))
+            right = sum(k == entry["contexts_true"] for k in entry["contexts_found"])
             print(f"{world:14s} {name}: {summary}, contexts right {right}/"
                   f"{len(entry['contexts_found'])}, fit {entry['seconds_fit']:.1f} s")
 

@@ -23,7 +23,7 @@ import math
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass
-from typing import Any, Literal
+from typing import Any, Literal, get_args
 
 import numpy as np
 
@@ -211,7 +211,7 @@ def run_suite(
         ``scored_on`` is neither ``"test"`` nor ``"validation"``, or
         ``"validation"`` with a held-out world.
     """
-    check_choice("scored_on", scored_on, ("test", "validation"))
+    check_choice("scored_on", scored_on, get_args(ScoredOn))
     chosen = suite_worlds() if worlds is None else worlds
     held_out = [w.name for w in chosen if w.split != "development"]
     if scored_on == "validation" and held_out:
