@@ -208,6 +208,10 @@ def test_a_context_must_last_min_dwell_steps() -> None:
         two = selection.candidates[1]
         assert two.accepted == (found == 2)
         assert min(two.dwell_steps) == pytest.approx(min(two.dwell) * two.steps_per_event)
+        # the reason says how long the kept number's least lasting context lasts
+        least = (f"2 context(s), the least lasting {min(two.dwell):.0f} events: "
+                 if found == 2 else "1 context(s): ")
+        assert selection.reason.startswith(least)
     assert "steps (< 1000)" in selection.reason
 
 

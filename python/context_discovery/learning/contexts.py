@@ -484,11 +484,21 @@ def select_contexts(fit_k: Callable[[int], tuple[ContextLayer, ContextCandidate]
         ok = _persistent(cand, min_dwell, min_share, min_dwell_steps)
         candidates.append(replace(cand, accepted=ok))
         if not ok:
-            reason = f"{k - 1} context(s): {_why_not(cand, min_dwell, min_share, min_dwell_steps)}"
+            reason = (f"{k - 1} context(s){_least_lasting(candidates[-2])}: "
+                      f"{_why_not(cand, min_dwell, min_share, min_dwell_steps)}")
             break
         best = layer
         reason = f"{k} contexts: every one lasts >= {min_dwell:g} events (the most allowed)"
     return best, ContextSelection(best.n_contexts, "persistence", tuple(candidates), reason)
+
+
+def _least_lasting(cand: ContextCandidate) -> str:
+    """How long the kept candidate's least persistent context lasts (nothing
+    for one context): a split that lasts barely ``min_dwell`` events is the
+    one to doubt (README, "Known limits")."""
+    if cand.n_contexts < 2:
+        return ""
+    return f", the least lasting {min(cand.dwell):.0f} events"
 
 
 def _why_not(cand: ContextCandidate, min_dwell: float, min_share: float,

@@ -246,7 +246,10 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         layer below level :data:`DEFAULT_CONTEXT_LEVEL` (the level below the
         top in a shorter schedule), whose events are a step or two, must
         also find contexts that last, in steps, as long as ``min_dwell``
-        events of that level.
+        events of that level. On short walks a split of noise can last
+        barely ``min_dwell`` events (the reason line says how long the
+        kept contexts last); 100 fixes those but merges the small rooms of
+        a map (README, "Short walks can over-split").
     min_events : int or None, default DEFAULT_MIN_EVENTS
         The depth from the data: a level above the first is fitted only on
         a sequence of at least this many events; the first sequence with
