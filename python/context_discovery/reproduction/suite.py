@@ -227,9 +227,10 @@ def run_suite(
             continue
         for run in done:
             acc = "n/a" if run.accuracy is None else f"{run.accuracy:.3f}"
+            bits = "" if run.bits_per_step is None else f", {run.bits_per_step:.5f} bits/step"
             progress(f"{run.world} seed {run.train_seed} {run.method}: accuracy {acc}, "
                      f"{run.n_contexts_found} contexts (true {run.n_contexts_true}), "
-                     f"fit {run.seconds_fit:.1f} s")
+                     f"fit {run.seconds_fit:.1f} s{bits}")
     return runs
 
 
