@@ -110,9 +110,7 @@ def walks_and_models(draw):
             draw(st.booleans()), draw(st.booleans()))
 
 
-@settings(max_examples=400, deadline=None)
-@given(walks_and_models())
-def test_chain_equals_python_transform(case):
+def check_chain_equals_python_transform(case):
     seq, starts, pairs, units, collapse, with_starts = case
     s = starts if with_starts else None
     want = py_transform(seq, s, pairs, units, collapse)
@@ -123,6 +121,15 @@ def test_chain_equals_python_transform(case):
     small = _native.transform_levels(seq, s, pairs, units, collapse, [-1, 0], "int8")
     assert small.dtype == np.int8
     np.testing.assert_array_equal(small, want[[-1, 0]])
+
+
+#: The fast tier runs each property on a few generated cases, the slow tier
+#: (``pytest -m slow``) on many.
+test_chain_equals_python_transform = settings(max_examples=40, deadline=None)(
+    given(walks_and_models())(check_chain_equals_python_transform))
+test_chain_equals_python_transform_long = pytest.mark.slow(
+    settings(max_examples=400, deadline=None)(
+        given(walks_and_models())(check_chain_equals_python_transform)))
 
 
 # ------------------------------------------------ hypothesis: next_level
@@ -142,9 +149,7 @@ def level_streams(draw):
             np.array(dur, dtype=np.float64), np.array(units, dtype=np.int64), draw(st.booleans()))
 
 
-@settings(max_examples=400, deadline=None)
-@given(level_streams())
-def test_next_level_equals_python(case):
+def check_next_level_equals_python(case):
     nodes, times, starts, dur, units, collapse = case
     want = py_relabel(py_node_stream(nodes, times, starts, collapse, dur), units, collapse)
     got = _native.next_level(nodes, times, starts, dur, units, collapse)
@@ -156,6 +161,12 @@ def test_next_level_equals_python(case):
     plain = _native.next_level(nodes, times, starts, None, units, collapse)
     assert plain[3] is None
     np.testing.assert_array_equal(plain[0], want[0])
+
+
+test_next_level_equals_python = settings(max_examples=40, deadline=None)(
+    given(level_streams())(check_next_level_equals_python))
+test_next_level_equals_python_long = pytest.mark.slow(settings(
+    max_examples=400, deadline=None)(given(level_streams())(check_next_level_equals_python)))
 
 
 # ------------------------------------------------ a real fitted model

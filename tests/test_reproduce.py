@@ -47,6 +47,7 @@ def test_world_title_names_the_shapes() -> None:
     assert reproduce.world_title(alt) == "rooms world (t vs l shapes)"
 
 
+@pytest.mark.slow
 def test_rooms_alt_figures_are_titled_with_the_shapes(tmp_path: Path,
                                                       monkeypatch: pytest.MonkeyPatch) -> None:
     titles: list[str] = []
@@ -90,6 +91,7 @@ print(" ".join(outcomes), "unraisable:", " ".join(unraisable))
 """
 
 
+@pytest.mark.slow
 def test_sigint_while_drawing_always_arrives_as_keyboard_interrupt(tmp_path: Path) -> None:
     """Matplotlib turned a Ctrl-C into a ValueError or dropped it in a
     finalizer ("Exception ignored"); reproduce.draw holds it instead."""
@@ -114,7 +116,8 @@ sys.exit(cli.main(["reproduce", "fourrooms-partial", "--quick", "--quiet", "--ou
 """
 
 
-@pytest.mark.parametrize("delay", [0.0, 0.05, 0.15, 0.3])
+@pytest.mark.parametrize("delay", [0.0, *(pytest.param(d, marks=pytest.mark.slow)
+                                         for d in (0.05, 0.15, 0.3))])
 def test_sigint_in_the_figure_stage_exits_130(tmp_path: Path, delay: float) -> None:
     proc = subprocess.Popen([sys.executable, "-c", FIGURE_STAGE, str(tmp_path)], env=ENV,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,

@@ -84,6 +84,7 @@ def test_seeded_and_deterministic() -> None:
     assert not np.array_equal(a.room_seeds[:1], c.room_seeds[:1])
 
 
+@pytest.mark.slow
 def test_episode_lengths_are_geometric_with_the_mean_visit() -> None:
     eps = RangeSensorWorld(mean_visit=50).episodes(100_000, seed=0)
     lengths = eps.lengths[:-1]  # the last one is cut short

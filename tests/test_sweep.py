@@ -65,6 +65,7 @@ def test_two_worker_processes_give_the_serial_sweep(serial: tuple) -> None:
     assert_same_sweep(small_sweep(n_jobs=2), serial)
 
 
+@pytest.mark.slow
 def test_a_dask_cluster_gives_the_serial_sweep(serial: tuple) -> None:
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
@@ -82,6 +83,7 @@ def test_the_ablation_factories_pickle_to_workers() -> None:
     assert without_timings(parallel) == without_timings(experiments.ablation(**kwargs))
 
 
+@pytest.mark.slow
 def test_the_continuous_sweep_is_the_same_on_two_workers() -> None:
     kwargs: dict[str, Any] = {"seeds": SEEDS, "n_steps": 60_000, "test_steps": 30_000,
                               "configurations": {"default": {}, "32 codes": {"n_codes": 32}}}
