@@ -8,7 +8,7 @@ Run after installing the package (``pip install .`` or ``maturin develop --relea
 Prints, for the rooms world (the paper's experiment, default parameters):
 
 * ns per step of ``context_discovery.simulate`` (``--rust-steps``, default 10M)
-  and of ``context_discovery.reference.simulate`` (``--ref-steps``, default
+  and of the pure-Python reference's ``simulate`` (``tests/reference/``; ``--ref-steps``, default
   200k), medians over ``--repeats`` runs, and their ratio;
 * ms for ``counting.transitions`` + ``counting.transition_counts`` on the
   observations of a ``--count-symbols`` (default 10M) step walk, and the
@@ -24,13 +24,18 @@ import argparse
 import json
 import subprocess
 import sys
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 from bench_levels import median_time
 
 import context_discovery as cd
-from context_discovery import counting, reference
+from context_discovery import counting
+
+# the pure-Python reference lives with the tests (it is not installed)
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+import reference  # noqa: E402
 
 
 def simulate_ns(world: cd.RoomsWorld, rust_steps: int, ref_steps: int, seed: int,

@@ -40,7 +40,7 @@ preparation's own peak (the walk that the fit's input comes from). Linux
 only.
 
 Reference: ``simulate`` and ``transitions`` + ``transition_counts`` of the
-core against ``context_discovery.reference`` on the same ``--ref-steps``
+core against the pure-Python reference of ``tests/reference/`` on the same ``--ref-steps``
 (default 200,000) steps, medians after a warm-up run (``bench_simulate``'s
 measurements).
 """

@@ -10,9 +10,9 @@ from types import ModuleType
 
 import numpy as np
 import pytest
+import reference
 
 import context_discovery as cd
-from context_discovery import reference
 from context_discovery.errors import (
     CapacityError,
     InvalidParameterError,

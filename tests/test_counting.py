@@ -7,11 +7,12 @@ import sys
 
 import numpy as np
 import pytest
+import reference
 import scipy.sparse
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from context_discovery import counting, reference
+from context_discovery import counting
 
 DTYPES = [np.uint8, np.uint16, np.int32, np.int64, np.int8, np.uint32, np.uint64]
 

@@ -9,9 +9,9 @@ import hashlib
 
 import numpy as np
 import pytest
+import reference
 
 import context_discovery as cd
-from context_discovery import reference
 from context_discovery.worlds import FourRooms, RoomsWorld
 
 

@@ -3,9 +3,10 @@
 import sys
 
 import pytest
+import reference
 
 import context_discovery as cd
-from context_discovery import memory, reference
+from context_discovery import memory
 from context_discovery.errors import CapacityError
 
 

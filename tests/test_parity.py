@@ -5,11 +5,11 @@ import re
 
 import numpy as np
 import pytest
+import reference
 from hypothesis import given, reject, settings
 from hypothesis import strategies as st
 
 import context_discovery as cd
-from context_discovery import reference
 from context_discovery.errors import WorldError
 from context_discovery.worlds import FourRooms, GridWorld, RoomsWorld
 

@@ -3,9 +3,9 @@ pure-Python reference and in the Rust core."""
 
 import numpy as np
 import pytest
+from reference import SplitMix64, Xoshiro256StarStar
 
 from context_discovery import _native
-from context_discovery.worlds.reference import SplitMix64, Xoshiro256StarStar
 
 # Vigna's reference C code (splitmix64.c, xoshiro256starstar.c), state seeded with
 # four SplitMix64 outputs.

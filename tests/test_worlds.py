@@ -3,9 +3,9 @@ simulator must reject with a ValueError or TypeError naming the problem."""
 
 import numpy as np
 import pytest
+import reference
 
 import context_discovery as cd
-from context_discovery import reference
 from context_discovery.worlds import FourRooms, GridWorld, RoomsWorld, parse_shape
 
 SIMULATORS = pytest.mark.parametrize(

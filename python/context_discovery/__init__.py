@@ -10,16 +10,16 @@ The package has three parts:
 
 * :mod:`context_discovery.learning`: the library (counting, spectral,
   hierarchy, metrics, persistence);
-* :mod:`context_discovery.worlds`: grids, the rooms world, the simulation,
-  the pure-Python reference and the Gymnasium environments;
+* :mod:`context_discovery.worlds`: grids, the rooms world, the simulation
+  and the Gymnasium environments;
 * :mod:`context_discovery.reproduction`: the paper's experiments, figures and
   the ``reproduce`` runner;
 
 plus :mod:`context_discovery.errors` (the exception classes) and
 :mod:`context_discovery.cli` (the command line). The library's modules are
 reachable from here too (``cd.counting``, ``cd.spectral``, ``cd.metrics``,
-``cd.hierarchy``, ``cd.persistence``), as are ``cd.simulation``,
-``cd.reference`` and ``cd.experiments``; those that pull in scikit-learn or
+``cd.hierarchy``, ``cd.persistence``), as are ``cd.simulation`` and
+``cd.experiments``; those that pull in scikit-learn or
 matplotlib load on first use, so ``import context_discovery`` stays fast.
 """
 
@@ -60,7 +60,6 @@ __all__ = [
     "metrics",
     "persistence",
     "simulation",
-    "reference",
     "experiments",
 ]
 
@@ -72,7 +71,6 @@ _LAZY: dict[str, str] = {
     "hierarchy": ".learning.hierarchy",
     "metrics": ".learning.metrics",
     "persistence": ".learning.persistence",
-    "reference": ".worlds.reference",
     "experiments": ".reproduction.experiments",
     "cli": ".cli",
 }

@@ -6,8 +6,6 @@
   noisy range sensors (continuous observations);
 * :mod:`.simulation`: :func:`simulate` (the random walk, Rust core) and
   :class:`Trajectory`;
-* :mod:`.reference`: the same walk and counting in pure Python, for
-  cross-checking;
 * :mod:`.envs`: the worlds as Gymnasium environments (needs ``gymnasium``;
   imported on its own: ``import context_discovery.worlds.envs``).
 """

@@ -1,9 +1,9 @@
 """Static grid worlds: any ASCII map and the four-room world.
 
 A world is plain data (numpy arrays and shapes); the walk itself runs in the
-Rust core (:func:`context_discovery.simulate`) or, for cross-checking, in
-:mod:`context_discovery.worlds.reference`. ``docs/simulation.md`` gives the exact
-rules both implement.
+Rust core (:func:`context_discovery.simulate`) or, for cross-checking, in the
+pure-Python reference of the tests (``tests/reference/``). ``docs/simulation.md``
+gives the exact rules both implement.
 
 Conventions: a cell is ``(row, column)``, row 0 at the top. ``layout`` is a
 ``bool`` array of shape ``(H, W)``, ``True`` where the cell is occupied (a

@@ -2,8 +2,9 @@
 
 Each step the robot records its observation and picks one of its valid moves
 (up, down, left, right into a free cell) uniformly. ``docs/simulation.md``
-states every draw; :mod:`context_discovery.reference` implements the same in
-plain Python and the tests check that both agree exactly.
+states every draw; a pure-Python reference in the repository's tests
+(``tests/reference/``) implements the same and the tests check that both
+agree exactly.
 """
 
 from __future__ import annotations

@@ -5,11 +5,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...errors import InvalidTypeError, WorldError
-from ...validation import check_seed
-from ..grids import MOVES, GridWorld
-from ..rooms import RoomsWorld
-from ..simulation import Trajectory, check_walk
+from context_discovery.errors import InvalidTypeError, WorldError
+from context_discovery.validation import check_seed
+from context_discovery.worlds.grids import MOVES, GridWorld
+from context_discovery.worlds.rooms import RoomsWorld
+from context_discovery.worlds.simulation import Trajectory, check_walk
+
 from .rng import Xoshiro256StarStar
 
 __all__ = ["MOVES", "neighborhood_code", "generate_room", "simulate"]

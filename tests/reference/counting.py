@@ -8,8 +8,8 @@ from typing import Any
 import numpy as np
 import scipy.sparse
 
-from ...errors import InvalidParameterError, InvalidTypeError, SequenceError
-from ...validation import as_int_array
+from context_discovery.errors import InvalidParameterError, InvalidTypeError, SequenceError
+from context_discovery.validation import as_int_array
 
 __all__ = ["transitions", "lookup_transitions", "transition_counts", "pair_unit_counts",
            "run_length"]

@@ -3,8 +3,8 @@ bounded integers by multiply-shift (``docs/simulation.md``)."""
 
 from __future__ import annotations
 
-from ...errors import InvalidParameterError
-from ...validation import check_seed
+from context_discovery.errors import InvalidParameterError
+from context_discovery.validation import check_seed
 
 __all__ = ["SplitMix64", "Xoshiro256StarStar"]
 
