@@ -92,6 +92,17 @@ def _tiny_huge(src: Path, name: str, member: str) -> Path:
     return out
 
 
+CONTEXTS = "arrays/contexts/"
+assert MODEL.context_layer_ is not None and MODEL.context_layer_.level == 0
+K, V = MODEL.context_layer_.n_contexts, MODEL.context_layer_.n_units
+
+
+def _emission(more_units: int) -> np.ndarray:
+    """Uniform context tables for ``more_units`` more units than level 0 has."""
+    v = V + more_units
+    return np.full((K, v + 1, v), 1.0 / v)
+
+
 TEXT = DIR / "notes.txt"
 TEXT.write_text("not a trajectory\n")
 LEVEL0 = "arrays/level0/"
@@ -163,6 +174,26 @@ BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
     ("model: 2**40 elements declared", lambda: H.load(_tiny_huge(
         MODEL_PATH, "huge.npz", "arrays/level9/embedding.npy")),
      FileFormatError, r"is corrupt: member arrays/level9/embedding.npy declares 8796093022208"),
+    # ---- the context layer against the levels it was fitted on (issue #26)
+    ("model: context emission of fewer units", lambda: H.load(_variant(
+        MODEL_PATH, "emis-small.npz", _set(CONTEXTS + "emission", _emission(-1)))),
+     FileFormatError, rf"emis-small\.npz: contexts/emission has shape \({K}, {V}, {V - 1}\), "
+     rf"expected \({K}, {V + 1}, {V}\)"),
+    ("model: context emission of more units", lambda: H.load(_variant(
+        MODEL_PATH, "emis-big.npz", _set(CONTEXTS + "emission", _emission(5)))),
+     FileFormatError, rf"contexts/emission has shape \({K}, {V + 6}, {V + 5}\)"),
+    ("model: context layer on the 2-unit top level", lambda: H.load(_variant(
+        MODEL_PATH, "ctx-level.npz", _set(CONTEXTS + "level", 1))),
+     FileFormatError, r"contexts/level is 1, but the model's parameters let the layer "
+     r"read level 0 only"),
+    ("model: context emission not probabilities", lambda: H.load(_variant(
+        MODEL_PATH, "emis-neg.npz", _set(CONTEXTS + "emission",
+                                         -MODEL.context_layer_.emission))),  # type: ignore[union-attr]
+     FileFormatError, r"contexts/emission is not a table of probabilities"),
+    ("model: more contexts than max_contexts", lambda: H.load(_variant(
+        MODEL_PATH, "ctx-k.npz", _set(CONTEXTS + "transmat", np.eye(7)))),
+     FileFormatError, r"contexts/transmat has shape \(7, 7\), but the model's parameters "
+     r"allow 1 to 6 context"),
     # ---- trajectory files
     ("trajectory: text file", lambda: cd.Trajectory.load(TEXT), FileFormatError,
      r"notes.txt is not a trajectory file \(not an .npz archive\)"),

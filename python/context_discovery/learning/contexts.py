@@ -49,7 +49,7 @@ paper's world support one context by it, yet hold two).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -285,25 +285,51 @@ class ContextLayer:
 
     @classmethod
     def from_arrays(cls, arrays: Mapping[str, np.ndarray], where: str,
-                    n_levels: int) -> ContextLayer:
-        """The layer from :meth:`to_arrays`' arrays, checked (probabilities
-        finite, in [0, 1], rows summing to 1).
+                    level_units: Sequence[int], levels: Collection[int],
+                    n_contexts: Collection[int], prefix: str = "") -> ContextLayer:
+        """The layer from :meth:`to_arrays`' arrays, checked against the
+        hierarchy it was fitted on: ``level`` one of ``levels`` (those its
+        parameters let it read), ``emission`` of shape ``(k, n_units + 1,
+        n_units)`` for that level's ``level_units[level]`` units,
+        ``transmat`` ``(k, k)``, ``start`` ``(k,)``, ``k`` one of
+        ``n_contexts``, and the probabilities finite, in [0, 1], rows summing
+        to 1. The arrays are read as ``prefix + name`` (a model file's
+        ``contexts/``).
 
         Raises
         ------
         FileFormatError
+            Naming ``where`` and the array.
         """
-        level = npz_int(arrays, "level", where, 0, n_levels - 1)
-        transmat = npz_array(arrays, "transmat", where, "f", (None, None)).astype(np.float64)
+        level = npz_int(arrays, f"{prefix}level", where, 0, len(level_units) - 1)
+        if level not in levels:
+            allowed = ", ".join(map(str, sorted(levels)))
+            raise FileFormatError(f"{where}: {prefix}level is {level}, but the model's parameters let "
+                                  f"the layer read level {allowed} only")
+        transmat = npz_array(arrays, f"{prefix}transmat", where, "f", (None, None))
         k = transmat.shape[0]
-        emission = npz_array(arrays, "emission", where, "f", (k, None, None)).astype(np.float64)
-        start = npz_array(arrays, "start", where, "f", (k,)).astype(np.float64)
-        v = emission.shape[2]
-        ok = (k >= 1 and transmat.shape == (k, k) and emission.shape[1] == v + 1
-              and all(_stochastic(a) for a in (transmat, start, emission)))
-        if not ok:
-            raise FileFormatError(f"{where}: the context layer's probabilities are malformed")
+        if k not in n_contexts:
+            raise FileFormatError(f"{where}: {prefix}transmat has shape {transmat.shape}, but the "
+                                  f"model's parameters allow {_counts_text(n_contexts)} "
+                                  f"context(s)")
+        v = int(level_units[level])
+        # the shapes a layer on this level of this hierarchy has (the native
+        # filter indexes emission by the level's units)
+        emission = npz_array(arrays, f"{prefix}emission", where, "f",
+                             (k, v + 1, v)).astype(np.float64)
+        transmat = npz_array(arrays, f"{prefix}transmat", where, "f", (k, k)).astype(np.float64)
+        start = npz_array(arrays, f"{prefix}start", where, "f", (k,)).astype(np.float64)
+        for name, p in (("emission", emission), ("transmat", transmat), ("start", start)):
+            if not _stochastic(p):
+                raise FileFormatError(f"{where}: {prefix}{name} is not a table of probabilities "
+                                      f"(finite, in [0, 1], each row summing to 1)")
         return cls(level, emission, transmat, start)
+
+
+def _counts_text(allowed: Collection[int]) -> str:
+    """``allowed`` numbers of contexts for a message: ``"1 to 6"`` or ``"3"``."""
+    low, high = min(allowed), max(allowed)
+    return f"{low}" if low == high else f"{low} to {high}"
 
 
 def _stochastic(p: np.ndarray) -> bool:

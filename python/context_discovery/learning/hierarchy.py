@@ -942,13 +942,20 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         # min_events can stop the hierarchy at level 1 (2 levels) at the earliest
         fewest = n_scheduled if model.min_events is None else min(2, n_scheduled)
         n_levels = npz_int(arrays, "n_levels", where, fewest, n_scheduled)
-        contexts = model_file.restore_contexts(arrays, where, n_levels)
-        if (contexts is None) != (model.n_contexts is None):
+        layered = model_file.has_contexts(arrays)
+        if layered != (model.n_contexts is not None):
             raise FileFormatError(f"{where}: n_contexts={model.n_contexts!r} but the file "
-                                  f"{'has no' if contexts is None else 'has a'} context layer")
+                                  f"{'has a' if layered else 'has no'} context layer")
         levels, _, scores, prediction = model_file.restore_fitted(
             arrays, where, n_levels=n_levels, n_restarts=model.n_restarts,
-            n_outputs=n_levels + (contexts is not None))
+            n_outputs=n_levels + layered)
+        contexts = None
+        if layered:
+            # the layer as fit would have made it on these levels
+            fixed, context_levels = model._context_params(n_levels)
+            allowed = range(1, int(model.max_contexts) + 1) if fixed is None else (fixed,)
+            contexts = model_file.restore_contexts(arrays, where, levels, context_levels,
+                                                   allowed)
         model._set_fitted(levels, scores)
         if contexts is not None:
             model._set_contexts(*contexts)

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -32,7 +32,7 @@ from .contexts import ContextCandidate, ContextLayer, ContextSelection
 from .levels import Level
 from .prediction import NextObservationModel
 
-__all__ = ["fitted_arrays", "restore_contexts", "restore_fitted"]
+__all__ = ["fitted_arrays", "has_contexts", "restore_contexts", "restore_fitted"]
 
 
 def _prefixed(arrays: Mapping[str, np.ndarray], prefix: str) -> dict[str, np.ndarray]:
@@ -69,19 +69,30 @@ def _selection_json(selection: ContextSelection) -> dict[str, Any]:
                            for c in selection.candidates]}
 
 
-def restore_contexts(arrays: Mapping[str, np.ndarray], where: str,
-                     n_levels: int) -> tuple[ContextLayer, ContextSelection] | None:
+def has_contexts(arrays: Mapping[str, np.ndarray]) -> bool:
+    """Whether the file holds a context layer (``contexts/`` arrays)."""
+    return any(name.startswith("contexts/") for name in arrays)
+
+
+def restore_contexts(arrays: Mapping[str, np.ndarray], where: str, levels: Sequence[Level],
+                     context_levels: Collection[int], n_contexts: Collection[int]
+                     ) -> tuple[ContextLayer, ContextSelection] | None:
     """The context layer and its selection record, or None when the file has
-    none.
+    none; the layer is checked against the restored ``levels``, the levels
+    its parameters let it read (``context_levels``) and the numbers of
+    contexts they allow (``n_contexts``): :meth:`ContextLayer.from_arrays
+    <context_discovery.learning.contexts.ContextLayer.from_arrays>`.
 
     Raises
     ------
     FileFormatError
+        Naming the file and the array (``contexts/emission``, ...).
     """
     found = _prefixed(arrays, "contexts/")
     if not found:
         return None
-    layer = ContextLayer.from_arrays(found, f"{where}: contexts", n_levels)
+    layer = ContextLayer.from_arrays(arrays, where, [lv.n_units for lv in levels],
+                                     context_levels, n_contexts, prefix="contexts/")
     try:
         raw = json.loads(str(found["selection"][()]))
         selection = ContextSelection(
