@@ -287,3 +287,18 @@ def test_an_auto_level_with_too_few_events_is_not_tried() -> None:
     assert model.n_contexts_ == fixed.n_contexts_ == 2
     np.testing.assert_array_equal(model.transform(walk[:50_000], levels=[-1]),
                                   fixed.transform(walk[:50_000], levels=[-1]))
+
+
+def test_contexts_the_events_cannot_tell_apart_are_not_found() -> None:
+    # issue #26: 0, 1, 0, 1, ... has no hidden context; every context of K > 1
+    # had the same emissions, so EM kept its sticky start (a "dwell" of 100
+    # events) and the rule reported 6 contexts that transform never told apart
+    x = np.tile([0, 1], 50_000)
+    model = cd.HierarchicalTransitionModel().fit(x)
+    assert model.n_contexts_ == 1
+    selection = model.context_selection_
+    assert selection is not None
+    assert "2 contexts explain the events no better than 1" in selection.reason
+    two = selection.candidates[1]
+    assert not two.accepted and two.log_likelihood <= selection.candidates[0].log_likelihood
+    assert set(np.unique(model.transform(x, levels=[-1])[0])) <= {-1, 0}

@@ -27,7 +27,11 @@ a hidden context. :func:`select_contexts` therefore takes ``K = 1, 2, ...``
 in turn and keeps the largest ``K`` before the first whose least persistent
 context lasts fewer than ``min_dwell`` events on average (mean dwell
 ``1 / (1 - transmat[k, k])``), or whose rarest context holds less than
-``min_share`` of the events. A source without hidden context gets ``K = 1``.
+``min_share`` of the events, or that does not raise the training
+log-likelihood over ``K - 1`` (contexts the events cannot tell apart, such as
+those of a deterministic ``0, 1, 0, 1, ...``, keep the sticky transition
+matrix EM starts from, so they would seem to last). A source without hidden
+context gets ``K = 1``.
 A layer on a level whose events are a step or two apart can also be held to
 a length in steps (``min_dwell_steps``; the hierarchy sets it for levels
 below its reference level, :mod:`~context_discovery.learning.hierarchy`).
@@ -501,17 +505,25 @@ def select_contexts(fit_k: Callable[[int], tuple[ContextLayer, ContextCandidate]
     """The persistence rule (module docstring): ``fit_k(K)`` for ``K = 1,
     2, ..., max_contexts`` until a candidate has a context that lasts fewer
     than ``min_dwell`` events (or ``min_dwell_steps`` steps) or holds less
-    than ``min_share`` of them; the last accepted candidate is kept."""
+    than ``min_share`` of them, or explains the events no better than ``K -
+    1`` contexts (its training log-likelihood is not higher: contexts with
+    the same emissions, whose stays are those of EM's start, not of the
+    data); the last accepted candidate is kept."""
     best, cand = fit_k(1)
     candidates = [replace(cand, accepted=True)]
     reason = f"1 context: {max_contexts} allowed"
     for k in range(2, max_contexts + 1):
         layer, cand = fit_k(k)
-        ok = _persistent(cand, min_dwell, min_share, min_dwell_steps)
+        # contexts the data cannot tell apart (no likelihood gained over one
+        # context fewer) keep EM's sticky start: their "dwell" is the prior's
+        apart = cand.log_likelihood > candidates[-1].log_likelihood
+        ok = apart and _persistent(cand, min_dwell, min_share, min_dwell_steps)
         candidates.append(replace(cand, accepted=ok))
         if not ok:
-            reason = (f"{k - 1} context(s){_least_lasting(candidates[-2])}: "
-                      f"{_why_not(cand, min_dwell, min_share, min_dwell_steps)}")
+            why = (_why_not(cand, min_dwell, min_share, min_dwell_steps) if apart else
+                   f"{k} contexts explain the events no better than {k - 1} (the data "
+                   f"cannot tell them apart)")
+            reason = f"{k - 1} context(s){_least_lasting(candidates[-2])}: {why}"
             break
         best = layer
         reason = f"{k} contexts: every one lasts >= {min_dwell:g} events (the most allowed)"
