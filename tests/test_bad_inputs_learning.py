@@ -26,6 +26,20 @@ def _fit(**params: object) -> Callable[[], object]:
     return lambda: H(**params).fit(X)  # type: ignore[arg-type]
 
 
+def _changing(later: object, first: object = None) -> Chunks:
+    """Chunks whose source gives ``first`` (default ``[X]``) on the first
+    call and ``later`` (an array: one chunk) on every later one."""
+    calls: list[int] = []
+
+    def source() -> list[np.ndarray]:
+        calls.append(1)
+        if len(calls) == 1:
+            return [X] if first is None else first  # type: ignore[return-value]
+        return [later] if isinstance(later, np.ndarray) else later  # type: ignore[return-value]
+
+    return Chunks(source)
+
+
 BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
     ("n_clusters string", _fit(n_clusters="30,2"), InvalidTypeError,
      r"n_clusters must be a sequence of integers .*'30,2'"),
@@ -82,6 +96,20 @@ BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
      r"Chunks needs a sequence of arrays or a callable, got int"),
     ("chunks of one step", lambda: H().fit(Chunks([X[:1], X[:0]])), FitError,
      r"need at least 2 observations to fit, got 1"),
+    ("chunk source shorter on a later pass", lambda: H(n_clusters=(3, 2), min_count=0,
+                                                      n_restarts=1).fit(_changing(X[:-10])),
+     SequenceError, r"Chunks gave other data on pass 2 of fit than on the first: chunk 0 has "
+     r"290 steps summing to .*, on the first pass 300 steps"),
+    ("chunk source of other symbols on a later pass", lambda: H(
+        n_clusters=(3, 2), min_count=0, n_restarts=1).fit(_changing(X + 100)),
+     SequenceError, r"pass 2 of fit .*chunk 0 has 300 steps summing to 30750 \(from 100 to "
+     r"105\), on the first pass 300 steps summing to 750 \(from 0 to 5\)"),
+    ("chunk source with fewer chunks on a later pass", lambda: H(
+        n_clusters=(3, 2), min_count=0, n_restarts=1).fit(_changing([X[:100]], [X[:100], X])),
+     SequenceError, r"pass 2 of fit .*: it gave 1 chunk\(s\), the first pass 2"),
+    ("chunk source with more chunks on a later pass", lambda: H(
+        n_clusters=(3, 2), min_count=0, n_restarts=1).fit(_changing([X, X[:5]], [X])),
+     SequenceError, r"pass 2 of fit .*: it gave more than the first pass's 1 chunk"),
     ("transform of a float chunk", lambda: FITTED.transform(Chunks([X, X * 0.5])),
      InvalidTypeError, r"chunk 1 must hold integers"),
     ("symbol_counts n_symbols float",

@@ -19,6 +19,7 @@ transition of transitions is seen exactly once, and add counts up by value
 from __future__ import annotations
 
 import functools
+import itertools
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Any, NamedTuple
 
@@ -29,7 +30,7 @@ from .. import _native
 from ..errors import InvalidTypeError, SequenceError
 from ..validation import as_int_array
 
-__all__ = ["Chunks", "RowCounter", "TransitionTables", "PieceCounts", "with_tail",
+__all__ = ["Chunks", "SameEveryPass", "RowCounter", "TransitionTables", "PieceCounts", "with_tail",
            "transition_tables", "next_level_of_chunks", "piece_counts", "symbol_pair_keys",
            "concatenated"]
 
@@ -51,8 +52,14 @@ class Chunks:
         call, so chunks can be made on the fly (loaded from disk, or simulated
         with :func:`~context_discovery.simulate`, one seed per chunk). ``fit``
         reads the chunks several times (once to count, once per restart, once
-        for the prediction counts), so the callable must give the same chunks
-        every time.
+        or more for the context layer, once for the prediction counts), so
+        the callable must give the same chunks every time: ``fit`` checks
+        that every pass gives as many chunks as the first, each with the same
+        number of steps and the same sum of symbols, and raises
+        :class:`SequenceError` naming the pass and the chunk otherwise. With
+        ``n_jobs`` > 1 the restarts read the chunks from that many threads at
+        once, each pass calling the callable for its own iterable: it must be
+        safe to call, and its iterables to read, from several threads.
 
     Raises
     ------
@@ -87,6 +94,12 @@ class Chunks:
 
     def __iter__(self) -> Iterator[np.ndarray]:
         """The chunks, each checked: a 1-D array of non-negative integers."""
+        return self._chunks(None)
+
+    def _chunks(self, seen: Callable[[int, np.ndarray | None], None] | None
+                ) -> Iterator[np.ndarray]:
+        """:meth:`__iter__`, calling ``seen(i, chunk)`` for each checked
+        chunk and ``seen(count, None)`` once the source is exhausted."""
         made = self._source()
         if isinstance(made, np.ndarray) or not isinstance(made, Iterable):
             raise InvalidTypeError(f"the chunk source must return an iterable of arrays, got "
@@ -97,12 +110,91 @@ class Chunks:
             if arr.size and arr.min() < 0:
                 raise SequenceError(f"chunk {i} must hold non-negative integers, got "
                                     f"{arr.min()}")
+            if seen is not None:
+                seen(i, arr)
             yield arr
         if i < 0:
             raise SequenceError("the chunk source gave no chunk: give at least one chunk")
+        if seen is not None:
+            seen(i + 1, None)
+
+    def same_every_pass(self) -> Chunks:
+        """These chunks, for one ``fit``: every pass after the first is
+        checked to give the same chunks (:class:`SameEveryPass`)."""
+        return SameEveryPass(self._source)
 
     def __repr__(self) -> str:
         return f"Chunks({self._source!r})"
+
+
+class _Print(NamedTuple):
+    """What a pass saw of one chunk: its steps, the sum of its symbols
+    (modulo ``2**64``) and its first and last symbols (-1 when empty)."""
+
+    steps: int
+    total: int
+    first: int
+    last: int
+
+    @classmethod
+    def of(cls, chunk: np.ndarray) -> _Print:
+        if not chunk.size:
+            return cls(0, 0, -1, -1)
+        # one reduction, as cheap as the negativity check of the same chunk
+        return cls(chunk.shape[0], int(chunk.sum(dtype=np.uint64)), int(chunk[0]),
+                   int(chunk[-1]))
+
+    def text(self) -> str:
+        return (f"{self.steps:,} steps summing to {self.total} (from {self.first} to "
+                f"{self.last})")
+
+
+class SameEveryPass(Chunks):
+    """:class:`Chunks` that check that every pass gives the data of the
+    first: as many chunks, each with the same number of steps, the same sum
+    of symbols and the same first and last symbols (computed as each chunk is
+    read, no extra pass). A pass that differs raises :class:`SequenceError`
+    naming the pass and the chunk, at the first chunk that differs; passes
+    may run at once from several threads (each keeps its own place)."""
+
+    def __init__(self, source: ChunkSource) -> None:
+        super().__init__(source)
+        self._first: list[_Print] | None = None
+        self._passes = itertools.count(1)
+
+    def __iter__(self) -> Iterator[np.ndarray]:
+        number = next(self._passes)  # atomic: passes may start on several threads
+        reference = self._first
+        prints: list[_Print] = []
+
+        def seen(i: int, chunk: np.ndarray | None) -> None:
+            if reference is None:  # the first pass: record
+                if chunk is None:
+                    self._first = prints
+                else:
+                    prints.append(_Print.of(chunk))
+                return
+            n_first = len(reference)
+            if chunk is None:
+                if i != n_first:
+                    raise SequenceError(_changed(number, f"it gave {i} chunk(s), the first "
+                                                         f"pass {n_first}"))
+                return
+            if i >= n_first:
+                raise SequenceError(_changed(number, f"it gave more than the first pass's "
+                                                     f"{n_first} chunk(s)"))
+            got = _Print.of(chunk)
+            if got != reference[i]:
+                raise SequenceError(_changed(number, f"chunk {i} has {got.text()}, on the "
+                                                     f"first pass {reference[i].text()}"))
+
+        return self._chunks(seen)
+
+
+def _changed(number: int, how: str) -> str:
+    """The message of a pass that does not give the first pass's chunks."""
+    return (f"Chunks gave other data on pass {number} of fit than on the first: {how}; the "
+            f"source must give the same chunks on every pass (fit reads them several times)")
 
 
 def with_tail(chunks: Iterable[np.ndarray], k: int) -> Iterator[tuple[int, int, np.ndarray]]:

@@ -261,7 +261,10 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         as cores). The fitted model is the same whatever ``n_jobs``; the
         native passes run in parallel, but scikit-learn's k-means mostly
         holds the interpreter: on 2 cores ``n_jobs=2`` is slower (1.2x the
-        serial fit, README).
+        serial fit, README). With :class:`~context_discovery.learning.chunks.Chunks`
+        the restarts read the chunks from ``n_jobs`` threads at once (one
+        pass each): a callable source must be safe to call from several
+        threads.
 
     Attributes
     ----------
@@ -486,6 +489,9 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
             level, so a shorter schedule or more data can be used.
         """
         sched, comps = self._schedule()
+        if isinstance(observations, Chunks):
+            # fit reads chunks several times: each pass must see the first's data
+            observations = observations.same_every_pass()
         data0, lift0, seq0 = level0(observations, bool(self.collapse_repeats))
         total = self.n_restarts * len(sched)
         if progress is not None:
