@@ -308,8 +308,8 @@ class ContextLayer:
         level = npz_int(arrays, f"{prefix}level", where, 0, len(level_units) - 1)
         if level not in levels:
             allowed = ", ".join(map(str, sorted(levels)))
-            raise FileFormatError(f"{where}: {prefix}level is {level}, but the model's parameters let "
-                                  f"the layer read level {allowed} only")
+            raise FileFormatError(f"{where}: {prefix}level is {level}, but the model's "
+                                  f"parameters let the layer read level {allowed} only")
         transmat = npz_array(arrays, f"{prefix}transmat", where, "f", (None, None))
         k = transmat.shape[0]
         if k not in n_contexts:
