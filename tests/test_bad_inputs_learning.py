@@ -10,6 +10,7 @@ import pytest
 
 from context_discovery import Chunks, counting, metrics
 from context_discovery.errors import (
+    CapacityError,
     FitError,
     InvalidParameterError,
     InvalidTypeError,
@@ -188,3 +189,17 @@ def test_coverage_is_the_share_of_steps_with_a_unit() -> None:
     assert metrics.coverage(units) == pytest.approx(4 / 6)
     mask = np.array([True, False, False, True, True, True])
     assert metrics.coverage(units, mask) == pytest.approx(3 / 4)
+
+
+def test_a_schedule_is_checked_against_memory_before_the_embedding(monkeypatch) -> None:
+    # issue #26 row 11: a level's embedding has a column per cluster for each
+    # node (zero past the nodes): 100,000 clusters of 6 nodes need 14.4 MB
+    monkeypatch.setenv("CONTEXT_DISCOVERY_MEMORY_LIMIT", "1000000")
+    with pytest.raises(CapacityError, match=r"n_clusters\[0\]=100000 needs 14\.4 MB \(24 bytes "
+                                            r"per node and dimension, 6 nodes at level 0\)"):
+        H(n_clusters=(100_000, 2), min_count=0, n_restarts=1).fit(X)
+    with pytest.raises(CapacityError, match=r"n_components\[0\]=100000 needs"):
+        H(n_clusters=(3, 2), n_components=(100_000, None), min_count=0, n_restarts=1).fit(X)
+    # more clusters than nodes, at a sensible size, still fits: one unit per node
+    model = H(n_clusters=(50, 2), min_count=0, n_restarts=1).fit(X)
+    assert model.levels_[0].n_units == 6 and model.levels_[0].embedding.shape == (6, 50)

@@ -82,6 +82,7 @@ from ..errors import (
     InvalidTypeError,
 )
 from ..files import npz_int, to_jsonable
+from ..memory import check_memory
 from ..validation import (
     check_bool,
     check_choice,
@@ -171,6 +172,25 @@ ProgressCallback = Callable[[int, int], None]
 #: The least share of the events a context must hold ("auto" contexts).
 _MIN_SHARE = 0.02
 
+
+
+#: Bytes of a level's spectral embedding per node and dimension: the
+#: eigensolver's output, the embedded nodes' rows and the level's copy.
+_EMBEDDING_BYTES = 3 * 8
+
+
+def _check_embedding_memory(level: int, entry: int, n_nodes: int, sched: tuple[int, ...],
+                            comps: list[int | None]) -> None:
+    """Refuse (:class:`~context_discovery.errors.CapacityError`) a level whose
+    embedding, ``n_nodes`` rows of one column per dimension (by default one
+    per cluster, however many nodes there are: the columns past the nodes
+    are zero), does not fit in memory, before it is allocated."""
+    dims = comps[entry]
+    name, value = ("n_clusters", sched[entry]) if dims is None else ("n_components", dims)
+    dims = sched[entry] if dims is None else dims
+    check_memory(f"{name}[{entry % len(sched)}]", value, _EMBEDDING_BYTES * n_nodes * dims,
+                 f"{_EMBEDDING_BYTES} bytes per node and dimension, {n_nodes:,} nodes at "
+                 f"level {level}")
 
 
 def _reference_level(n_levels: int) -> int:
@@ -487,6 +507,13 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
             observations, or a level whose sequence has no transition left
             (e.g. everything collapsed into one event); the message names the
             level, so a shorter schedule or more data can be used.
+        CapacityError
+            When a level's embedding (its nodes times ``n_clusters`` or
+            ``n_components`` of that level) does not fit in the available
+            memory, before it is allocated.
+        SequenceError
+            For negative observations, or :class:`Chunks` whose source gives
+            other chunks on a later pass.
         """
         sched, comps = self._schedule()
         if isinstance(observations, Chunks):
@@ -729,6 +756,7 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
             # without the rare-node threshold
             top = li == len(sched) - 1 or self._too_few_events(li, data.n_events, len(sched))
             entry = -1 if top else li
+            _check_embedding_memory(li, entry, data.pairs.shape[0], sched, comps)
             settings = self._settings(sched[entry], comps[entry],
                                       0 if top else int(self.min_count),
                                       int(level_seeds[entry]))
