@@ -15,6 +15,7 @@ from sklearn.exceptions import NotFittedError
 
 from context_discovery import metrics
 from context_discovery.errors import (
+    CapacityError,
     FileFormatError,
     InvalidParameterError,
     InvalidTypeError,
@@ -166,3 +167,26 @@ BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
 def test_bad_input(call: Callable[[], object], error: type[BaseException], match: str) -> None:
     with pytest.raises(error, match=match):
         call()
+
+
+@pytest.mark.parametrize("method", ["score", "log_likelihood", "predict_proba"])
+@pytest.mark.parametrize("level", [-1, None, 0])
+def test_prediction_checks_its_memory_first(monkeypatch, method: str, level: int | None) -> None:
+    # issue #26 row 12: 40M steps under a 1 GB limit gave numpy's MemoryError
+    # at 2.4 GB; the working memory is checked before the units are made
+    monkeypatch.setenv("CONTEXT_DISCOVERY_MEMORY_LIMIT", "5000000")
+    walk = np.tile(WALK, 50)  # 100,000 steps: 12 MB
+    with pytest.raises(CapacityError, match=r"observations=100000 needs 12\.0 MB \(24 bytes "
+                                            r"per step to predict"):
+        getattr(MODEL, method)(walk, level=level)
+
+
+def test_log_likelihood_in_pieces_is_the_whole(monkeypatch) -> None:
+    from context_discovery.learning import prediction
+
+    episodes = [WALK[:700], WALK[700:701], WALK[701:1500], WALK[1500:]]
+    whole = {lv: MODEL.log_likelihood(episodes, level=lv) for lv in (-1, None, 0)}
+    monkeypatch.setattr(prediction, "_PIECE_STEPS", 7)
+    for lv, expected in whole.items():
+        np.testing.assert_array_equal(MODEL.log_likelihood(episodes, level=lv), expected)
+        assert expected.shape == (2_000 - 4,)

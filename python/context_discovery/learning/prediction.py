@@ -43,6 +43,20 @@ _DENSE_LIMIT = 50_000_000
 #: Rows of a full distribution built at once (bounds the temporaries).
 _CHUNK = 65_536
 
+#: Steps :meth:`NextObservationMixin.log_likelihood` predicts at once.
+_PIECE_STEPS = 1 << 20
+
+#: Bytes of the look-ups per step of a piece (about 90 measured, so a
+#: piece takes about 100 MB).
+_PIECE_BYTES_PER_STEP = 96
+
+#: Bytes a step of :meth:`NextObservationMixin.log_likelihood` (and
+#: ``score``) keeps besides its pieces: the int64 symbols and the episode
+#: starts (a copy unless given as int64), the units of the level asked for,
+#: the context filter's run and the float64 result (19 measured on 8M steps
+#: of uint16 symbols, context row).
+PREDICTION_BYTES_PER_STEP = 24
+
 
 def _distinct(values: np.ndarray) -> np.ndarray:
     """The distinct non-negative ``values``, sorted (int64)."""
@@ -502,6 +516,13 @@ class NextObservationMixin:
         self._check_fitted()
         li = self._level_index(level)
         seq = level0_sequence(observations)
+        n = seq.symbols.shape[0]
+        # before the units and the predictions are made (as transform's
+        # native tables are checked before they are allocated)
+        check_memory("observations", n, n * PREDICTION_BYTES_PER_STEP
+                     + min(n, _PIECE_STEPS) * _PIECE_BYTES_PER_STEP,
+                     f"{PREDICTION_BYTES_PER_STEP} bytes per step to predict, plus "
+                     f"{_PIECE_BYTES_PER_STEP} per step of the first {_PIECE_STEPS:,}")
         if li is None:
             return seq, None, None
         return seq, self._rows(seq.symbols, seq.starts, [li])[0], li
@@ -557,11 +578,31 @@ class NextObservationMixin:
     ) -> np.ndarray:
         """The natural log of the probability :meth:`predict_proba` gives the
         observation that came next, per predicted step: float64 of shape
-        ``(n - n_episodes,)``, without building the full matrix."""
+        ``(n - n_episodes,)``, without building the full matrix.
+
+        Memory: :data:`PREDICTION_BYTES_PER_STEP` bytes a step, plus about
+        100 MB for the steps predicted at once (pieces of ``2**20``),
+        checked before anything is computed.
+
+        Raises
+        ------
+        CapacityError
+            When the steps do not fit in the available memory.
+        """
         seq, units, li = self._prediction_input(observations, level)
-        p = self.next_observation_model_.proba_of(seq.symbols, units, level=li,
-                                                  starts=seq.starts)
-        return np.log(p)
+        model, n = self.next_observation_model_, seq.symbols.shape[0]
+        # predicted in pieces of steps (each read with the step after it), so
+        # the look-ups' temporaries stay small; elementwise: the same numbers
+        out = np.empty(int(n - np.count_nonzero(seq.starts)), dtype=np.float64)
+        done = 0
+        for lo in range(0, max(n - 1, 0), _PIECE_STEPS):
+            piece = slice(lo, min(lo + _PIECE_STEPS, n - 1) + 1)
+            p = model.proba_of(seq.symbols[piece], None if units is None else units[piece],
+                               level=li, starts=seq.starts[piece])
+            out[done:done + p.shape[0]] = p
+            done += p.shape[0]
+        assert done == out.shape[0]
+        return np.log(out, out=out)
 
     def score(
         self, observations: np.ndarray | Sequence[np.ndarray], y: None = None,
@@ -580,6 +621,8 @@ class NextObservationMixin:
         InvalidParameterError
             When no step can be predicted (no episode has two steps), or as
             :meth:`predict_proba`.
+        CapacityError
+            As :meth:`log_likelihood`.
         """
         log_p = self.log_likelihood(observations, level)
         if log_p.size == 0:
