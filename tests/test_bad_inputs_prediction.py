@@ -54,6 +54,12 @@ def _version(name: str, version: int) -> Path:
 
 
 BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
+    ("score of a ragged episode", lambda: MODEL.score([[0, 1], [0, [1, 2]]]), SequenceError,
+     r"observations: episode 1 must be a 1-D array of integers, got a ragged list"),
+    ("log_likelihood of a ragged episode", lambda: MODEL.log_likelihood([[0, [1]], [2, 3]]),
+     SequenceError, r"observations: episode 0 must be a 1-D array of integers"),
+    ("predict_proba of ragged observations", lambda: MODEL.predict_proba([0, [1, 2]]),
+     SequenceError, r"observations must be a 1-D array of integers, got a ragged list"),
     ("fit_chunks units of the wrong length",
      lambda: N().fit_chunks([(np.arange(4), np.zeros((1, 3), int))]), InvalidParameterError,
      r"units of piece 0 must have shape \(1, 4\), got \(1, 3\)"),

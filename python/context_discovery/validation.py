@@ -18,7 +18,7 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
-from .errors import InvalidParameterError, InvalidTypeError
+from .errors import InvalidParameterError, InvalidTypeError, SequenceError
 
 __all__ = [
     "SEED_MAX",
@@ -139,15 +139,17 @@ def check_per_level(name: str, value: object, n_levels: int, low: int = 1) -> li
 def as_int_array(values: object, name: str, ndim: int = 1) -> np.ndarray:
     """``values`` as an integer numpy array of ``ndim`` dimensions, in native
     byte order, without a copy when it already is one. An empty list becomes
-    an empty int64 array."""
+    an empty int64 array. A ragged nesting raises
+    :class:`~context_discovery.errors.SequenceError` (an
+    :class:`~context_discovery.errors.InvalidParameterError`) naming ``name``."""
     if isinstance(values, np.ndarray):
         arr = values
     else:
         try:
             arr = np.asarray(values)
         except (TypeError, ValueError):  # ragged nesting
-            raise InvalidParameterError(f"{name} must be a {ndim}-D array of integers, got a "
-                                        f"ragged {type(values).__name__}") from None
+            raise SequenceError(f"{name} must be a {ndim}-D array of integers, got a "
+                                f"ragged {type(values).__name__}") from None
     if arr.ndim != ndim:
         raise InvalidParameterError(f"{name} must be {ndim}-D, got shape {arr.shape}")
     if arr.size == 0 and not np.issubdtype(arr.dtype, np.integer):

@@ -49,7 +49,8 @@ def as_sequence(
     episodes is concatenated (one copy). ``name`` is what error messages call
     the sequence.
     """
-    if isinstance(seq, list | tuple) and seq and all(np.ndim(e) == 1 for e in seq):
+    if isinstance(seq, list | tuple) and seq and all(_ndim(e, f"{name}: episode {i}") == 1
+                                                     for i, e in enumerate(seq)):
         episodes = [as_int_array(e, f"episode {i}") for i, e in enumerate(seq)]
         if starts is not None:
             raise InvalidParameterError("give either a list of episodes or a starts mask, "
@@ -73,6 +74,17 @@ def as_sequence(
             )
         starts = np.ascontiguousarray(starts)
     return np.ascontiguousarray(flat), starts
+
+
+def _ndim(value: object, name: str) -> int:
+    """``np.ndim(value)``, or :class:`SequenceError` naming ``name`` for a
+    ragged nesting (numpy's own ``ValueError`` says neither which argument
+    nor which episode)."""
+    try:
+        return int(np.ndim(value))  # type: ignore[arg-type]
+    except ValueError:
+        raise SequenceError(f"{name} must be a 1-D array of integers, got a ragged "
+                            f"{type(value).__name__}") from None
 
 
 def transitions(

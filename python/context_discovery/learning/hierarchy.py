@@ -92,6 +92,7 @@ from ..validation import (
     check_n_jobs,
     check_per_level,
     check_random_state_param,
+    is_integer,
 )
 from . import model_file, persistence, spectral
 from .chunks import Chunks
@@ -258,7 +259,9 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         ``max_contexts`` contexts (the ``n_contexts`` given, if one is;
         :func:`~context_discovery.learning.contexts.supported_contexts`),
         so short walks use levels 0 and 3; chosen on the development worlds
-        (README). An int fixes the level (negative: counted from the top);
+        (README). An int fixes the level (negative: counted from the top;
+        :class:`~context_discovery.errors.FitError` when the depth rule,
+        ``min_events``, makes too few levels for it);
         None: level :data:`DEFAULT_CONTEXT_LEVEL`, or the level below the
         top in a schedule of fewer levels (one layer, faster).
     min_dwell : float, default 50.0
@@ -542,6 +545,7 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
             # MB at 10M steps): not held through the context layer and counts
             del data0, lift0
             self._set_fitted(best, np.asarray(scores, dtype=np.float64))
+            self._check_context_level()
             # every level's units over the training walk, in one pass: the
             # context layer's events and the prediction counts (chunks: later)
             rows = (None if seq0 is None else
@@ -602,6 +606,18 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         self.context_selection_: ContextSelection | None = None
         self.n_contexts_: int | None = None
         self.n_outputs_ = self.n_levels_
+
+    def _check_context_level(self) -> None:
+        """An int ``context_level`` names one of the fitted levels:
+        check_params allowed it for the whole schedule, but the depth rule
+        (``min_events``) can make fewer levels, which is known only once they
+        are fitted (checked before the training walk's units are made)."""
+        n = self.n_levels_
+        if (self.n_contexts is not None and is_integer(self.context_level)
+                and not -n <= int(self.context_level) < n):  # type: ignore[arg-type]
+            raise FitError(f"context_level={self.context_level} names no level: the depth "
+                           f"rule made {n} level(s) ({self.depth_reason_}); give a "
+                           f"context_level in [{-n}, {n - 1}], or min_events=None")
 
     def _set_contexts(self, layer: ContextLayer, selection: ContextSelection) -> None:
         self.context_layer_ = layer
