@@ -10,6 +10,7 @@ import pytest
 
 from context_discovery import Chunks, counting, metrics
 from context_discovery.errors import (
+    CapacityError,
     FitError,
     InvalidParameterError,
     InvalidTypeError,
@@ -24,6 +25,20 @@ FITTED = H(n_clusters=(3, 2), min_count=0, n_restarts=1).fit(X)
 
 def _fit(**params: object) -> Callable[[], object]:
     return lambda: H(**params).fit(X)  # type: ignore[arg-type]
+
+
+def _changing(later: object, first: object = None) -> Chunks:
+    """Chunks whose source gives ``first`` (default ``[X]``) on the first
+    call and ``later`` (an array: one chunk) on every later one."""
+    calls: list[int] = []
+
+    def source() -> list[np.ndarray]:
+        calls.append(1)
+        if len(calls) == 1:
+            return [X] if first is None else first  # type: ignore[return-value]
+        return [later] if isinstance(later, np.ndarray) else later  # type: ignore[return-value]
+
+    return Chunks(source)
 
 
 BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
@@ -55,6 +70,12 @@ BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
      InvalidParameterError, r"weighting"),
     ("negative observations", lambda: H().fit(np.array([0, -3, 1])), SequenceError,
      r"observations must be non-negative integers, got -3"),
+    ("ragged episode in fit", lambda: H().fit([[0, 1], [0, [1, 2]]]), SequenceError,
+     r"observations: episode 1 must be a 1-D array of integers, got a ragged list"),
+    ("ragged episode in transform", lambda: FITTED.transform([[0, [1]], [2, 3]]),
+     SequenceError, r"observations: episode 0 must be a 1-D array of integers, got a ragged"),
+    ("ragged observations in transform", lambda: FITTED.transform([0, [1, 2]]),
+     SequenceError, r"observations must be a 1-D array of integers, got a ragged list"),
     ("one observation", lambda: H().fit(np.array([4])), FitError, r"at least 2 observations"),
     ("float observations", lambda: H().fit(np.array([0.5, 1.0])), InvalidTypeError, r"dtype"),
     ("schedule too long", lambda: H(n_clusters=(2, 2), min_count=0).fit(np.zeros(50, int)),
@@ -82,6 +103,20 @@ BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
      r"Chunks needs a sequence of arrays or a callable, got int"),
     ("chunks of one step", lambda: H().fit(Chunks([X[:1], X[:0]])), FitError,
      r"need at least 2 observations to fit, got 1"),
+    ("chunk source shorter on a later pass", lambda: H(n_clusters=(3, 2), min_count=0,
+                                                      n_restarts=1).fit(_changing(X[:-10])),
+     SequenceError, r"Chunks gave other data on pass 2 of fit than on the first: chunk 0 has "
+     r"290 steps summing to .*, on the first pass 300 steps"),
+    ("chunk source of other symbols on a later pass", lambda: H(
+        n_clusters=(3, 2), min_count=0, n_restarts=1).fit(_changing(X + 100)),
+     SequenceError, r"pass 2 of fit .*chunk 0 has 300 steps summing to 30750 \(from 100 to "
+     r"105\), on the first pass 300 steps summing to 750 \(from 0 to 5\)"),
+    ("chunk source with fewer chunks on a later pass", lambda: H(
+        n_clusters=(3, 2), min_count=0, n_restarts=1).fit(_changing([X[:100]], [X[:100], X])),
+     SequenceError, r"pass 2 of fit .*: it gave 1 chunk\(s\), the first pass 2"),
+    ("chunk source with more chunks on a later pass", lambda: H(
+        n_clusters=(3, 2), min_count=0, n_restarts=1).fit(_changing([X, X[:5]], [X])),
+     SequenceError, r"pass 2 of fit .*: it gave more than the first pass's 1 chunk"),
     ("transform of a float chunk", lambda: FITTED.transform(Chunks([X, X * 0.5])),
      InvalidTypeError, r"chunk 1 must hold integers"),
     ("symbol_counts n_symbols float",
@@ -129,6 +164,9 @@ BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
     ("max_contexts zero", _fit(max_contexts=0), InvalidParameterError, r"max_contexts"),
     ("context_level above the top", _fit(n_clusters=(4, 2), context_level=2),
      InvalidParameterError, r"context_level must be an integer in \[-2, 1\], got 2"),
+    ("context_level beyond the levels the depth rule made", _fit(context_level=8),
+     FitError, r"context_level=8 names no level: the depth rule made 2 level\(s\) \(2 of 9 "
+     r"levels: .*min_events=5,000.*\); give a context_level in \[-2, 1\]"),
     ("context_level a float", _fit(context_level=1.5), InvalidTypeError, r"context_level"),
     ("context_level an unknown word", _fit(context_level="deep"), InvalidParameterError,
      r"context_level must be one of 'auto', got 'deep'"),
@@ -160,3 +198,17 @@ def test_coverage_is_the_share_of_steps_with_a_unit() -> None:
     assert metrics.coverage(units) == pytest.approx(4 / 6)
     mask = np.array([True, False, False, True, True, True])
     assert metrics.coverage(units, mask) == pytest.approx(3 / 4)
+
+
+def test_a_schedule_is_checked_against_memory_before_the_embedding(monkeypatch) -> None:
+    # issue #26 row 11: a level's embedding has a column per cluster for each
+    # node (zero past the nodes): 100,000 clusters of 6 nodes need 14.4 MB
+    monkeypatch.setenv("CONTEXT_DISCOVERY_MEMORY_LIMIT", "1000000")
+    with pytest.raises(CapacityError, match=r"n_clusters\[0\]=100000 needs 14\.4 MB \(24 bytes "
+                                            r"per node and dimension, 6 nodes at level 0\)"):
+        H(n_clusters=(100_000, 2), min_count=0, n_restarts=1).fit(X)
+    with pytest.raises(CapacityError, match=r"n_components\[0\]=100000 needs"):
+        H(n_clusters=(3, 2), n_components=(100_000, None), min_count=0, n_restarts=1).fit(X)
+    # more clusters than nodes, at a sensible size, still fits: one unit per node
+    model = H(n_clusters=(50, 2), min_count=0, n_restarts=1).fit(X)
+    assert model.levels_[0].n_units == 6 and model.levels_[0].embedding.shape == (6, 50)

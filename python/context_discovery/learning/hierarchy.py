@@ -82,6 +82,7 @@ from ..errors import (
     InvalidTypeError,
 )
 from ..files import npz_int, to_jsonable
+from ..memory import check_memory
 from ..validation import (
     check_bool,
     check_choice,
@@ -91,6 +92,7 @@ from ..validation import (
     check_n_jobs,
     check_per_level,
     check_random_state_param,
+    is_integer,
 )
 from . import model_file, persistence, spectral
 from .chunks import Chunks
@@ -173,6 +175,25 @@ _MIN_SHARE = 0.02
 
 
 
+#: Bytes of a level's spectral embedding per node and dimension: the
+#: eigensolver's output, the embedded nodes' rows and the level's copy.
+_EMBEDDING_BYTES = 3 * 8
+
+
+def _check_embedding_memory(level: int, entry: int, n_nodes: int, sched: tuple[int, ...],
+                            comps: list[int | None]) -> None:
+    """Refuse (:class:`~context_discovery.errors.CapacityError`) a level whose
+    embedding, ``n_nodes`` rows of one column per dimension (by default one
+    per cluster, however many nodes there are: the columns past the nodes
+    are zero), does not fit in memory, before it is allocated."""
+    dims = comps[entry]
+    name, value = ("n_clusters", sched[entry]) if dims is None else ("n_components", dims)
+    dims = sched[entry] if dims is None else dims
+    check_memory(f"{name}[{entry % len(sched)}]", value, _EMBEDDING_BYTES * n_nodes * dims,
+                 f"{_EMBEDDING_BYTES} bytes per node and dimension, {n_nodes:,} nodes at "
+                 f"level {level}")
+
+
 def _reference_level(n_levels: int) -> int:
     """The context layer's reference level: :data:`DEFAULT_CONTEXT_LEVEL`,
     or the level below the top in a schedule too short for it."""
@@ -238,7 +259,9 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         ``max_contexts`` contexts (the ``n_contexts`` given, if one is;
         :func:`~context_discovery.learning.contexts.supported_contexts`),
         so short walks use levels 0 and 3; chosen on the development worlds
-        (README). An int fixes the level (negative: counted from the top);
+        (README). An int fixes the level (negative: counted from the top;
+        :class:`~context_discovery.errors.FitError` when the depth rule,
+        ``min_events``, makes too few levels for it);
         None: level :data:`DEFAULT_CONTEXT_LEVEL`, or the level below the
         top in a schedule of fewer levels (one layer, faster).
     min_dwell : float, default 50.0
@@ -261,7 +284,10 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         as cores). The fitted model is the same whatever ``n_jobs``; the
         native passes run in parallel, but scikit-learn's k-means mostly
         holds the interpreter: on 2 cores ``n_jobs=2`` is slower (1.2x the
-        serial fit, README).
+        serial fit, README). With :class:`~context_discovery.learning.chunks.Chunks`
+        the restarts read the chunks from ``n_jobs`` threads at once (one
+        pass each): a callable source must be safe to call from several
+        threads.
 
     Attributes
     ----------
@@ -484,8 +510,18 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
             observations, or a level whose sequence has no transition left
             (e.g. everything collapsed into one event); the message names the
             level, so a shorter schedule or more data can be used.
+        CapacityError
+            When a level's embedding (its nodes times ``n_clusters`` or
+            ``n_components`` of that level) does not fit in the available
+            memory, before it is allocated.
+        SequenceError
+            For negative observations, or :class:`Chunks` whose source gives
+            other chunks on a later pass.
         """
         sched, comps = self._schedule()
+        if isinstance(observations, Chunks):
+            # fit reads chunks several times: each pass must see the first's data
+            observations = observations.same_every_pass()
         data0, lift0, seq0 = level0(observations, bool(self.collapse_repeats))
         total = self.n_restarts * len(sched)
         if progress is not None:
@@ -509,6 +545,7 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
             # MB at 10M steps): not held through the context layer and counts
             del data0, lift0
             self._set_fitted(best, np.asarray(scores, dtype=np.float64))
+            self._check_context_level()
             # every level's units over the training walk, in one pass: the
             # context layer's events and the prediction counts (chunks: later)
             rows = (None if seq0 is None else
@@ -569,6 +606,18 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         self.context_selection_: ContextSelection | None = None
         self.n_contexts_: int | None = None
         self.n_outputs_ = self.n_levels_
+
+    def _check_context_level(self) -> None:
+        """An int ``context_level`` names one of the fitted levels:
+        check_params allowed it for the whole schedule, but the depth rule
+        (``min_events``) can make fewer levels, which is known only once they
+        are fitted (checked before the training walk's units are made)."""
+        n = self.n_levels_
+        if (self.n_contexts is not None and is_integer(self.context_level)
+                and not -n <= int(self.context_level) < n):  # type: ignore[arg-type]
+            raise FitError(f"context_level={self.context_level} names no level: the depth "
+                           f"rule made {n} level(s) ({self.depth_reason_}); give a "
+                           f"context_level in [{-n}, {n - 1}], or min_events=None")
 
     def _set_contexts(self, layer: ContextLayer, selection: ContextSelection) -> None:
         self.context_layer_ = layer
@@ -723,6 +772,7 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
             # without the rare-node threshold
             top = li == len(sched) - 1 or self._too_few_events(li, data.n_events, len(sched))
             entry = -1 if top else li
+            _check_embedding_memory(li, entry, data.pairs.shape[0], sched, comps)
             settings = self._settings(sched[entry], comps[entry],
                                       0 if top else int(self.min_count),
                                       int(level_seeds[entry]))
@@ -942,13 +992,20 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         # min_events can stop the hierarchy at level 1 (2 levels) at the earliest
         fewest = n_scheduled if model.min_events is None else min(2, n_scheduled)
         n_levels = npz_int(arrays, "n_levels", where, fewest, n_scheduled)
-        contexts = model_file.restore_contexts(arrays, where, n_levels)
-        if (contexts is None) != (model.n_contexts is None):
+        layered = model_file.has_contexts(arrays)
+        if layered != (model.n_contexts is not None):
             raise FileFormatError(f"{where}: n_contexts={model.n_contexts!r} but the file "
-                                  f"{'has no' if contexts is None else 'has a'} context layer")
+                                  f"{'has a' if layered else 'has no'} context layer")
         levels, _, scores, prediction = model_file.restore_fitted(
             arrays, where, n_levels=n_levels, n_restarts=model.n_restarts,
-            n_outputs=n_levels + (contexts is not None))
+            n_outputs=n_levels + layered)
+        contexts = None
+        if layered:
+            # the layer as fit would have made it on these levels
+            fixed, context_levels = model._context_params(n_levels)
+            allowed = range(1, int(model.max_contexts) + 1) if fixed is None else (fixed,)
+            contexts = model_file.restore_contexts(arrays, where, levels, context_levels,
+                                                   allowed)
         model._set_fitted(levels, scores)
         if contexts is not None:
             model._set_contexts(*contexts)
