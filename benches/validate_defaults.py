@@ -9,7 +9,7 @@ prints one line per run and, per world and value, the median [min, max]
 top-level accuracy, how many runs found the true number of contexts, the
 median bits per step of next-observation prediction on the validation walk
 and the median fit time. Values are integers, floats or words (``n_contexts
-auto,1,2``). The README quotes its runs for ``n_init`` (10, 3, 5) and
+auto,1,2``). ``docs/results.md`` quotes its runs for ``n_init`` (10, 3, 5) and
 ``n_restarts`` (4) in "Fit time", for ``min_dwell`` (50, 100) and
 ``n_contexts`` (held-out prediction) in "Short walks can over-split".
 """

@@ -533,7 +533,8 @@ def select_contexts(fit_k: Callable[[int], tuple[ContextLayer, ContextCandidate]
 def _least_lasting(cand: ContextCandidate) -> str:
     """How long the kept candidate's least persistent context lasts (nothing
     for one context): a split that lasts barely ``min_dwell`` events is the
-    one to doubt (README, "Short walks can over-split")."""
+    one to doubt (the results page of the documentation, "Short walks can
+    over-split")."""
     if cand.n_contexts < 2:
         return ""
     return f", the least lasting {min(cand.dwell):.0f} events"
