@@ -10,14 +10,14 @@ import pytest
 import context_discovery as cd
 from context_discovery.learning.contexts import (
     MAX_EM_EVENTS,
-    _fill_steps,
-    _prefix,
     fit_context_layer,
     select_contexts,
     supported_contexts,
     unit_events,
 )
-from context_discovery.learning.hierarchy import AUTO_CONTEXT_LEVELS
+from context_discovery.learning.contexts.em import _prefix
+from context_discovery.learning.contexts.layer import _fill_steps
+from context_discovery.learning.contexts.selection import AUTO_CONTEXT_LEVELS
 from context_discovery.learning.metrics import context_accuracy
 from context_discovery.worlds.suite import SUITE
 
@@ -241,18 +241,18 @@ def test_em_reads_fewer_events_of_a_level_below_the_reference(monkeypatch) -> No
     # level 0 of chains-2 changes unit about every step: EM reads the first
     # MAX_EM_EVENTS_LOW of its events (here lowered to 20,000), the levels
     # from the reference (3) up the first MAX_EM_EVENTS
-    from context_discovery.learning import hierarchy
+    from context_discovery.learning.contexts import selection
 
     calls: list[tuple[float, int | None, int]] = []
-    real = hierarchy.fit_context_layer
+    real = selection.fit_context_layer
 
     def spy(events, *args, **kwargs):  # type: ignore[no-untyped-def]
         layer, candidate = real(events, *args, **kwargs)
         calls.append((kwargs["min_dwell_steps"], kwargs["max_events"], events.units.shape[0]))
         return layer, candidate
 
-    monkeypatch.setattr(hierarchy, "fit_context_layer", spy)
-    monkeypatch.setattr(hierarchy, "MAX_EM_EVENTS_LOW", 20_000)
+    monkeypatch.setattr(selection, "fit_context_layer", spy)
+    monkeypatch.setattr(selection, "MAX_EM_EVENTS_LOW", 20_000)
     world = SUITE["chains-2"]
     cd.HierarchicalTransitionModel(n_restarts=1).fit(world.walk(300_000, world.train_seeds[0])
                                                      .episodes)

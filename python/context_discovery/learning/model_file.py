@@ -10,7 +10,7 @@ The estimator's ``save`` / ``load`` put these arrays in a pickle-free archive
   <context_discovery.learning.levels.Level.to_arrays>`);
 * ``contexts/...``: the context layer's arrays, when the model has one
   (:meth:`ContextLayer.to_arrays
-  <context_discovery.learning.contexts.ContextLayer.to_arrays>`), and
+  <context_discovery.learning.contexts.layer.ContextLayer.to_arrays>`), and
   ``contexts/selection``: why it has that many contexts (JSON text);
 * ``prediction/...``: the next-observation counts
   (:meth:`NextObservationModel.to_arrays
@@ -81,7 +81,7 @@ def restore_contexts(arrays: Mapping[str, np.ndarray], where: str, levels: Seque
     none; the layer is checked against the restored ``levels``, the levels
     its parameters let it read (``context_levels``) and the numbers of
     contexts they allow (``n_contexts``): :meth:`ContextLayer.from_arrays
-    <context_discovery.learning.contexts.ContextLayer.from_arrays>`.
+    <context_discovery.learning.contexts.layer.ContextLayer.from_arrays>`.
 
     Raises
     ------

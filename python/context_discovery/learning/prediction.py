@@ -35,7 +35,7 @@ from ..validation import as_bool_array, as_int_array, check_int
 from . import chunks, counting
 from .levels import SymbolSequence, level0_sequence
 
-__all__ = ["NextObservationMixin", "NextObservationModel"]
+__all__ = ["NextObservationMixin", "NextObservationModel", "PREDICTION_BYTES_PER_STEP"]
 
 #: Code spaces up to this size are counted and looked up with dense tables.
 _DENSE_LIMIT = 50_000_000

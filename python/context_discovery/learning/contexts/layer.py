@@ -1,0 +1,239 @@
+"""The fitted context layer and its filter: the events it reads (the
+changes of one level's active unit), the layer's parameters, the causal
+filter that gives the context of every step, and the layer as plain arrays
+for a model file."""
+
+from __future__ import annotations
+
+from collections.abc import Collection, Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from ... import _native
+from ...errors import FileFormatError
+from ...files import npz_array, npz_int
+
+__all__ = ["FRESH", "FilterState", "ContextLayer", "UnitEvents", "unit_events"]
+
+
+@dataclass(frozen=True, eq=False)
+class UnitEvents:
+    """The changes of a level's active unit over a walk.
+
+    Attributes
+    ----------
+    units : ndarray of int64, shape (e,)
+        The new unit at each event.
+    previous : ndarray of int64, shape (e,)
+        The unit before it; ``n_units`` for the first event of an episode.
+    starts : ndarray of bool, shape (e,)
+        First event of an episode.
+    steps : ndarray of int64, shape (e,)
+        The step of each event.
+    n_steps : int
+        Steps of the walk.
+    step_starts : ndarray of bool, shape (n_steps,) or None
+        The walk's episode starts (None: one episode).
+    """
+
+    units: np.ndarray
+    previous: np.ndarray
+    starts: np.ndarray
+    steps: np.ndarray
+    n_steps: int
+    step_starts: np.ndarray | None
+
+
+def unit_events(units: np.ndarray, starts: np.ndarray | None, n_units: int,
+                before: int = -1) -> UnitEvents:
+    """The :class:`UnitEvents` of one level's row of ``transform``.
+
+    Parameters
+    ----------
+    units : ndarray of int, shape (n,)
+        The unit active at each step, -1 before the level's first node of the
+        episode.
+    starts : ndarray of bool, shape (n,), or None
+        Episode starts (None: one episode).
+    n_units : int
+        Units of the level (the "no previous unit" code).
+    before : int, default -1
+        The unit active just before ``units`` in the same episode (a
+        tracker's next chunk), -1 when the episode starts with ``units``.
+    """
+    u = np.asarray(units)  # read in its own dtype: no full-length copy
+    n = u.shape[0]
+    changed = np.empty(n, dtype=bool)
+    np.not_equal(u[1:], u[:-1], out=changed[1:])
+    if starts is not None:
+        changed |= np.asarray(starts, dtype=bool)
+    if n:
+        changed[0] = u[0] != before
+    changed &= u >= 0
+    steps = np.flatnonzero(changed)
+    # the episode of each event (only their changes matter)
+    episode = (np.zeros(steps.size, dtype=np.int64) if starts is None
+               else np.searchsorted(np.flatnonzero(starts), steps, side="right"))
+    first = np.r_[before < 0, episode[1:] != episode[:-1]] if steps.size else \
+        np.zeros(0, dtype=bool)
+    values = u[steps].astype(np.int64)
+    previous = np.where(first, n_units, np.r_[before if before >= 0 else n_units,
+                                              values[:-1]])
+    return UnitEvents(values, previous.astype(np.int64), first, steps, n, starts)
+
+
+@dataclass(frozen=True, eq=False)
+class FilterState:
+    """Where a context filter stands within an episode: the level's active
+    unit (-1: no event yet), the context reported (-1: none yet) and the
+    posterior over the contexts after the last event (None: no event yet)."""
+
+    unit: int
+    label: int
+    posterior: np.ndarray | None
+
+
+#: The state at an episode start.
+FRESH = FilterState(-1, -1, None)
+
+
+@dataclass(frozen=True, eq=False)
+class ContextLayer:
+    """A fitted context layer.
+
+    Attributes
+    ----------
+    level : int
+        The hierarchy level whose unit changes are the events.
+    emission : ndarray of float64, shape (n_contexts, n_units + 1, n_units)
+        ``emission[k, a, b] = P(b | a, k)``; row ``n_units`` is the first
+        event of an episode.
+    transmat : ndarray of float64, shape (n_contexts, n_contexts)
+    start : ndarray of float64, shape (n_contexts,)
+    """
+
+    level: int
+    emission: np.ndarray
+    transmat: np.ndarray
+    start: np.ndarray
+
+    @property
+    def n_contexts(self) -> int:
+        return int(self.transmat.shape[0])
+
+    @property
+    def n_units(self) -> int:
+        return int(self.emission.shape[2])
+
+    def _chain(self, events: UnitEvents) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                  np.ndarray, np.ndarray, np.ndarray]:
+        """The arguments of the native chain routines for ``events``."""
+        return (events.previous, events.units, events.starts, self.emission, self.transmat,
+                self.start)
+
+    def labels(self, units: np.ndarray, starts: np.ndarray | None,
+               dtype: npt.DTypeLike = np.int64) -> np.ndarray:
+        """The context active at every step (causal), shape (n,), in
+        ``dtype`` (int64 by default): -1 before the level's first event of the
+        episode."""
+        events = unit_events(units, starts, self.n_units)
+        if events.steps.size == 0:
+            return np.full(events.n_steps, -1, dtype=dtype)
+        at_events, _ = _native.context_filter(*self._chain(events))
+        return _fill_steps(at_events, events, dtype=dtype)
+
+    def follow(self, units: np.ndarray, state: FilterState) -> tuple[np.ndarray, FilterState]:
+        """:meth:`labels` of the next piece of an episode: ``units`` (the
+        level's row for the piece) continuing from ``state`` (that of the
+        pieces before; :data:`FRESH` at an episode start). Returns the
+        piece's contexts and the state after it."""
+        events = unit_events(units, None, self.n_units, before=state.unit)
+        if events.steps.size == 0:
+            return np.full(events.n_steps, state.label, dtype=np.int64), state
+        at_events, last = _native.context_filter(*self._chain(events), state.posterior)
+        labels = _fill_steps(at_events, events, carry=state.label)
+        return labels, FilterState(int(events.units[-1]), int(at_events[-1]), last)
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """The layer as plain arrays (the inverse of :meth:`from_arrays`)."""
+        return {"level": np.array(self.level, dtype=np.int64), "emission": self.emission,
+                "transmat": self.transmat, "start": self.start}
+
+    @classmethod
+    def from_arrays(cls, arrays: Mapping[str, np.ndarray], where: str,
+                    level_units: Sequence[int], levels: Collection[int],
+                    n_contexts: Collection[int], prefix: str = "") -> ContextLayer:
+        """The layer from :meth:`to_arrays`' arrays, checked against the
+        hierarchy it was fitted on: ``level`` one of ``levels`` (those its
+        parameters let it read), ``emission`` of shape ``(k, n_units + 1,
+        n_units)`` for that level's ``level_units[level]`` units,
+        ``transmat`` ``(k, k)``, ``start`` ``(k,)``, ``k`` one of
+        ``n_contexts``, and the probabilities finite, in [0, 1], rows summing
+        to 1. The arrays are read as ``prefix + name`` (a model file's
+        ``contexts/``).
+
+        Raises
+        ------
+        FileFormatError
+            Naming ``where`` and the array.
+        """
+        level = npz_int(arrays, f"{prefix}level", where, 0, len(level_units) - 1)
+        if level not in levels:
+            allowed = ", ".join(map(str, sorted(levels)))
+            raise FileFormatError(f"{where}: {prefix}level is {level}, but the model's "
+                                  f"parameters let the layer read level {allowed} only")
+        transmat = npz_array(arrays, f"{prefix}transmat", where, "f", (None, None))
+        k = transmat.shape[0]
+        if k not in n_contexts:
+            raise FileFormatError(f"{where}: {prefix}transmat has shape {transmat.shape}, but the "
+                                  f"model's parameters allow {_counts_text(n_contexts)} "
+                                  f"context(s)")
+        v = int(level_units[level])
+        # the shapes a layer on this level of this hierarchy has (the native
+        # filter indexes emission by the level's units)
+        emission = npz_array(arrays, f"{prefix}emission", where, "f",
+                             (k, v + 1, v)).astype(np.float64)
+        transmat = npz_array(arrays, f"{prefix}transmat", where, "f", (k, k)).astype(np.float64)
+        start = npz_array(arrays, f"{prefix}start", where, "f", (k,)).astype(np.float64)
+        for name, p in (("emission", emission), ("transmat", transmat), ("start", start)):
+            if not _stochastic(p):
+                raise FileFormatError(f"{where}: {prefix}{name} is not a table of probabilities "
+                                      f"(finite, in [0, 1], each row summing to 1)")
+        return cls(level, emission, transmat, start)
+
+
+def _counts_text(allowed: Collection[int]) -> str:
+    """``allowed`` numbers of contexts for a message: ``"1 to 6"`` or ``"3"``."""
+    low, high = min(allowed), max(allowed)
+    return f"{low}" if low == high else f"{low} to {high}"
+
+
+def _stochastic(p: np.ndarray) -> bool:
+    """Finite, in [0, 1], and summing to 1 along the last axis."""
+    return bool(np.all(np.isfinite(p)) and p.min() >= 0 and p.max() <= 1
+                and np.allclose(p.sum(axis=-1), 1.0))
+
+
+def _fill_steps(at_events: np.ndarray, events: UnitEvents, carry: int = -1,
+                dtype: npt.DTypeLike = np.int64) -> np.ndarray:
+    """Each event's label held until the next event, in ``dtype``: -1 from
+    an episode start to its first event, ``carry`` before the first event of
+    a piece that continues an episode (``events.steps`` is not empty)."""
+    n, steps = events.n_steps, events.steps
+    values = np.asarray(at_events, dtype=dtype)
+    if events.step_starts is not None:
+        # a fresh episode forgets the previous one's last event: its start
+        # holds -1 until its first event (an event at the start itself wins:
+        # it comes second among equal steps, so the start's run is empty)
+        fresh = np.flatnonzero(events.step_starts)
+        fresh = fresh[fresh > steps[0]]
+        bounds = np.concatenate([fresh, steps])
+        order = np.argsort(bounds, kind="stable")
+        steps = bounds[order]
+        values = np.concatenate([np.full(fresh.size, -1, dtype=dtype), values])[order]
+    labels = np.empty(n, dtype=dtype)
+    labels[: steps[0]] = carry
+    labels[steps[0]:] = np.repeat(values, np.diff(steps, append=n))
+    return labels
