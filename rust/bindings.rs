@@ -20,7 +20,7 @@ use crate::labels::{self, CsrIndex};
 use crate::rng::Xoshiro256StarStar;
 use crate::rooms::{RoomsSpec, Shape};
 use crate::sticky;
-use crate::tracking::{Tracker, STATE_VERSION};
+use crate::tracking::{Layer, Tracker, STATE_VERSION};
 use crate::walk::{self, Job, Outputs, Walker};
 use crate::world::{self, Grid, Observation};
 use crate::{alloc, catch_panic, CoreError, MAX_SIDE};
@@ -30,6 +30,7 @@ pyo3::import_exception!(context_discovery.errors, InvalidTypeError);
 pyo3::import_exception!(context_discovery.errors, SequenceError);
 pyo3::import_exception!(context_discovery.errors, WorldError);
 pyo3::import_exception!(context_discovery.errors, CapacityError);
+pyo3::import_exception!(context_discovery.errors, FileFormatError);
 pyo3::import_exception!(context_discovery.errors, InternalError);
 
 type Ids<'py> = Bound<'py, PyArray1<i64>>;
@@ -891,27 +892,51 @@ macro_rules! with_unit_type {
     };
 }
 
-/// A fitted model's level chain fed one step or one chunk at a time (see
-/// `rust/tracking.rs`); its units equal `transform_levels` of the whole
-/// stream for any split into chunks.
+/// A fitted model's level chain, and its context layer's filter if it has
+/// one, fed one step or one chunk at a time (see `rust/tracking.rs`); its
+/// units equal `transform` of the whole stream for any split into chunks.
+///
+/// A tracker follows one stream: a call while another thread's call holds
+/// it (`update_many` releases the interpreter on long chunks) raises
+/// `InvalidParameterError` naming the tracker in use, instead of PyO3's bare
+/// "Already borrowed" (the tracker is a value that cannot be used now; no
+/// error class of the package fits a busy object better).
 #[pyclass(name = "Tracker", module = "context_discovery._native")]
 struct PyTracker {
     inner: Tracker,
     unit: UnitType,
 }
 
+/// The error of a tracker used while another thread's call holds it.
+fn tracker_in_use() -> PyErr {
+    InvalidParameterError::new_err(
+        "the tracker is in use by another thread: a tracker follows one stream, give each \
+         thread its own (model.tracker())",
+    )
+}
+
+impl PyTracker {
+    /// The tracker for a call that changes it.
+    fn busy<'py>(slf: &Bound<'py, Self>) -> PyResult<PyRefMut<'py, Self>> {
+        slf.try_borrow_mut().map_err(|_| tracker_in_use())
+    }
+}
+
 #[pymethods]
 impl PyTracker {
     /// A tracker of every level of the model given by its per-level tables
     /// (as `transform_levels`), with units of `dtype` ("int8", "int16",
-    /// "int32" or "int64").
+    /// "int32" or "int64"); with `context = (level, emission, transmat,
+    /// start)` (as `context_filter`'s), also of the context layer over
+    /// `level`'s units, in the last row.
     #[new]
-    #[pyo3(signature = (pairs, units, collapse, dtype))]
+    #[pyo3(signature = (pairs, units, collapse, dtype, context=None))]
     fn new(
         pairs: &Bound<'_, PyAny>,
         units: &Bound<'_, PyAny>,
         collapse: bool,
         dtype: &str,
+        context: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let (p, u) = level_tables(pairs, units)?;
         let mut ps = Vec::new();
@@ -933,23 +958,65 @@ impl PyTracker {
                 )))
             }
         };
-        let inner = with_unit_type!(unit, U => Tracker::new::<U>(&ps, &us, collapse)?);
+        let context = context.filter(|c| !c.is_none());
+        let tables = context
+            .map(|c| {
+                let (level, emission, transmat, start): (
+                    usize,
+                    Bound<'_, PyAny>,
+                    Bound<'_, PyAny>,
+                    Bound<'_, PyAny>,
+                ) = c.extract().map_err(|_| {
+                    InvalidTypeError::new_err(format!(
+                        "context must be (level, emission, transmat, start), got {}",
+                        describe(c)
+                    ))
+                })?;
+                Ok::<_, PyErr>((
+                    level,
+                    array::<f64, Ix3>(&emission, "emission", "a 3-D float64 array")?,
+                    array::<f64, Ix2>(&transmat, "transmat", "a 2-D float64 array")?,
+                    array::<f64, Ix1>(&start, "start", "a 1-D float64 array")?,
+                ))
+            })
+            .transpose()?;
+        let layer = tables
+            .as_ref()
+            .map(|(level, emission, transmat, start)| {
+                Ok::<_, PyErr>(Layer {
+                    level: *level,
+                    chain: sticky::Chain {
+                        emission: seq_slice(emission, "emission")?,
+                        n_units: emission.shape()[2],
+                        transmat: seq_slice(transmat, "transmat")?,
+                        start: seq_slice(start, "start")?,
+                    },
+                })
+            })
+            .transpose()?;
+        let inner = with_unit_type!(unit, U => Tracker::new::<U>(&ps, &us, collapse, layer)?);
         Ok(Self { inner, unit })
     }
 
-    /// The number of levels.
+    /// The length of one step's units: the levels, and the context when
+    /// there is a context layer.
     #[getter]
-    fn n_levels(&self) -> usize {
-        self.inner.n_levels()
+    fn n_outputs(slf: &Bound<'_, Self>) -> PyResult<usize> {
+        Ok(slf
+            .try_borrow()
+            .map_err(|_| tracker_in_use())?
+            .inner
+            .n_outputs())
     }
 
-    /// The units of every level after the step `observation` (a
-    /// non-negative integer): a new array of shape (n_levels,).
+    /// The units of every level (and the context) after the step
+    /// `observation` (a non-negative integer): a new array of shape
+    /// (n_outputs,).
     fn update<'py>(
-        &mut self,
-        py: Python<'py>,
+        slf: &Bound<'py, Self>,
         observation: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyAny>> {
+        let py = slf.py();
         let x: i64 = observation.extract().map_err(|_| {
             // an integer too large for 64 bits is out of range, not of the wrong type
             match observation.call_method0("__index__") {
@@ -963,50 +1030,61 @@ impl PyTracker {
                 )),
             }
         })?;
-        let n = self.inner.n_levels();
-        with_unit_type!(self.unit, U => {
+        let mut this = Self::busy(slf)?;
+        let n = this.inner.n_outputs();
+        with_unit_type!(this.unit, U => {
             // SAFETY: `update` writes every element before the array is read.
             let out = unsafe { PyArray1::<U>::new(py, n, false) };
             // SAFETY: the array was just created here, so nothing else holds it.
             let slice = unsafe { out.as_slice_mut() }
                 .map_err(|e| InternalError::new_err(e.to_string()))?;
-            self.inner.update(x, slice)?;
+            this.inner.update(x, slice)?;
             Ok(out.into_any())
         })
     }
 
-    /// The units of every level at each step of `observations` (a 1-D
-    /// integer array), shape (n_levels, len(observations)), with the
-    /// interpreter released (Ctrl-C works between chunks).
+    /// The units of every level (and the context) at each step of
+    /// `observations` (a 1-D integer array), shape (n_outputs,
+    /// len(observations)), with the interpreter released (Ctrl-C works
+    /// between chunks). On any error, Ctrl-C included, the tracker is left
+    /// as it was before the call.
     fn update_many<'py>(
-        &mut self,
-        py: Python<'py>,
+        slf: &Bound<'py, Self>,
         observations: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let unit = self.unit;
-        let inner = &mut self.inner;
+        let py = slf.py();
+        let mut this = Self::busy(slf)?;
+        let unit = this.unit;
+        let inner = &mut this.inner;
         with_int_slice!(observations, "observations", s => {
             with_unit_type!(unit, U => feed_tracker::<_, U>(py, inner, s))
         })
     }
 
     /// An episode boundary: the next step starts a new episode.
-    fn reset(&mut self) {
-        self.inner.reset();
+    fn reset(slf: &Bound<'_, Self>) -> PyResult<()> {
+        Self::busy(slf)?.inner.reset();
+        Ok(())
     }
 
-    /// The state as bytes (versioned; see `state_version`).
-    fn state<'py>(&self, py: Python<'py>) -> Bound<'py, pyo3::types::PyBytes> {
-        pyo3::types::PyBytes::new(py, &self.inner.state())
+    /// The state as bytes: levels and contexts in one versioned blob with a
+    /// checksum (see `state_version`).
+    fn state<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, pyo3::types::PyBytes>> {
+        let this = slf.try_borrow().map_err(|_| tracker_in_use())?;
+        Ok(pyo3::types::PyBytes::new(slf.py(), &this.inner.state()))
     }
 
     /// Restore a state from `state()` of a tracker of the same model; any
-    /// other bytes raise `InvalidParameterError` (the tracker is unchanged).
-    fn set_state(&mut self, state: &Bound<'_, PyAny>) -> PyResult<()> {
+    /// other bytes (corrupt, truncated, another layout version or model)
+    /// raise `FileFormatError` and leave the tracker unchanged.
+    fn set_state(slf: &Bound<'_, Self>, state: &Bound<'_, PyAny>) -> PyResult<()> {
         let bytes = state.cast::<pyo3::types::PyBytes>().map_err(|_| {
             InvalidTypeError::new_err(format!("state must be bytes, got {}", describe(state)))
         })?;
-        Ok(self.inner.set_state(bytes.as_bytes())?)
+        Self::busy(slf)?
+            .inner
+            .set_state(bytes.as_bytes())
+            .map_err(|e| FileFormatError::new_err(e.to_string()))
     }
 
     /// The version of the state layout.
@@ -1016,8 +1094,10 @@ impl PyTracker {
     }
 }
 
-/// [`PyTracker::update_many`] for one input and output type.
-fn feed_tracker<'py, T: Symbol + Sync, U: Unit + Element>(
+/// [`PyTracker::update_many`] for one input and output type: any error
+/// (a bad symbol in a later chunk, Ctrl-C between chunks) restores the
+/// tracker's state from before the call.
+fn feed_tracker<'py, T: Symbol + Sync, U: Unit + Element + Into<i64>>(
     py: Python<'py>,
     tracker: &mut Tracker,
     seq: &[T],
@@ -1027,13 +1107,21 @@ fn feed_tracker<'py, T: Symbol + Sync, U: Unit + Element>(
     if n <= CHUNK_STEPS {
         tracker.feed(seq, &mut out, n, 0)?;
     } else {
-        for a in (0..n).step_by(CHUNK_STEPS) {
-            let b = (a + CHUNK_STEPS).min(n);
-            detached(py, || tracker.feed(&seq[a..b], &mut out, n, a))?;
-            py.check_signals()?;
+        let before = tracker.snapshot();
+        let mut run = || -> PyResult<()> {
+            for a in (0..n).step_by(CHUNK_STEPS) {
+                let b = (a + CHUNK_STEPS).min(n);
+                detached(py, || tracker.feed(&seq[a..b], &mut out, n, a))?;
+                py.check_signals()?;
+            }
+            Ok(())
+        };
+        if let Err(err) = run() {
+            tracker.restore(&before)?;
+            return Err(err);
         }
     }
-    let out = Array2::from_shape_vec((tracker.n_levels(), n), out)
+    let out = Array2::from_shape_vec((tracker.n_outputs(), n), out)
         .map_err(|e| InternalError::new_err(e.to_string()))?;
     Ok(out.into_pyarray(py).into_any())
 }

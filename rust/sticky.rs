@@ -33,6 +33,7 @@ macro_rules! with_width {
         }
     };
 }
+pub(crate) use with_width;
 
 /// The events: `previous -> units` at each, and the episode starts.
 #[derive(Clone, Copy)]
@@ -68,30 +69,8 @@ struct Problem<'a> {
 
 impl<'a> Problem<'a> {
     fn new(events: Events<'a>, chain: Chain<'a>) -> Result<Self> {
-        let k = chain.start.len();
-        if k == 0 {
-            return Err(core_err!(
-                InvalidParameter,
-                "the chain needs at least 1 context"
-            ));
-        }
+        let (k, table) = chain.shape()?;
         let v = chain.n_units;
-        let table = (v + 1) * v;
-        if v == 0 || chain.emission.len() != k * table {
-            return Err(core_err!(
-                InvalidParameter,
-                "emission must be {k} x {} x {v} ({k} contexts, {v} units), got {} values",
-                v + 1,
-                chain.emission.len()
-            ));
-        }
-        if chain.transmat.len() != k * k {
-            return Err(core_err!(
-                InvalidParameter,
-                "transmat must be {k} x {k}, got {} values",
-                chain.transmat.len()
-            ));
-        }
         let n = events.starts.len();
         if events.previous.len() != n || events.units.len() != n {
             return Err(core_err!(
@@ -143,40 +122,19 @@ impl<'a> Problem<'a> {
         self.chain.emission[j * self.table + self.cells[t]]
     }
 
-    /// `alpha_t` (unnormalised) into `out` from the normalised `prev`.
+    /// `alpha_t` (unnormalised) into `out` from the normalised `prev`
+    /// ([`step_of`]; an episode start ignores `prev`).
     #[inline(always)]
     fn step<const K: usize>(&self, t: usize, prev: Option<&[f64]>, out: &mut [f64]) {
-        let k = self.width::<K>();
-        let out = &mut out[..k];
-        match prev {
-            Some(p) if !self.starts[t] => {
-                let p = &p[..k];
-                for (j, o) in out.iter_mut().enumerate() {
-                    let mut s = 0.0;
-                    for (i, &pi) in p.iter().enumerate() {
-                        s += pi * self.chain.transmat[i * k + j];
-                    }
-                    *o = s * self.lik(t, j);
-                }
-            }
-            _ => {
-                for (j, o) in out.iter_mut().enumerate() {
-                    *o = self.chain.start[j] * self.lik(t, j);
-                }
-            }
-        }
-    }
-
-    /// Normalise `a` in place, or an error when the event is impossible
-    /// under every context.
-    fn normalise(t: usize, a: &mut [f64]) -> Result<()> {
-        let c: f64 = a.iter().sum();
-        if !(c > 0.0 && c.is_finite()) {
-            return Err(impossible(t, c));
-        }
-        let inv = 1.0 / c;
-        a.iter_mut().for_each(|x| *x *= inv);
-        Ok(())
+        let prev = prev.filter(|_| !self.starts[t]);
+        step_of::<K>(
+            &self.chain,
+            self.width::<K>(),
+            self.table,
+            self.cells[t],
+            prev,
+            out,
+        );
     }
 
     /// The forward pass of the E-step: each event's messages are
@@ -387,6 +345,175 @@ fn expected_counts_of<const K: usize>(p: &Problem<'_>) -> Result<Expected> {
     })
 }
 
+impl Chain<'_> {
+    /// The number of contexts `k` and the stride between two contexts'
+    /// tables, `(v + 1) * v`, after checking the tables' lengths.
+    fn shape(&self) -> Result<(usize, usize)> {
+        let k = self.start.len();
+        if k == 0 {
+            return Err(core_err!(
+                InvalidParameter,
+                "the chain needs at least 1 context"
+            ));
+        }
+        let v = self.n_units;
+        let table = (v + 1) * v;
+        if v == 0 || self.emission.len() != k * table {
+            return Err(core_err!(
+                InvalidParameter,
+                "emission must be {k} x {} x {v} ({k} contexts, {v} units), got {} values",
+                v + 1,
+                self.emission.len()
+            ));
+        }
+        if self.transmat.len() != k * k {
+            return Err(core_err!(
+                InvalidParameter,
+                "transmat must be {k} x {k}, got {} values",
+                self.transmat.len()
+            ));
+        }
+        Ok((k, table))
+    }
+}
+
+/// `alpha` (unnormalised) of an event of table cell `cell` (`previous * v +
+/// unit`) into `out` from the normalised posterior `prev` of the event before
+/// (None: the first event of an episode, from `start`). `k == K` unless `K`
+/// is 0. The one piece of arithmetic of the filter, the E-step's forward pass
+/// and the online tracker, so that they agree to the bit.
+#[inline(always)]
+fn step_of<const K: usize>(
+    chain: &Chain<'_>,
+    k: usize,
+    table: usize,
+    cell: usize,
+    prev: Option<&[f64]>,
+    out: &mut [f64],
+) {
+    let out = &mut out[..k];
+    let lik = |j: usize| chain.emission[j * table + cell];
+    match prev {
+        Some(p) => {
+            let p = &p[..k];
+            for (j, o) in out.iter_mut().enumerate() {
+                let mut s = 0.0;
+                for (i, &pi) in p.iter().enumerate() {
+                    s += pi * chain.transmat[i * k + j];
+                }
+                *o = s * lik(j);
+            }
+        }
+        None => {
+            for (j, o) in out.iter_mut().enumerate() {
+                *o = chain.start[j] * lik(j);
+            }
+        }
+    }
+}
+
+/// One event of the forward filter: [`step_of`], normalised in place in
+/// `out` (an error naming event `t` when the event is impossible under every
+/// context); returns the most probable context (ties: the smallest).
+#[inline(always)]
+fn filter_step<const K: usize>(
+    chain: &Chain<'_>,
+    k: usize,
+    table: usize,
+    cell: usize,
+    prev: Option<&[f64]>,
+    out: &mut [f64],
+    t: usize,
+) -> Result<usize> {
+    step_of::<K>(chain, k, table, cell, prev, out);
+    let out = &mut out[..k];
+    let c: f64 = out.iter().sum();
+    if !(c > 0.0 && c.is_finite()) {
+        return Err(impossible(t, c));
+    }
+    let inv = 1.0 / c;
+    out.iter_mut().for_each(|x| *x *= inv);
+    let mut best = 0;
+    for j in 1..k {
+        if out[j] > out[best] {
+            best = j;
+        }
+    }
+    Ok(best)
+}
+
+/// The context chain's tables, owned and checked: the filter of the online
+/// tracker ([`crate::tracking`]), fed one event at a time.
+#[derive(Clone, Debug)]
+pub struct Filter {
+    emission: Vec<f64>,
+    transmat: Vec<f64>,
+    start: Vec<f64>,
+    n_units: usize,
+    k: usize,
+    table: usize,
+}
+
+impl Filter {
+    /// A copy of `chain`'s tables after checking their shapes.
+    pub fn new(chain: Chain<'_>) -> Result<Self> {
+        let (k, table) = chain.shape()?;
+        let copy = |a: &[f64], what: &str| -> Result<Vec<f64>> {
+            let mut v = alloc::vec_with_capacity(a.len(), what)?;
+            v.extend_from_slice(a);
+            Ok(v)
+        };
+        Ok(Self {
+            emission: copy(chain.emission, "the emission table")?,
+            transmat: copy(chain.transmat, "the transition table")?,
+            start: copy(chain.start, "the start probabilities")?,
+            n_units: chain.n_units,
+            k,
+            table,
+        })
+    }
+
+    /// The tables, borrowed.
+    pub fn chain(&self) -> Chain<'_> {
+        Chain {
+            emission: &self.emission,
+            n_units: self.n_units,
+            transmat: &self.transmat,
+            start: &self.start,
+        }
+    }
+
+    /// The number of contexts.
+    pub fn n_contexts(&self) -> usize {
+        self.k
+    }
+
+    /// The level's number of units.
+    pub fn n_units(&self) -> usize {
+        self.n_units
+    }
+
+    /// The event `previous -> unit` (`previous == n_units`: the first of an
+    /// episode; `unit < n_units`) after the posterior `prior` (None: the
+    /// episode's first event): its posterior into `out` (`k` values) and its
+    /// most probable context, exactly as [`filter`] computes them; `K` is `k`
+    /// or 0 (any). `t` names the event in the message of an impossible one.
+    #[inline(always)]
+    pub fn event<const K: usize>(
+        &self,
+        previous: usize,
+        unit: usize,
+        prior: Option<&[f64]>,
+        out: &mut [f64],
+        t: usize,
+    ) -> Result<usize> {
+        let cell = previous * self.n_units + unit;
+        debug_assert!(previous <= self.n_units && unit < self.n_units);
+        let k = if K == 0 { self.k } else { K };
+        filter_step::<K>(&self.chain(), k, self.table, cell, prior, out, t)
+    }
+}
+
 /// The filter's output: the most probable context of every event given the
 /// events up to it (ties: the smallest context) and the posterior after the
 /// last event (to continue from).
@@ -416,15 +543,9 @@ fn filter_of<const K: usize>(p: &Problem<'_>, prior: Option<&[f64]>) -> Result<F
     let mut prev = prior.map_or_else(|| vec![0.0f64; k], <[f64]>::to_vec);
     let mut cur = vec![0.0f64; k];
     for t in 0..p.n() {
-        let have_prev = t > 0 || prior.is_some();
-        p.step::<K>(t, if have_prev { Some(&prev) } else { None }, &mut cur);
-        Problem::normalise(t, &mut cur)?;
-        let mut best = 0;
-        for j in 1..k {
-            if cur[j] > cur[best] {
-                best = j;
-            }
-        }
+        let have_prev = (t > 0 || prior.is_some()) && !p.starts[t];
+        let prev_of = if have_prev { Some(&prev[..]) } else { None };
+        let best = filter_step::<K>(&p.chain, k, p.table, p.cells[t], prev_of, &mut cur, t)?;
         labels.push(best as i64);
         std::mem::swap(&mut prev, &mut cur);
     }

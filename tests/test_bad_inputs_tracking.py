@@ -3,7 +3,11 @@
 
 from __future__ import annotations
 
+import math
+import os
+import re
 import struct
+import threading
 from collections.abc import Callable
 from pathlib import Path
 
@@ -32,19 +36,24 @@ _LAYERED_TRACKER.update_many(_WALK)  # past its first context: a posterior in th
 _LAYERED_GOOD = _LAYERED_TRACKER.state()
 
 
-def _corrupt_posterior() -> bytes:
-    """The layered state with its posterior's last probability set to 2."""
-    return _LAYERED_GOOD[:-8] + struct.pack("<d", 2.0)
+def _seal(state: bytearray) -> bytes:
+    """``state`` with its checksum (FNV-1a of every byte before its last 8)
+    made right again: a test of the fields behind the checksum."""
+    h = 0xCBF29CE484222325
+    for b in state[:-8]:
+        h = ((h ^ b) * 0x100000001B3) & 0xFFFFFFFFFFFFFFFF
+    state[-8:] = h.to_bytes(8, "little")
+    return bytes(state)
 
 
 def _tracker() -> object:
     return _MODEL.tracker()
 
 
-def _with_bytes(edit: Callable[[bytearray], None]) -> bytes:
-    state = bytearray(_GOOD)
+def _with_bytes(edit: Callable[[bytearray], None], good: bytes = _GOOD) -> bytes:
+    state = bytearray(good)
     edit(state)
-    return bytes(state)
+    return _seal(state)
 
 
 def _set(**at: int) -> Callable[[bytearray], None]:
@@ -53,6 +62,33 @@ def _set(**at: int) -> Callable[[bytearray], None]:
         for key, value in at.items():
             offset = int(key[1:])
             state[offset:offset + 8] = int(value).to_bytes(8, "little", signed=True)
+    return edit
+
+
+#: Where the layered state's context part starts: after the header (21
+#: bytes) and one record (33 bytes) per level; then the number of contexts
+#: (4 bytes), the unit, the label (8 each) and the posterior.
+_CTX = 21 + 33 * int.from_bytes(_LAYERED_GOOD[16:20], "little")
+
+
+def _layered(edit: Callable[[bytearray], None]) -> Callable[[], object]:
+    """Restoring the layered state edited by ``edit`` (and sealed)."""
+    return lambda: _LAYERED.tracker().set_state(_with_bytes(edit, _LAYERED_GOOD))
+
+
+#: The context in the layered state, and the state of a fresh layered tracker.
+_LABEL = int.from_bytes(_LAYERED_GOOD[_CTX + 12:_CTX + 20], "little", signed=True)
+_LAYERED_FRESH = _LAYERED.tracker().state()
+
+
+def _fresh(edit: Callable[[bytearray], None]) -> Callable[[], object]:
+    """Restoring the fresh layered state edited by ``edit`` (and sealed)."""
+    return lambda: _LAYERED.tracker().set_state(_with_bytes(edit, _LAYERED_FRESH))
+
+
+def _posterior(*values: float) -> Callable[[bytearray], None]:
+    def edit(state: bytearray) -> None:
+        state[_CTX + 20:_CTX + 20 + 8 * len(values)] = struct.pack(f"<{len(values)}d", *values)
     return edit
 
 
@@ -108,32 +144,41 @@ BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
      r"^observations must hold integers, got dtype <U1$"),
     ("state-str", lambda: _MODEL.tracker().set_state("abc"), InvalidTypeError,
      r"^state must be bytes, got a str$"),
-    ("state-empty", lambda: _MODEL.tracker().set_state(b""), InvalidParameterError,
+    ("state-empty", lambda: _MODEL.tracker().set_state(b""), FileFormatError,
      r"^state is not a tracker state of this model: it does not start with"),
-    ("state-truncated", lambda: _MODEL.tracker().set_state(_GOOD[:-3]), InvalidParameterError,
-     r"bytes for 2 levels, expected \d+ for 2$"),
+    ("state-truncated", lambda: _MODEL.tracker().set_state(_GOOD[:-3]), FileFormatError,
+     r"its checksum does not match \(corrupt or truncated\)$"),
+    ("state-longer", lambda: _MODEL.tracker().set_state(
+        _with_bytes(lambda s: s.__setitem__(slice(21, 21), b"\0"))), FileFormatError,
+     r"100 bytes for 2 levels, expected 99 for 2$"),
     ("state-version", lambda: _MODEL.tracker().set_state(
-        _with_bytes(lambda s: s.__setitem__(4, 7))), InvalidParameterError,
-     r"version 7, expected 1$"),
+        _with_bytes(lambda s: s.__setitem__(4, 7))), FileFormatError,
+     r"it has layout version 7, this version of context-discovery reads version 2$"),
+    # a state of the first layout (no context part, no checksum)
+    ("state-version-1", lambda: _MODEL.tracker().set_state(
+        _GOOD[:4] + (1).to_bytes(4, "little") + _GOOD[8:-12]), FileFormatError,
+     r"it has layout version 1, this version of context-discovery reads version 2$"),
     ("state-other-model", lambda: _MODEL.tracker().set_state(
-        _with_bytes(lambda s: s.__setitem__(9, s[9] ^ 1))), InvalidParameterError,
+        _with_bytes(lambda s: s.__setitem__(9, s[9] ^ 1))), FileFormatError,
      r"it was saved from another model$"),
     ("state-episode-flag", lambda: _MODEL.tracker().set_state(
-        _with_bytes(lambda s: s.__setitem__(20, 5))), InvalidParameterError,
+        _with_bytes(lambda s: s.__setitem__(20, 5))), FileFormatError,
      r"episode flag 5$"),
     ("state-flags", lambda: _MODEL.tracker().set_state(
-        _with_bytes(lambda s: s.__setitem__(29, 4))), InvalidParameterError,
+        _with_bytes(lambda s: s.__setitem__(29, 4))), FileFormatError,
      r"level 0's flags are 4$"),
     ("state-prev", lambda: _MODEL.tracker().set_state(_with_bytes(_set(o21=2**40))),
-     InvalidParameterError, r"level 0's previous symbol is 1099511627776, out of range"),
+     FileFormatError, r"level 0's previous symbol is 1099511627776, out of range"),
     ("state-last-node", lambda: _MODEL.tracker().set_state(_with_bytes(_set(o30=10**6))),
-     InvalidParameterError, r"level 0's last node is 1000000, out of range"),
+     FileFormatError, r"level 0's last node is 1000000, out of range"),
     ("state-last-unit", lambda: _MODEL.tracker().set_state(_with_bytes(_set(o38=-5))),
-     InvalidParameterError, r"level 0's last unit is -5, out of range"),
+     FileFormatError, r"level 0's last unit is -5, out of range"),
     ("state-active", lambda: _MODEL.tracker().set_state(_with_bytes(_set(o46=6))),
-     InvalidParameterError, r"level 0's active unit is 6, out of range"),
+     FileFormatError, r"level 0's active unit is 6, out of range"),
     ("state-top-active", lambda: _MODEL.tracker().set_state(_with_bytes(_set(o79=2))),
-     InvalidParameterError, r"level 1's active unit is 2, out of range"),
+     FileFormatError, r"level 1's active unit is 2, out of range"),
+    ("state-contexts", lambda: _MODEL.tracker().set_state(
+        _with_bytes(lambda s: s.__setitem__(87, 2))), FileFormatError, r"it has 2 contexts$"),
     ("env-model-none", lambda: _wrap(model=None), InvalidTypeError,
      r"^model must be a HierarchicalTransitionModel, got NoneType$"),
     ("env-model-unfitted", lambda: _wrap(model=cd.HierarchicalTransitionModel()),
@@ -158,11 +203,31 @@ BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
         [np.array([[0, 1]])], [np.array([300])], True, "int8"), InvalidParameterError,
      r"^dtype int8 cannot hold unit 300 \(node 0 of level 0\)$"),
     ("layered state of the levels only", lambda: _LAYERED.tracker().set_state(_GOOD),
-     InvalidParameterError, r"context layer's part is missing or truncated"),
+     FileFormatError, r"it was saved from another model$"),
     ("layered state truncated", lambda: _LAYERED.tracker().set_state(_LAYERED_GOOD[:-3]),
-     InvalidParameterError, r"context layer's part is missing or truncated"),
-    ("layered posterior corrupt", lambda: _LAYERED.tracker().set_state(_corrupt_posterior()),
-     InvalidParameterError, r"context layer's part is corrupt"),
+     FileFormatError, r"its checksum does not match"),
+    ("layered posterior above 1", _layered(_posterior(0.0, 2.0)), FileFormatError,
+     r"its context part's posterior \[0\.0, 2\.0\] is not a distribution$"),
+    ("layered posterior nan", _layered(_posterior(math.nan, 1.0)), FileFormatError,
+     r"its context part's posterior \[NaN, 1\.0\] is not a distribution$"),
+    ("layered posterior negative", _layered(_posterior(-0.5, 1.5)), FileFormatError,
+     r"is not a distribution$"),
+    ("layered label not the most probable",
+     _layered(_posterior(0.25, 0.75) if _LABEL == 0 else _posterior(0.75, 0.25)),
+     FileFormatError, r"its context part has context \d, its posterior's most probable is \d$"),
+    ("layered no unit but a label", _layered(_set(**{f"o{_CTX + 4}": -1, f"o{_CTX + 12}": 1})),
+     FileFormatError, r"its context part has unit -1, the level's unit is \d+$"),
+    ("layered fresh with a label", _fresh(_set(**{f"o{_CTX + 12}": 1})), FileFormatError,
+     r"its context part has unit -1 and context 1 \(both or neither must be -1\)$"),
+    ("layered fresh with a posterior", _fresh(_posterior(1.0, 0.0)), FileFormatError,
+     r"its context part has a posterior before any event$"),
+    ("layered unit out of range", _layered(_set(**{f"o{_CTX + 4}": 99})), FileFormatError,
+     r"its context part has unit 99 and context \d, out of range for \d+ units and 2 "
+     r"contexts$"),
+    ("layered label out of range", _layered(_set(**{f"o{_CTX + 12}": 2})), FileFormatError,
+     r"out of range for \d+ units and 2 contexts$"),
+    ("layered contexts", _layered(lambda s: s.__setitem__(_CTX, 3)), FileFormatError,
+     r"it has 3 contexts$"),
     ("layered state a str", lambda: _LAYERED.tracker().set_state("state"), InvalidTypeError,
      r"state must be bytes, got a str"),
 ]
@@ -189,3 +254,115 @@ def test_a_refused_state_leaves_the_tracker_unchanged() -> None:
     with pytest.raises(InvalidParameterError):
         tracker.set_state(_with_bytes(_set(o46=6)))
     assert tracker.state() == before
+
+
+@pytest.mark.parametrize("model", [_MODEL, _LAYERED], ids=["levels", "layered"])
+def test_a_failed_update_many_leaves_the_tracker_unchanged(
+        model: cd.HierarchicalTransitionModel) -> None:
+    """A bad observation in a chunk consumes none of it (levels and
+    contexts alike), and the message gives its index in the chunk, not since
+    the tracker's creation."""
+    walk = cd.simulate(cd.FourRooms(), 3_000, seed=6).observations.astype(np.int64)
+    tracker = model.tracker()
+    head = tracker.update_many(walk[:1_000])
+    before = tracker.state()
+    chunk = walk[1_000:2_000].copy()
+    chunk[500] = -1
+    with pytest.raises(SequenceError, match=r"element 500 \(-1\) is out of range"):
+        tracker.update_many(chunk)
+    assert tracker.state() == before
+    with pytest.raises(SequenceError, match=r"element 0 \(-1\) is out of range"):
+        tracker.update(-1)
+    assert tracker.state() == before
+    # the corrected chunk is fed once: the units are transform's
+    rest = tracker.update_many(walk[1_000:])
+    np.testing.assert_array_equal(np.concatenate([head, rest], axis=1), model.transform(walk))
+
+
+def test_a_failed_long_update_many_leaves_the_tracker_unchanged() -> None:
+    """A bad observation in a later native chunk of a long call (2**20 steps
+    a chunk) does not leave the earlier chunks consumed."""
+    walk = np.resize(_WALK.astype(np.int64), 1_200_000)
+    tracker = _LAYERED.tracker()
+    tracker.update_many(walk[:10])
+    before = tracker.state()
+    walk[1_100_000] = -3
+    with pytest.raises(SequenceError, match=r"element 1100000 \(-3\) is out of range"):
+        tracker.update_many(walk)
+    assert tracker.state() == before
+
+
+@pytest.mark.parametrize("good", [_GOOD, _LAYERED_GOOD, _LAYERED_FRESH],
+                         ids=["levels", "layered", "layered-fresh"])
+def test_every_single_bit_flip_is_refused(good: bytes, tmp_path: Path) -> None:
+    model = _MODEL if good is _GOOD else _LAYERED
+    tracker = model.tracker()
+    tracker.set_state(good)
+    assert len(good) * 8 >= 700
+    for bit in range(len(good) * 8):
+        state = bytearray(good)
+        state[bit // 8] ^= 1 << (bit % 8)
+        with pytest.raises(FileFormatError):
+            tracker.set_state(bytes(state))
+        assert tracker.state() == good, bit
+    # and from a file, named in the message
+    path = tmp_path / "flipped.state"
+    path.write_bytes(bytes([good[0] ^ 1]) + good[1:])
+    with pytest.raises(FileFormatError, match=rf"^{re.escape(str(path))}: state is not"):
+        tracker.load_state(path)
+
+
+def test_load_state_refuses_a_device() -> None:
+    if not Path("/dev/zero").exists():
+        pytest.skip("no /dev/zero")
+    with pytest.raises(FileFormatError, match=r"^/dev/zero is not a tracker state file: it is "
+                                              r"not a regular file$"):
+        _MODEL.tracker().load_state("/dev/zero")
+
+
+def test_load_state_refuses_a_fifo_without_opening_it(tmp_path: Path) -> None:
+    if not hasattr(os, "mkfifo"):
+        pytest.skip("no FIFOs here")
+    fifo = tmp_path / "state.fifo"
+    os.mkfifo(fifo)
+    errors: list[BaseException] = []
+
+    def load() -> None:
+        try:
+            _MODEL.tracker().load_state(fifo)
+        except BaseException as err:  # noqa: BLE001 - handed to the test thread
+            errors.append(err)
+
+    worker = threading.Thread(target=load, daemon=True)
+    worker.start()
+    worker.join(10)
+    if worker.is_alive():
+        # it opened the FIFO and blocks: open the other end to free it
+        os.close(os.open(fifo, os.O_WRONLY | os.O_NONBLOCK))
+        worker.join(10)
+        pytest.fail("load_state opened a FIFO and blocked")
+    assert len(errors) == 1 and isinstance(errors[0], FileFormatError), errors
+    assert str(errors[0]) == f"{fifo} is not a tracker state file: it is not a regular file"
+
+
+def test_a_tracker_used_by_two_threads_says_so() -> None:
+    """While one thread's long ``update_many`` runs with the interpreter
+    released, another thread's call on the same tracker raises a clear
+    error (not PyO3's bare "Already borrowed") and leaves it alone."""
+    walk = np.resize(_WALK.astype(np.uint8), 6_000_000)
+    tracker = _LAYERED.tracker()
+    refused: list[InvalidParameterError] = []
+    for _ in range(5):  # the other thread may finish before this one gets in
+        worker = threading.Thread(target=tracker.update_many, args=(walk,))
+        worker.start()
+        while worker.is_alive() and not refused:
+            try:
+                tracker.update(0)
+            except InvalidParameterError as err:
+                refused.append(err)
+        worker.join()
+        if refused:
+            break
+    assert refused, "the two threads never met"
+    assert str(refused[0]) == ("the tracker is in use by another thread: a tracker follows "
+                               "one stream, give each thread its own (model.tracker())")

@@ -67,7 +67,8 @@ class Walker:
 
 @final
 class Tracker:
-    """A fitted model's level chain fed one step or one chunk at a time."""
+    """A fitted model's level chain, and its context layer's filter if it has
+    one, fed one step or one chunk at a time."""
 
     state_version: ClassVar[int]
     def __new__(
@@ -76,9 +77,11 @@ class Tracker:
         units: list[npt.NDArray[np.int64]],
         collapse: bool,
         dtype: str,
+        context: tuple[int, npt.NDArray[np.float64], npt.NDArray[np.float64],
+                       npt.NDArray[np.float64]] | None = None,
     ) -> Tracker: ...
     @property
-    def n_levels(self) -> int: ...
+    def n_outputs(self) -> int: ...
     def update(self, observation: int | np.integer) -> npt.NDArray[np.signedinteger]: ...
     def update_many(
         self, observations: npt.NDArray[np.integer]

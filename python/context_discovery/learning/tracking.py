@@ -15,15 +15,18 @@ each episode start, it gives exactly ``transform`` of the whole stream::
     saved = tracker.state()                    # bytes; later:
     model.tracker().set_state(saved)           # continues exactly
 
-A single ``update`` costs well under a microsecond from Python and
-``update_many`` runs the chain at the speed of ``transform`` (see
-``benches/bench_levels.py``).
+The context layer's filter runs in the native tracker too, in the same
+call as the levels, and the state is one versioned blob owned by the native
+core (levels and contexts, with a checksum). A call that fails (a bad
+observation, Ctrl-C) leaves the tracker as it was. A tracker follows one
+stream: give each thread its own. A single ``update`` costs about a
+microsecond from Python and ``update_many`` runs the chain at the speed of
+``transform`` (see ``benches/bench_levels.py``).
 """
 
 from __future__ import annotations
 
 import os
-import struct
 from collections.abc import Sequence
 from pathlib import Path
 from typing import IO
@@ -31,16 +34,14 @@ from typing import IO
 import numpy as np
 
 from .. import _native
-from ..errors import FileFormatError, InvalidParameterError, InvalidTypeError
+from ..errors import FileFormatError, InvalidTypeError
 from ..files import atomic_write
 from ..validation import as_int_array, is_integer
-from .contexts import FRESH, ContextLayer, FilterState
+from .contexts import ContextLayer
 from .levels import Level, units_dtype
+from .persistence import resolve_path
 
 __all__ = ["ContextTracker"]
-
-#: Marks the context layer's part of a tracker state.
-_CONTEXT_MAGIC = b"CDCX"
 
 
 class ContextTracker:
@@ -50,6 +51,11 @@ class ContextTracker:
     :meth:`reset`) is at the start of an episode: every unit is -1 until its
     level's first event, as in ``transform``. An observation never seen in
     ``fit`` emits no event (the units stay the last known ones).
+
+    A tracker is not shared between threads: a call while another thread's
+    call is running on the same tracker raises
+    :class:`~context_discovery.errors.InvalidParameterError` (the tracker is
+    in use), never waits for it or mixes the two streams.
 
     Parameters
     ----------
@@ -73,11 +79,14 @@ class ContextTracker:
     def __init__(self, levels: Sequence[Level], collapse: bool,
                  context_layer: ContextLayer | None = None) -> None:
         self.dtype = np.dtype(units_dtype(levels))
+        layer = context_layer
+        context = None if layer is None else (
+            layer.level, np.ascontiguousarray(layer.emission, dtype=np.float64),
+            np.ascontiguousarray(layer.transmat, dtype=np.float64),
+            np.ascontiguousarray(layer.start, dtype=np.float64))
         self._native = _native.Tracker([lv.pairs for lv in levels], [lv.units for lv in levels],
-                                       bool(collapse), self.dtype.name)
-        self._layer = context_layer
-        self._context: FilterState = FRESH
-        self.n_levels: int = self._native.n_levels + (context_layer is not None)
+                                       bool(collapse), self.dtype.name, context)
+        self.n_levels: int = self._native.n_outputs
 
     def update(self, observation: int | np.integer) -> np.ndarray:
         """Feed one observation.
@@ -90,21 +99,13 @@ class ContextTracker:
         Returns
         -------
         units : ndarray of shape (n_levels,), dtype ``self.dtype``
-            The unit active at every level after this step (a new array).
+            The unit active at every level after this step, and the context
+            last when there is a context layer (a new array).
         """
         if not is_integer(observation):
             raise InvalidTypeError(f"observation must be an integer, got "
                                    f"{type(observation).__name__} {observation!r}")
-        units = self._native.update(observation)
-        if self._layer is None:
-            return units
-        level = self._layer.level
-        if int(units[level]) != self._context.unit:  # a context event
-            _, self._context = self._layer.follow(units[level:level + 1], self._context)
-        out = np.empty(self.n_levels, dtype=self.dtype)
-        out[:-1] = units
-        out[-1] = self._context.label
-        return out
+        return self._native.update(observation)
 
     def update_many(self, observations: object) -> np.ndarray:
         """Feed a chunk of observations of the current episode.
@@ -119,19 +120,22 @@ class ContextTracker:
         -------
         units : ndarray of shape (n_levels, n), dtype ``self.dtype``
             ``units[l, t]``: the unit of level ``l`` after step ``t`` of the
-            chunk, shaped like ``transform``'s output.
+            chunk (the context in the last row when there is a context
+            layer), shaped like ``transform``'s output.
+
+        Raises
+        ------
+        SequenceError
+            When an observation is negative or too large; the message gives
+            its index in ``observations``. The tracker is then unchanged (no
+            step of the chunk is consumed), as after any other error.
         """
         seq = np.ascontiguousarray(as_int_array(observations, "observations"))
-        units = self._native.update_many(seq)
-        if self._layer is None:
-            return units
-        contexts, self._context = self._layer.follow(units[self._layer.level], self._context)
-        return np.concatenate([units, contexts[None].astype(self.dtype)])
+        return self._native.update_many(seq)
 
     def reset(self) -> None:
         """An episode boundary: the next observation starts a new episode."""
         self._native.reset()
-        self._context = FRESH
 
     def state(self) -> bytes:
         """The tracker's state, to continue later with :meth:`set_state`.
@@ -139,18 +143,12 @@ class ContextTracker:
         Returns
         -------
         bytes
-            A few words per level, versioned (layout version
-            ``_native.Tracker.state_version``) and tied to this model; with a
-            context layer, followed by the filter's state (the 4 bytes ``CDCX``,
-            the unit, the context and the posterior).
+            One blob of the native core: a few words per level and the
+            context filter's state, versioned (layout version
+            ``_native.Tracker.state_version``), tied to this model and ending
+            with a checksum.
         """
-        if self._layer is None:
-            return self._native.state()
-        ctx, k = self._context, self._layer.n_contexts
-        posterior = np.zeros(k) if ctx.posterior is None else ctx.posterior
-        trailer = struct.pack(f"<4sqqB{k}d", _CONTEXT_MAGIC, ctx.unit, ctx.label,
-                              ctx.posterior is not None, *posterior)
-        return bytes(self._native.state()) + trailer
+        return self._native.state()
 
     def set_state(self, state: bytes) -> None:
         """Continue from a :meth:`state` of a tracker of the same model.
@@ -159,36 +157,12 @@ class ContextTracker:
         ------
         InvalidTypeError
             When ``state`` is not bytes.
-        InvalidParameterError
+        FileFormatError
             When it is not a state of this model (corrupt, truncated, another
             layout version or another model); the tracker is then unchanged.
+            (A subclass of ``InvalidParameterError``.)
         """
-        if self._layer is None:
-            self._native.set_state(state)
-            return
-        if not isinstance(state, bytes):
-            raise InvalidTypeError(f"state must be bytes, got a {type(state).__name__}")
-        context, size = self._context_state(state)
-        self._native.set_state(state[:-size])
-        self._context = context
-
-    def _context_state(self, state: bytes) -> tuple[FilterState, int]:
-        """The filter's state at the end of ``state`` and its size in bytes."""
-        assert self._layer is not None
-        k = self._layer.n_contexts
-        size = struct.calcsize(f"<4sqqB{k}d")
-        if len(state) <= size or state[-size:-size + 4] != _CONTEXT_MAGIC:
-            raise InvalidParameterError("state is not a state of this model's tracker (its "
-                                        "context layer's part is missing or truncated)")
-        _, unit, label, known, *posterior = struct.unpack(f"<4sqqB{k}d", state[-size:])
-        post = np.array(posterior)
-        ok = (-1 <= unit < self._layer.n_units and -1 <= label < k
-              and (not known or (np.all(np.isfinite(post)) and post.min() >= 0
-                                 and abs(post.sum() - 1.0) < 1e-9)))
-        if not ok:
-            raise InvalidParameterError("state is not a state of this model's tracker (its "
-                                        "context layer's part is corrupt)")
-        return FilterState(int(unit), int(label), post if known else None), size
+        self._native.set_state(state)
 
     def save_state(self, path: str | os.PathLike[str]) -> Path:
         """Write :meth:`state` to ``path`` atomically; returns the path."""
@@ -202,15 +176,25 @@ class ContextTracker:
     def load_state(self, path: str | os.PathLike[str]) -> None:
         """Continue from a state written by :meth:`save_state`.
 
+        Only a regular file is opened (a FIFO or a device is refused before
+        it is opened), and no more than a state of this tracker's size is
+        read from it.
+
         Raises
         ------
         FileNotFoundError
             When there is no file.
         FileFormatError
-            When the file is not a state of a tracker of this model.
+            When the file is not a regular file or not a state of a tracker
+            of this model.
         """
-        state = Path(path).read_bytes()
+        what = "tracker state file"
+        file = resolve_path(path, what)
+        size = len(self.state())
+        with open(file, "rb") as fh:
+            # one byte more than a state: a longer file is refused as such
+            state = fh.read(size + 1)
         try:
             self.set_state(state)
-        except InvalidParameterError as err:
-            raise FileFormatError(f"{os.fspath(path)}: {err}") from None
+        except FileFormatError as err:
+            raise FileFormatError(f"{file}: {err}") from None
