@@ -7,6 +7,10 @@ on one thread against two threads (medians of a few runs; quote ratios from
 one run, the machine is shared):
 
     python benches/bench_levels.py [n_steps]      # default 10,000,000
+    python benches/bench_levels.py [n_steps] --tracker   # the tracker's timings only
+
+The tracker is timed with the model's context layer (the default model's:
+levels and contexts in one native call) and with the levels alone.
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ import numpy as np
 
 import context_discovery as cd
 from context_discovery import _native
+from context_discovery.learning.tracking import ContextTracker
 
 
 def median_time(f: Callable[[], object], repeat: int = 3, warmup: bool = False) -> float:
@@ -54,16 +59,25 @@ def level_steps(model: cd.HierarchicalTransitionModel, train: np.ndarray) -> flo
     return total
 
 
-def tracker_speed(model: cd.HierarchicalTransitionModel, test: np.ndarray) -> tuple[float, float]:
-    """Microseconds per ``ContextTracker.update`` call from Python (best of
-    five runs of 200,000 calls) and ``update_many`` steps per second over
+def tracker_speed(tracker: ContextTracker, test: np.ndarray) -> tuple[float, float]:
+    """Microseconds per ``tracker.update`` call from Python (best of five
+    runs of 200,000 calls) and ``update_many`` steps per second over
     ``test`` in one chunk."""
-    tracker = model.tracker()
     update, x = tracker.update, int(test[0])
     calls = 200_000
     single = min(timeit.repeat(lambda: update(x), number=calls, repeat=5)) / calls
     many = median_time(lambda: tracker.update_many(test))
     return single * 1e6, test.shape[0] / many
+
+
+def tracker_lines(model: cd.HierarchicalTransitionModel, test: np.ndarray) -> None:
+    """Print the tracker's speeds with the context layer and without."""
+    for what, layer in [("with the context layer", model.context_layer_),
+                        ("levels alone", None)]:
+        tracker = ContextTracker(model.levels_, bool(model.collapse_repeats), layer)
+        single, steps = tracker_speed(tracker, test)
+        print(f"tracker ({what}): update {single:.2f} us per call; update_many "
+              f"{steps / 1e6:.0f}M steps/s")
 
 
 def walker_ratio(world: cd.RoomsWorld, n: int) -> tuple[float, float]:
@@ -73,10 +87,17 @@ def walker_ratio(world: cd.RoomsWorld, n: int) -> tuple[float, float]:
             median_time(lambda: cd.simulate_many(world, n, (0, 1), n_threads=2), 5))
 
 
-def main(n: int) -> None:
+def main(n: int, tracker_only: bool = False) -> None:
     world = cd.RoomsWorld()
     train = cd.simulate(world, n, seed=0).observations
     test = cd.simulate(world, n, seed=1).observations
+    if tracker_only:
+        model = cd.HierarchicalTransitionModel().fit(train)
+        print(f"default model fitted on {n:,} steps ({model.n_levels_} levels, context layer on "
+              f"level {model.context_layer_.level if model.context_layer_ else None}), "
+              f"test walk of {n:,} steps")
+        tracker_lines(model, test)
+        return
     levels_only = median_time(lambda: cd.HierarchicalTransitionModel(n_contexts=None).fit(train))
     threaded = median_time(lambda: cd.HierarchicalTransitionModel(n_jobs=2).fit(train))
     model = cd.HierarchicalTransitionModel()
@@ -87,8 +108,7 @@ def main(n: int) -> None:
     transform = median_time(lambda: model.transform(test))
     print(f"transform, {n:,} steps, {model.n_levels_} levels and the contexts: {transform:.3f} s "
           f"({model.transform(test[:10]).dtype} output)")
-    single, steps = tracker_speed(model, test)
-    print(f"tracker: update {single:.2f} us per call; update_many {steps / 1e6:.0f}M steps/s")
+    tracker_lines(model, test)
     print(f"next_level over all levels of the training walk: {level_steps(model, train):.3f} s")
     serial, parallel = walker_ratio(world, n)
     print(f"2 walkers x {n:,} steps: one thread {serial:.3f} s, two threads {parallel:.3f} s, "
@@ -96,4 +116,5 @@ def main(n: int) -> None:
 
 
 if __name__ == "__main__":
-    main(int(float(sys.argv[1])) if len(sys.argv) > 1 else 10_000_000)
+    args = [a for a in sys.argv[1:] if a != "--tracker"]
+    main(int(float(args[0])) if args else 10_000_000, tracker_only="--tracker" in sys.argv[1:])

@@ -102,7 +102,8 @@ class ContextTracker:
             The unit active at every level after this step, and the context
             last when there is a context layer (a new array).
         """
-        if not is_integer(observation):
+        # a plain int, the common case, skips the slower general check
+        if type(observation) is not int and not is_integer(observation):
             raise InvalidTypeError(f"observation must be an integer, got "
                                    f"{type(observation).__name__} {observation!r}")
         return self._native.update(observation)
