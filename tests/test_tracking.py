@@ -21,13 +21,16 @@ N_STEPS = 3_000
 UNSEEN = 9_999
 
 
-@pytest.fixture(scope="module", params=[True, False], ids=["collapse", "no-collapse"])
+@pytest.fixture(scope="module", params=[(True, 2), (False, 2), (True, None)],
+                ids=["collapse", "no-collapse", "levels-only"])
 def model(request: pytest.FixtureRequest) -> cd.HierarchicalTransitionModel:
     walk = cd.simulate(cd.RoomsWorld(), 30_000, seed=0).observations
-    # with the context layer (two contexts): the tracker's last row
+    # with the context layer (two contexts): the tracker's last row; and
+    # without one
+    collapse, n_contexts = request.param
     return cd.HierarchicalTransitionModel(n_clusters=(12, 6, 3, 2), n_restarts=1,
-                                          collapse_repeats=request.param,
-                                          n_contexts=2).fit(walk)
+                                          collapse_repeats=collapse,
+                                          n_contexts=n_contexts).fit(walk)
 
 
 @pytest.fixture(scope="module")
@@ -71,7 +74,9 @@ def test_no_reset_is_one_episode(model: cd.HierarchicalTransitionModel,
     got = np.concatenate([tracker.update_many(part) for part in np.array_split(stream, 7)],
                          axis=1)
     np.testing.assert_array_equal(got, model.transform(stream))
-    assert tracker.update(int(stream[0])).shape == (model.n_outputs_,) == (model.n_levels_ + 1,)
+    layers = model.context_layer_ is not None
+    assert tracker.update(int(stream[0])).shape == (model.n_outputs_,) == (model.n_levels_
+                                                                         + layers,)
     # a uint16 walk (as simulate writes it) is read in its own dtype
     small = model.tracker()
     np.testing.assert_array_equal(small.update_many(stream.astype(np.uint16)), got)
