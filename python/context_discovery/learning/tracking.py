@@ -19,9 +19,10 @@ The context layer's filter runs in the native tracker too, in the same
 call as the levels, and the state is one versioned blob owned by the native
 core (levels and contexts, with a checksum). A call that fails (a bad
 observation, Ctrl-C) leaves the tracker as it was. A tracker follows one
-stream: give each thread its own. A single ``update`` costs about a
-microsecond from Python and ``update_many`` runs the chain at the speed of
-``transform`` (see ``benches/bench_levels.py``).
+stream: give each thread its own. A single ``update`` costs well under a
+microsecond from Python, context layer included, and ``update_many`` runs
+the chain at about the speed of ``transform`` (see
+``benches/bench_levels.py --tracker``).
 """
 
 from __future__ import annotations
