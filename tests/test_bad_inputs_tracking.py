@@ -92,6 +92,15 @@ def _posterior(*values: float) -> Callable[[bytearray], None]:
     return edit
 
 
+#: A native tracker's arguments: one level of two nodes with units 0 and 1.
+_ONE_LEVEL = ([np.array([[0, 1], [1, 0]])], [np.array([0, 1])], True, "int8")
+
+
+def _context(level: int = 0, v: int = 2) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+    """A native tracker's context argument: two contexts over ``v`` units."""
+    return level, np.full((2, v + 1, v), 1 / v), np.eye(2), np.full(2, 0.5)
+
+
 def _wrap(model: object = _MODEL, levels: object = (-1,), space: object = None) -> object:
     """A :class:`ContextObservation` of a FourRooms env (another observation
     space when ``space`` is given)."""
@@ -202,6 +211,15 @@ BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
     ("native-unit-too-large", lambda: _native.Tracker(
         [np.array([[0, 1]])], [np.array([300])], True, "int8"), InvalidParameterError,
      r"^dtype int8 cannot hold unit 300 \(node 0 of level 0\)$"),
+    ("native-context-int", lambda: _native.Tracker(*_ONE_LEVEL, context=5), InvalidTypeError,
+     r"^context must be \(level, emission, transmat, start\), got a int$"),
+    ("native-context-level", lambda: _native.Tracker(*_ONE_LEVEL, context=_context(level=3)),
+     InvalidParameterError, r"^the context layer's level is 3, the model has 1 levels$"),
+    ("native-context-units", lambda: _native.Tracker(*_ONE_LEVEL, context=_context(v=1)),
+     InvalidParameterError, r"^level 0 has unit 1, the context layer has 1 units$"),
+    ("native-context-emission", lambda: _native.Tracker(
+        *_ONE_LEVEL, context=(0, np.full((2, 3, 1), 0.5), np.eye(2), np.full(2, 0.5))),
+     InvalidParameterError, r"^emission must be 2 x 2 x 1 \(2 contexts, 1 units\), got 6 values$"),
     ("layered state of the levels only", lambda: _LAYERED.tracker().set_state(_GOOD),
      FileFormatError, r"it was saved from another model$"),
     ("layered state truncated", lambda: _LAYERED.tracker().set_state(_LAYERED_GOOD[:-3]),
