@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 import os
 import re
+import signal
 import struct
 import threading
 from collections.abc import Callable
@@ -384,3 +385,35 @@ def test_a_tracker_used_by_two_threads_says_so() -> None:
     assert refused, "the two threads never met"
     assert str(refused[0]) == ("the tracker is in use by another thread: a tracker follows "
                                "one stream, give each thread its own (model.tracker())")
+
+
+class _Interrupted(Exception):
+    """Raised by the test's SIGINT handler (not KeyboardInterrupt, which
+    would stop the whole session if it came late)."""
+
+
+@pytest.mark.skipif(not hasattr(signal, "pthread_kill"), reason="no pthread_kill here")
+def test_ctrl_c_in_update_many_leaves_the_tracker_unchanged() -> None:
+    """Ctrl-C between the native chunks of a long call stops it, and the
+    chunks already fed are undone."""
+    walk = np.resize(_WALK.astype(np.uint8), 20_000_000)
+    tracker = _LAYERED.tracker()
+    tracker.update_many(walk[:1_000])
+    before = tracker.state()
+
+    def handler(signum: int, frame: object) -> None:
+        raise _Interrupted
+
+    old = signal.signal(signal.SIGINT, handler)
+    main = threading.main_thread().ident
+    assert main is not None
+    timer = threading.Timer(0.02, signal.pthread_kill, (main, signal.SIGINT))
+    try:
+        with pytest.raises(_Interrupted):
+            timer.start()
+            tracker.update_many(walk)
+            timer.join()  # the call finished first: the signal lands here, the state moved
+    finally:
+        timer.cancel()
+        signal.signal(signal.SIGINT, old)
+    assert tracker.state() == before
