@@ -497,7 +497,7 @@ impl Filter {
     /// episode; `unit < n_units`) after the posterior `prior` (None: the
     /// episode's first event): its posterior into `out` (`k` values) and its
     /// most probable context, exactly as [`filter`] computes them; `K` is `k`
-    /// or 0 (any). `t` names the event in the message of an impossible one.
+    /// or 0 (any). `t` is the number the message of an impossible event gives it.
     #[inline(always)]
     pub fn event<const K: usize>(
         &self,

@@ -89,11 +89,14 @@ struct Contexts {
 
 impl Contexts {
     /// The contexts after each step of a piece whose level units are `row`,
-    /// into `labels` (`K`: the number of contexts, or 0 for any).
+    /// into `labels` (`K`: the number of contexts, or 0 for any). The piece
+    /// starts at step `col` of the call (the step an impossible event's
+    /// message names).
     fn follow<const K: usize>(
         &mut self,
         row: &[impl Unit + Into<i64>],
         labels: &mut [impl Unit],
+        col: usize,
     ) -> Result<()> {
         let (mut unit, mut label) = (self.now.unit, self.now.label);
         let [a, b] = &mut self.work;
@@ -111,7 +114,7 @@ impl Contexts {
                 };
                 label = self
                     .filter
-                    .event::<K>(previous, u as usize, prior, cur, t)?
+                    .event::<K>(previous, u as usize, prior, cur, col + t)?
                     as i64;
                 std::mem::swap(&mut prev, &mut cur);
                 unit = u;
@@ -282,7 +285,7 @@ impl Tracker {
         let row = &levels[at..at + seq.len()];
         let labels = &mut last[col..col + seq.len()];
         let k = contexts.filter.n_contexts();
-        if let Err(err) = sticky::with_width!(k, follow_contexts(contexts, row, labels)) {
+        if let Err(err) = sticky::with_width!(k, follow_contexts(contexts, row, labels, col)) {
             self.chain
                 .set_state(&self.saved, at_start, "the saved state")?;
             return Err(err);
@@ -458,8 +461,9 @@ fn follow_contexts<const K: usize>(
     contexts: &mut Contexts,
     row: &[impl Unit + Into<i64>],
     labels: &mut [impl Unit],
+    col: usize,
 ) -> Result<()> {
-    contexts.follow::<K>(row, labels)
+    contexts.follow::<K>(row, labels, col)
 }
 
 /// Why a saved filter state cannot be one the filter reached over `v` units
