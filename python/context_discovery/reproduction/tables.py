@@ -104,9 +104,10 @@ def paper_table(results: Path) -> str:
     if "continuous" in reports:
         s = reports["continuous"]["summary"]
         for config, entry in s.items():
-            if isinstance(entry, Mapping) and "top_accuracy_inroom" in entry:
-                rows.append([f"continuous range sensor, {config}: accuracy, in-room steps "
-                             f"(`continuous`)", format_range(entry["top_accuracy_inroom"]), ""])
+            if isinstance(entry, Mapping) and "accuracy" in entry:
+                rows.append([f"continuous range sensor ({config}): the context found, "
+                             f"accuracy on in-room steps (`continuous`)",
+                             format_range(entry["accuracy"]), ""])
     return _markdown(["experiment", "defaults", "paper's settings"], rows)
 
 

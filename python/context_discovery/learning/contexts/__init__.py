@@ -65,7 +65,7 @@ from .em import (
     ContextCandidate,
     fit_context_layer,
 )
-from .layer import FRESH, ContextLayer, FilterState, UnitEvents, unit_events
+from .layer import ContextLayer, UnitEvents, unit_events
 from .selection import (
     EVENTS_PER_CELL,
     ContextSelection,
@@ -74,8 +74,6 @@ from .selection import (
 )
 
 __all__ = [
-    "FRESH",
-    "FilterState",
     "ContextCandidate",
     "ContextLayer",
     "ContextSelection",

@@ -15,7 +15,7 @@ from ... import _native
 from ...errors import FileFormatError
 from ...files import npz_array, npz_int
 
-__all__ = ["FRESH", "FilterState", "ContextLayer", "UnitEvents", "unit_events"]
+__all__ = ["ContextLayer", "UnitEvents", "unit_events"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -85,21 +85,6 @@ def unit_events(units: np.ndarray, starts: np.ndarray | None, n_units: int,
 
 
 @dataclass(frozen=True, eq=False)
-class FilterState:
-    """Where a context filter stands within an episode: the level's active
-    unit (-1: no event yet), the context reported (-1: none yet) and the
-    posterior over the contexts after the last event (None: no event yet)."""
-
-    unit: int
-    label: int
-    posterior: np.ndarray | None
-
-
-#: The state at an episode start.
-FRESH = FilterState(-1, -1, None)
-
-
-@dataclass(frozen=True, eq=False)
 class ContextLayer:
     """A fitted context layer.
 
@@ -143,18 +128,6 @@ class ContextLayer:
             return np.full(events.n_steps, -1, dtype=dtype)
         at_events, _ = _native.context_filter(*self._chain(events))
         return _fill_steps(at_events, events, dtype=dtype)
-
-    def follow(self, units: np.ndarray, state: FilterState) -> tuple[np.ndarray, FilterState]:
-        """:meth:`labels` of the next piece of an episode: ``units`` (the
-        level's row for the piece) continuing from ``state`` (that of the
-        pieces before; :data:`FRESH` at an episode start). Returns the
-        piece's contexts and the state after it."""
-        events = unit_events(units, None, self.n_units, before=state.unit)
-        if events.steps.size == 0:
-            return np.full(events.n_steps, state.label, dtype=np.int64), state
-        at_events, last = _native.context_filter(*self._chain(events), state.posterior)
-        labels = _fill_steps(at_events, events, carry=state.label)
-        return labels, FilterState(int(events.units[-1]), int(at_events[-1]), last)
 
     def to_arrays(self) -> dict[str, np.ndarray]:
         """The layer as plain arrays (the inverse of :meth:`from_arrays`)."""
