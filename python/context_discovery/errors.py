@@ -20,7 +20,8 @@ class                      also a                 raised for
                                                   a wall, objects that do not fit)
 ``FitError``               ``ValueError``         data that cannot support the model's schedule
 ``FileFormatError``        ``ValueError``         a file that is not a trajectory or model
-                                                  file of this version, or is corrupt
+                                                  file of this version, or is corrupt; a
+                                                  tracker state of another layout or corrupt
 ``CapacityError``          ``MemoryError``        a request larger than the memory available
 ``InternalError``          ``RuntimeError``       a bug (a panic caught in the Rust core)
 =========================  =====================  ==========================================
@@ -66,7 +67,8 @@ class FitError(InvalidParameterError):
 
 
 class FileFormatError(InvalidParameterError):
-    """A file is not a context-discovery file of this version, or is corrupt."""
+    """A file (or a tracker state) is not of this version of context-discovery,
+    or is corrupt."""
 
 
 class CapacityError(ContextDiscoveryError, MemoryError):
