@@ -9,7 +9,8 @@
 //! [`labels`] (rare-node label propagation), [`sticky`] (the context
 //! layer's hidden chain: forward-backward and filtering) and [`alloc`] (fallible,
 //! guarded allocation of every table whose size depends on the input).
-//! The `python` feature adds [`bindings`], the only module that knows PyO3.
+//! The `python` feature adds [`bindings`], the only module that knows PyO3
+//! (one file per domain of the core, thin wrappers).
 //! `docs/simulation.md` is the exact contract shared with the pure-Python
 //! reference.
 

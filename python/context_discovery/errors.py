@@ -3,7 +3,7 @@
 Every error a user can cause is one of these classes. Each also subclasses
 the built-in exception a caller would expect (``ValueError``, ``TypeError``,
 ``MemoryError``), so ``except ValueError`` keeps working. The Rust core
-raises the same classes (``rust/bindings.rs`` maps its error enum onto them),
+raises the same classes (``rust/bindings/mod.rs`` maps its error enum onto them),
 so no message is ever rewritten or matched by substring.
 
 =========================  =====================  ==========================================
