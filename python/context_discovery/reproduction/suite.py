@@ -11,6 +11,14 @@ method predicts, and its fit time. One set of defaults for every world;
 nothing is chosen per world. The methods other than the defaults are given
 the true number of contexts.
 
+Beside the methods, every world and seed has its *ceiling*: the supervised
+bigram filter (``"ceiling"``, :data:`REFERENCE_METHODS`), which is given the
+training walk's true contexts and so is a reference, never a method and
+never a default (``reference: true`` in its runs and summaries). The
+held-out set is the world family's held-out draws
+(:mod:`context_discovery.worlds.family`); ``--worlds development`` runs the
+20 named worlds and the family's development draws.
+
 Regenerate: ``context-discovery reproduce suite`` (``--quick``: short walks,
 one seed) and ``context-discovery reproduce peers``. Defaults are chosen by
 the same runs scored on the validation seeds of the development worlds
@@ -35,13 +43,20 @@ from .peers import PEERS, Peer
 from .results import median_min_max
 from .sweep import sweep
 
-__all__ = ["SuiteRun", "SuiteSelection", "SUITE_METHODS", "PEER_METHODS", "TRAINING_LENGTHS",
-           "run_suite", "summarize", "sample_efficiency"]
+__all__ = ["SuiteRun", "SuiteSelection", "SUITE_METHODS", "PEER_METHODS", "REFERENCE_METHODS",
+           "TRAINING_LENGTHS", "run_suite", "summarize", "sample_efficiency"]
 
-#: Methods of ``reproduce suite`` (all trained on the full walks).
-SUITE_METHODS: tuple[str, ...] = ("defaults", "paper", "flat-spectral")
+#: Methods of ``reproduce suite`` (all trained on the full walks), the
+#: reference (:data:`REFERENCE_METHODS`) last.
+SUITE_METHODS: tuple[str, ...] = ("defaults", "paper", "flat-spectral", "ceiling")
 #: Methods of ``reproduce peers`` (the HMMs are slow: shorter walks, one seed).
-PEER_METHODS: tuple[str, ...] = ("defaults", "hmm", "hmm-4x", "chmm", "flat-spectral")
+PEER_METHODS: tuple[str, ...] = ("defaults", "hmm", "hmm-4x", "chmm", "flat-spectral",
+                                 "ceiling")
+#: References, not methods: ``"ceiling"``, the supervised bigram filter
+#: (:class:`~context_discovery.reproduction.peers.CeilingPeer`, labels used),
+#: each world's ceiling for bigram evidence. Reported beside the methods,
+#: marked ``reference`` in every run and summary, never a default.
+REFERENCE_METHODS: tuple[str, ...] = ("ceiling",)
 #: The seeds a run is scored on: the test seeds (what is reported) or the
 #: validation seeds (what defaults are chosen on; development worlds only).
 ScoredOn = Literal["test", "validation"]
@@ -72,9 +87,9 @@ class SuiteSelection:
             For an empty list or a name the suite does not have.
         """
         named = _names("--worlds", worlds, (*SPLITS, *SUITE))
+        # by name and split, without building a family draw
         chosen = None if named is None else tuple(
-            w.name for w in suite_worlds()
-            if w.name in named or w.split in named)
+            n for n in SUITE if n in named or SUITE.split_of(n) in named)
         return cls(_names("--methods", methods, tuple(PEERS)), chosen)
 
     def arguments(self) -> tuple[str, ...]:
@@ -121,6 +136,8 @@ class SuiteRun:
     seconds_fit: float
     #: Levels of the hierarchy (the hierarchical methods; None for the others).
     n_levels: int | None = None
+    #: A reference (:data:`REFERENCE_METHODS`: labels used), not a method.
+    reference: bool = False
 
     def to_json(self) -> dict[str, Any]:
         return asdict(self)
@@ -162,7 +179,8 @@ def _world_seed_runs(world_name: str, index: int, methods: Sequence[str], n_step
         levels = getattr(peer, "n_levels_", None)
         runs.append(SuiteRun(world.name, world.split, name, train_seed, test_seed, n_steps,
                              test_steps, accuracy, world.n_contexts, int(peer.n_contexts_),
-                             bits, seconds, None if levels is None else int(levels)))
+                             bits, seconds, None if levels is None else int(levels),
+                             name in REFERENCE_METHODS))
     return runs
 
 
@@ -228,7 +246,8 @@ def run_suite(
         for run in done:
             acc = "n/a" if run.accuracy is None else f"{run.accuracy:.3f}"
             bits = "" if run.bits_per_step is None else f", {run.bits_per_step:.5f} bits/step"
-            progress(f"{run.world} seed {run.train_seed} {run.method}: accuracy {acc}, "
+            method = f"{run.method} (reference)" if run.reference else run.method
+            progress(f"{run.world} seed {run.train_seed} {method}: accuracy {acc}, "
                      f"{run.n_contexts_found} contexts (true {run.n_contexts_true}), "
                      f"fit {run.seconds_fit:.1f} s{bits}")
     return runs
@@ -237,8 +256,8 @@ def run_suite(
 def summarize(runs: Sequence[SuiteRun]) -> dict[str, dict[str, dict[str, Any]]]:
     """World -> method -> median / min / max accuracy over the seeds, the
     share of runs that found the true number of contexts, the median bits
-    per step and fit time, and the levels of each run (None: not a
-    hierarchy)."""
+    per step and fit time, the levels of each run (None: not a hierarchy)
+    and whether the method is a reference (:data:`REFERENCE_METHODS`)."""
     out: dict[str, dict[str, dict[str, Any]]] = {}
     for run in runs:
         out.setdefault(run.world, {}).setdefault(run.method, {"runs": []})["runs"].append(run)
@@ -248,6 +267,7 @@ def summarize(runs: Sequence[SuiteRun]) -> dict[str, dict[str, dict[str, Any]]]:
             bits = [r.bits_per_step for r in group if r.bits_per_step is not None]
             methods[name] = {
                 "split": group[0].split,
+                "reference": group[0].reference,
                 "accuracy": median_min_max([r.accuracy for r in group]),
                 "contexts_found": [r.n_contexts_found for r in group],
                 "contexts_true": group[0].n_contexts_true,

@@ -9,17 +9,30 @@ seen so far (in-room steps at or after the first observation specific to the
 room's type in the current visit; for the Markov sources, steps at or after
 the first symbol specific to the active chain in the current segment).
 
-The suite (:data:`SUITE`) holds grid worlds of the rooms kind (the paper's
-world and variations: shared and rare cues, three and four room types, sparse
-and dense furniture, small and large rooms, noisy sensors), static ASCII maps
-whose rooms are the contexts, switching Markov chains (a non-grid source),
-and two sources without any hidden context (for which a method should find
-one context). :data:`SUITE` describes each world (its ``description``).
+The suite (:data:`SUITE`) holds, in this order:
+
+* the 20 *named* worlds, all of the development set (they have all been
+  looked at): grid worlds of the rooms kind (the paper's world and
+  variations: shared and rare cues, three and four room types, sparse and
+  dense furniture, small and large rooms, noisy sensors), static ASCII maps
+  whose rooms are the contexts, the four-room map, switching Markov chains
+  (a non-grid source), and two sources without any hidden context (for
+  which a method should find one context);
+* the world family's development draws
+  (:data:`~context_discovery.worlds.family.FAMILY_DEVELOPMENT_SEEDS`, named
+  ``family-0000`` ...), also of the development set;
+* the family's held-out draws
+  (:data:`~context_discovery.worlds.family.FAMILY_HELD_OUT_SEEDS`,
+  ``family-10000`` ...): the held-out set.
+
+A family draw is built on first use (a draw walks :data:`~.family.CHECK_STEPS`
+steps for its redraw rule), so listing the names or the named worlds costs
+nothing. :data:`SUITE` describes each world (its ``description``).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Literal, Protocol
@@ -249,8 +262,8 @@ _MAP_HELD_OUT = _rooms_in_a_row([["#....", ".....", "..#..", "....."],  # stagge
 
 
 def _suite() -> dict[str, SuiteWorld]:
+    # every named world has been looked at: all are development worlds now
     dev: Split = "development"
-    held: Split = "held-out"
     worlds = [
         SuiteWorld("paper", dev, "the paper's world: y and s rooms, 20 objects, 50 x 50", 2,
                    _rooms()),
@@ -268,38 +281,92 @@ def _suite() -> dict[str, SuiteWorld]:
                    "each, switching every 1000 steps on average", 2, _chains(n_contexts=2)),
         SuiteWorld("chain-1", dev, "one Markov chain (no hidden context)", 1,
                    _chains(n_contexts=1, n_specific=0)),
-        SuiteWorld("tl", held, "t and l rooms (the alternative shapes)", 2,
+        # held out until issue #23 made the world family the held-out set
+        SuiteWorld("tl", dev, "t and l rooms (the alternative shapes)", 2,
                    _rooms(object_sets={"t": ("###\n.#.",), "l": ("#.\n#.\n##",)})),
-        SuiteWorld("shared-rare", held, "y and s rooms, three of four shapes shared small ones "
+        SuiteWorld("shared-rare", dev, "y and s rooms, three of four shapes shared small ones "
                    "(rarer cues)", 2, _rooms(object_sets=SHARED_RARE)),
-        SuiteWorld("two-shapes", held, "p and x rooms, two shapes per type", 2,
+        SuiteWorld("two-shapes", dev, "p and x rooms, two shapes per type", 2,
                    _rooms(object_sets=TWO_SHAPES)),
-        SuiteWorld("four-types", held, "y, s, t and l rooms", 4, _rooms(object_sets=FOUR_TYPES)),
-        SuiteWorld("dense", held, "the paper's rooms with 40 objects", 2, _rooms(n_objects=40)),
-        SuiteWorld("large-rooms", held, "the paper's rooms, 100 x 100 with 40 objects", 2,
+        SuiteWorld("four-types", dev, "y, s, t and l rooms", 4, _rooms(object_sets=FOUR_TYPES)),
+        SuiteWorld("dense", dev, "the paper's rooms with 40 objects", 2, _rooms(n_objects=40)),
+        SuiteWorld("large-rooms", dev, "the paper's rooms, 100 x 100 with 40 objects", 2,
                    _rooms(size=100, n_objects=40)),
-        SuiteWorld("noisy-0.05", held, "the paper's world, each sensor bit flipped with "
+        SuiteWorld("noisy-0.05", dev, "the paper's world, each sensor bit flipped with "
                    "p = 0.05", 2, _rooms(noise=0.05)),
-        SuiteWorld("map-four", held, "an ASCII map of four rooms of different furniture in a "
+        SuiteWorld("map-four", dev, "an ASCII map of four rooms of different furniture in a "
                    "row", 4, _grid(_MAP_HELD_OUT, "map-four")),
-        SuiteWorld("fourrooms", held, "the four-room map, 3x3 observations, the rooms as "
+        SuiteWorld("fourrooms", dev, "the four-room map, 3x3 observations, the rooms as "
                    "contexts", 4, lambda: GridSource(FourRooms())),
-        SuiteWorld("chains-4", held, "four Markov chains over 32 shared symbols, switching "
+        SuiteWorld("chains-4", dev, "four Markov chains over 32 shared symbols, switching "
                    "every 2000 steps on average", 4,
                    _chains(n_contexts=4, n_shared=32, switch_rate=0.0005, structure_seed=7)),
-        SuiteWorld("iid", held, "i.i.d. symbols (no hidden context)", 1,
+        SuiteWorld("iid", dev, "i.i.d. symbols (no hidden context)", 1,
                    _chains(n_contexts=1, n_specific=0, successors=24, concentration=100.0,
                            structure_seed=3)),
     ]
     return {w.name: w for w in worlds}
 
 
-#: Every world of the suite by name, development worlds first.
-SUITE: dict[str, SuiteWorld] = _suite()
+class _Suite(Mapping[str, SuiteWorld]):
+    """The suite by name: the named worlds, then the family's development
+    and held-out draws, each draw built on first access."""
+
+    def __init__(self, named: dict[str, SuiteWorld]) -> None:
+        self._named = named
+
+    @cached_property
+    def _draws(self) -> dict[str, int]:
+        """Draw name -> seed; the family is imported on first use (it builds
+        on this module)."""
+        from .family import FAMILY_DEVELOPMENT_SEEDS, FAMILY_HELD_OUT_SEEDS, family_name
+
+        return {family_name(s): s for s in (*FAMILY_DEVELOPMENT_SEEDS, *FAMILY_HELD_OUT_SEEDS)}
+
+    def __getitem__(self, name: str) -> SuiteWorld:
+        if name in self._named:
+            return self._named[name]
+        if name in self._draws:
+            from .family import draw_world
+
+            return draw_world(self._draws[name])
+        raise KeyError(name)
+
+    def __iter__(self) -> Iterator[str]:
+        yield from self._named
+        yield from self._draws
+
+    def __len__(self) -> int:
+        return len(self._named) + len(self._draws)
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._named or name in self._draws
+
+    def split_of(self, name: str) -> Split:
+        """The split of a world, without building a family draw."""
+        if name in self._named:
+            return self._named[name].split
+        from .family import FAMILY_HELD_OUT_SEEDS
+
+        return "held-out" if self._draws[name] in FAMILY_HELD_OUT_SEEDS else "development"
+
+    @property
+    def named(self) -> dict[str, SuiteWorld]:
+        """The 20 named worlds (no family draw)."""
+        return dict(self._named)
+
+
+#: Every world of the suite by name: the named worlds, then the family's
+#: development draws, then its held-out draws (a mapping; a draw is built
+#: when first looked up).
+SUITE: _Suite = _Suite(_suite())
 
 
 def suite_worlds(split: str | None = None, names: Sequence[str] | None = None) -> list[SuiteWorld]:
     """The suite's worlds of one split (None: both), or the ones named.
+
+    ``"development"`` is the named worlds and the family's development
+    draws; ``"held-out"`` the family's held-out draws.
 
     Raises
     ------
@@ -315,4 +382,4 @@ def suite_worlds(split: str | None = None, names: Sequence[str] | None = None) -
     if split is None:
         return list(SUITE.values())
     check_choice("split", split, SPLITS)
-    return [w for w in SUITE.values() if w.split == split]
+    return [SUITE[n] for n in SUITE if SUITE.split_of(n) == split]

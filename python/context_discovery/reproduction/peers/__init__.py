@@ -31,6 +31,7 @@ import numpy as np
 
 from ...learning.hierarchy import HierarchicalTransitionModel
 from .categorical_hmm import UNSEEN_PROBABILITY, CategoricalHMMPeer
+from .ceiling import CeilingPeer
 from .clone_hmm import CloneHMMPeer
 from .flat import FlatSpectralPeer, observation_clusters
 from .hierarchical import HierarchicalPeer
@@ -40,6 +41,7 @@ __all__ = [
     "Peer",
     "PredictivePeer",
     "CategoricalHMMPeer",
+    "CeilingPeer",
     "CloneHMMPeer",
     "FlatSpectralPeer",
     "HierarchicalPeer",
@@ -65,8 +67,9 @@ class PredictivePeer(Peer, Protocol):
 
 
 #: Name -> a new unfitted peer, from the true number of contexts (ignored by
-#: ``"defaults"``, whose schedule fixes its top level). ``"hmm-4x"`` needs the
-#: training walk's contexts in ``fit``.
+#: ``"defaults"``, whose schedule fixes its top level). ``"hmm-4x"`` and ``"ceiling"``
+#: (the supervised bigram filter, a reference) need the training walk's
+#: contexts in ``fit``.
 PEERS: dict[str, Callable[[int], Peer]] = {
     "hmm": lambda k: CategoricalHMMPeer(n_states=k, n_contexts=k),
     "hmm-4x": lambda k: CategoricalHMMPeer(n_states=4 * k, n_contexts=k),
@@ -74,4 +77,5 @@ PEERS: dict[str, Callable[[int], Peer]] = {
     "flat-spectral": lambda k: FlatSpectralPeer(n_contexts=k),
     "paper": lambda k: HierarchicalPeer(HierarchicalTransitionModel.paper()),
     "defaults": lambda k: HierarchicalPeer(HierarchicalTransitionModel()),
+    "ceiling": lambda k: CeilingPeer(n_contexts=k),
 }
