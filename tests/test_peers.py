@@ -9,11 +9,13 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
+from context_discovery.errors import InvalidParameterError
 from context_discovery.learning.hierarchy import HierarchicalTransitionModel
 from context_discovery.learning.metrics import context_accuracy
 from context_discovery.reproduction.peers import (
     PEERS,
     CategoricalHMMPeer,
+    CeilingPeer,
     CloneHMMPeer,
     FlatSpectralPeer,
     HierarchicalPeer,
@@ -47,6 +49,7 @@ SMALL: dict[str, Callable[[int], Peer]] = {
     "flat-spectral": lambda k: FlatSpectralPeer(n_contexts=k),
     "paper": lambda k: HierarchicalPeer(HierarchicalTransitionModel.paper()),
     "defaults": lambda k: HierarchicalPeer(HierarchicalTransitionModel(n_restarts=1)),
+    "ceiling": lambda k: CeilingPeer(n_contexts=k),
 }
 
 
@@ -175,3 +178,39 @@ def test_observation_clusters_leave_absent_symbols_out() -> None:
     labels = observation_clusters(sp.csr_array(counts), 2)
     assert labels[4] == labels[5] == -1
     assert labels[0] == labels[1] != labels[2] == labels[3]
+
+
+def test_the_ceiling_knows_the_chains_and_the_rooms() -> None:
+    # measured: 1.000 on chains-2 and 0.991 on the paper's world (30k training
+    # steps: a 10M-step walk gives 0.997 there)
+    for world, least in (("chains-2", 0.99), ("paper", 0.95)):
+        test = _walk(world, "test", 20_000)
+        labels = _fitted(world, "ceiling").transform(test.episodes)
+        assert context_accuracy(labels, test.context, test.informed) >= least
+
+
+def test_the_ceiling_counts_the_true_tables() -> None:
+    train = _walk("paper", "train", 30_000)
+    peer = _fitted("paper", "ceiling")
+    # the corridor (context -1) is a state of its own, never a label
+    assert peer.n_states_ == 3 and _fitted("chains-2", "ceiling").n_states_ == 2  # type: ignore[attr-defined]
+    np.testing.assert_allclose(peer.transmat_.sum(axis=1), 1.0)  # type: ignore[attr-defined]
+    np.testing.assert_allclose(peer.bigrams_.sum(axis=2), 1.0)  # type: ignore[attr-defined]
+    # a bigram counted in a state has (count + a) / (row total + a * size)
+    seq = np.concatenate(train.episodes)
+    state = np.where(train.context >= 0, train.context, 2)
+    a, b = np.searchsorted(peer.vocabulary_, seq[:2])  # type: ignore[attr-defined]
+    z = state[1]
+    rows = (state[1:] == z) & (seq[:-1] == seq[0])
+    count = int((rows & (seq[1:] == seq[1])).sum())
+    size = peer.vocabulary_.size + 1  # type: ignore[attr-defined]
+    expected = (count + 0.01) / (int(rows.sum()) + 0.01 * size)
+    assert peer.bigrams_[z, a, b] == pytest.approx(expected)  # type: ignore[attr-defined]
+
+
+def test_the_ceiling_needs_the_labels_and_some_smoothing() -> None:
+    train = _walk("chains-2", "train", 30_000)
+    with pytest.raises(InvalidParameterError, match=r"context"):
+        CeilingPeer(2).fit(train.episodes)
+    with pytest.raises(InvalidParameterError, match=r"smoothing"):
+        CeilingPeer(2, smoothing=0.0)

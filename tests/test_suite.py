@@ -15,7 +15,11 @@ def test_the_suite_has_both_splits_and_at_least_twelve_worlds() -> None:
     assert len(SUITE) >= 12
     for split in SPLITS:
         assert {w.split for w in suite_worlds(split)} == {split}
+        assert all(SUITE.split_of(w.name) == split for w in suite_worlds(split))
     assert sum(len(suite_worlds(s)) for s in SPLITS) == len(SUITE)
+    # the held-out set is the world family's held-out draws
+    assert len(suite_worlds("held-out")) >= 40
+    assert all(w.name.startswith("family-") for w in suite_worlds("held-out"))
     # the seed splits are disjoint in every world
     for w in SUITE.values():
         train, validation, test = set(w.train_seeds), set(w.validation_seeds), set(w.test_seeds)
@@ -58,6 +62,10 @@ def test_a_selection_names_methods_and_worlds_or_splits() -> None:
     # the suite's order: the paper's world, then every held-out world
     assert sel.worlds == tuple(w.name for w in suite_worlds()
                                if w.name == "paper" or w.split == "held-out")
+    assert sel.worlds[1:] == tuple(w.name for w in suite_worlds("held-out"))
+    development = suite.SuiteSelection.parse(None, "development").world_list()
+    assert development == suite_worlds("development")
+    assert {"tl", "paper", "family-0000"} <= {w.name for w in development}
     assert [w.name for w in sel.world_list()] == list(sel.worlds)
     assert sel.methods_or(suite.SUITE_METHODS) == ("defaults", "paper")
     everything = suite.SuiteSelection.parse(None, None)
@@ -85,9 +93,21 @@ def test_validation_runs_score_development_worlds_on_their_validation_seeds() ->
 
 
 def test_validation_runs_refuse_held_out_worlds_and_unknown_seed_splits() -> None:
-    with pytest.raises(InvalidParameterError, match=r"held-out: tl"):
-        suite.run_suite(suite_worlds(names=["paper", "tl"]), ("flat-spectral",),
+    with pytest.raises(InvalidParameterError, match=r"held-out: family-10000"):
+        suite.run_suite(suite_worlds(names=["paper", "family-10000"]), ("flat-spectral",),
                         n_steps=1_000, seeds=1, scored_on="validation")
     with pytest.raises(InvalidParameterError, match=r"scored_on"):
         suite.run_suite(suite_worlds(names=["paper"]), ("flat-spectral",), n_steps=1_000,
                         seeds=1, scored_on="train")
+
+
+def test_the_ceiling_is_a_default_method_of_the_suite_marked_reference() -> None:
+    assert "ceiling" in suite.SUITE_METHODS and "ceiling" in suite.PEER_METHODS
+    assert suite.REFERENCE_METHODS == ("ceiling",)
+    runs = suite.run_suite(suite_worlds(names=["chains-2"]), ("flat-spectral", "ceiling"),
+                           n_steps=30_000, test_steps=10_000, seeds=1)
+    assert [r.reference for r in runs] == [False, True]
+    assert runs[1].accuracy is not None and runs[1].accuracy > 0.99
+    assert runs[1].bits_per_step is not None
+    summary = suite.summarize(runs)["chains-2"]
+    assert summary["ceiling"]["reference"] and not summary["flat-spectral"]["reference"]
