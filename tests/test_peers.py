@@ -185,8 +185,14 @@ def test_the_ceiling_knows_the_chains_and_the_rooms() -> None:
     # steps: a 10M-step walk gives 0.997 there)
     for world, least in (("chains-2", 0.99), ("paper", 0.95)):
         test = _walk(world, "test", 20_000)
-        labels = _fitted(world, "ceiling").transform(test.episodes)
+        peer = _fitted(world, "ceiling")
+        labels = peer.transform(test.episodes)
         assert context_accuracy(labels, test.context, test.informed) >= least
+        # the filter of the last walk is kept: the same numbers as a fresh one
+        train = _walk(world, "train", 30_000)
+        fresh = CeilingPeer(SUITE[world].n_contexts).fit(train.episodes, train.context)
+        assert peer.log_likelihood(test.episodes) == fresh.log_likelihood(test.episodes)  # type: ignore[attr-defined]
+        np.testing.assert_array_equal(fresh.transform(test.episodes), labels)
 
 
 def test_the_ceiling_counts_the_true_tables() -> None:
