@@ -14,13 +14,12 @@ from context_discovery.worlds.family import (
     FAMILY_HELD_OUT_SEEDS,
     FamilyDraw,
     draw,
-    draw_world,
     family_name,
     family_seed,
     random_polyomino,
 )
 from context_discovery.worlds.markov import SwitchingMarkovSource
-from context_discovery.worlds.suite import SUITE, suite_worlds
+from context_discovery.worlds.suite import SUITE, family_world, suite_worlds
 
 #: Seed -> (attempt, description): the family's draws, fixed forever (numpy's
 #: PCG64 from the seed and the attempt). 10007's first attempt drew chains
@@ -55,7 +54,7 @@ def test_every_committed_draw_builds_and_walks() -> None:
     assert len(FAMILY_HELD_OUT_SEEDS) >= 40 and not set(seeds[:10]) & set(seeds[10:])
     kinds = set()
     for seed in seeds:
-        world = draw_world(seed)
+        world = family_world(seed)
         kinds.add(draw(seed).kind)
         assert world.name == family_name(seed) and SUITE[world.name] is world
         walk = world.walk(2_000, world.test_seeds[0])
@@ -109,9 +108,10 @@ def test_the_redraw_rule_refuses_chains_without_own_symbols() -> None:
 def test_names_and_seeds() -> None:
     assert family_name(42) == "family-0042" and family_seed("family-0042") == 42
     assert family_seed("family-42") is None and family_seed("paper") is None
-    assert family.family_world("family-10003").split == "held-out"
+    assert family_world("family-10003").split == "held-out"
+    assert family_world("family-0003").split == "development"
     with pytest.raises(InvalidParameterError, match=r"'moon'"):
-        family.family_world("moon")
+        family_world("moon")
 
 
 def test_the_suite_splits_are_the_named_worlds_and_the_family() -> None:

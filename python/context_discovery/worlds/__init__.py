@@ -8,9 +8,10 @@
   :class:`Trajectory`;
 * :mod:`.reference`: the same walk and counting in pure Python, for
   cross-checking;
-* :mod:`.suite`: the world suite (named worlds with a fixed seed split) and
+* :mod:`.suite`: the world suite (named worlds with a fixed seed split),
   :mod:`.family`: the world family, a generator of worlds whose held-out
-  draws are the suite's held-out set (imported on their own);
+  draws are the suite's held-out set, and :mod:`.sources`: what both need of
+  a world, a labelled walk with its informed steps (imported on their own);
 * :mod:`.envs`: the worlds as Gymnasium environments (needs ``gymnasium``;
   imported on its own: ``import context_discovery.worlds.envs``).
 """

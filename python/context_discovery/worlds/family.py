@@ -5,8 +5,9 @@ seeds).
 A draw is fixed by its seed alone: :func:`draw` takes numpy's PCG64
 generator ``numpy.random.default_rng((seed, attempt))`` (a SeedSequence of
 the two integers; the same numbers on every platform), draws the *kind*
-first and then its parameters. :func:`draw_world` gives the draw as a
-:class:`~context_discovery.worlds.suite.SuiteWorld` named ``family-0042``.
+first and then its parameters.
+:func:`context_discovery.worlds.suite.family_world` gives the draw as a
+suite world named ``family-0042`` (:func:`family_name`).
 
 Kinds and their parameters (``U{a..b}``: integers uniform in ``[a, b]``;
 ``U[a, b]``: reals uniform; ``logU[a, b]``: log-uniform):
@@ -29,12 +30,12 @@ kind            prob.  parameters
                        counts it), so the objects' grown cells cover at most a
                        quarter of the placement area and every room can be
                        furnished; sensor noise 0 with probability 1/2, else
-                       ``U[0, 0.05]`` (:func:`~.suite.flip_bits`)
+                       ``U[0, 0.05]`` (:func:`~.sources.flip_bits`)
 ``map``        0.15   a static map of ``U{3..6}`` rooms in a row (side
                        ``U{8..16}``, a door in each wall between two rooms),
                        room ``i`` furnished by one distinct random polyomino of
                        ``U{1..6}`` cells repeated on a tile with free gaps of
-                       ``U{1..3}`` rows and columns (``_rooms_in_a_row``)
+                       ``U{1..3}`` rows and columns (:func:`~.sources.rooms_in_a_row`)
 ``four-rooms``  0.15   a 2 x 2 layout of unfurnished rooms (the four-room
                        world's kind): inner height ``U{7..19}``, the top rooms'
                        heights ``U{3..h - 4}`` on each side apart, widths
@@ -74,17 +75,16 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from functools import cache
 from typing import Any
 
 import numpy as np
 
-from ..errors import InvalidParameterError, WorldError
+from ..errors import WorldError
 from ..validation import check_int, check_seed
 from .grids import GridWorld, parse_shape
 from .markov import SwitchingMarkovSource
 from .rooms import RoomsWorld, _grown_area
-from .suite import GridSource, Source, Split, SuiteWorld, _rooms_in_a_row
+from .sources import GridSource, Source, rooms_in_a_row
 
 __all__ = [
     "CHECK_STEPS",
@@ -94,7 +94,6 @@ __all__ = [
     "MAX_ATTEMPTS",
     "FamilyDraw",
     "draw",
-    "draw_world",
     "family_name",
     "family_seed",
     "four_rooms_map",
@@ -225,7 +224,7 @@ def _draw_map(rng: np.random.Generator, n_rooms: int) -> tuple[dict[str, Any], s
     side = int(rng.integers(8, 17))
     tiles = [_tile(rng, s) for s in _distinct_shapes(rng, n_rooms)]
     return {"n_rooms": n_rooms, "side": side, "tiles": ["/".join(t) for t in tiles]}, \
-        _rooms_in_a_row(tiles, side=side)
+        rooms_in_a_row(tiles, side=side)
 
 
 def four_rooms_map(rng: np.random.Generator) -> tuple[dict[str, Any], str]:
@@ -350,31 +349,3 @@ def draw(seed: int, max_attempts: int = MAX_ATTEMPTS) -> FamilyDraw:
             return replace(candidate, make=_built(source))
     raise WorldError(f"seed={seed}: {max_attempts} attempts of the family all drew a world "
                      "with hidden contexts and no informed step")
-
-
-@cache
-def draw_world(seed: int) -> SuiteWorld:
-    """The draw of ``seed`` as a suite world named :func:`family_name`,
-    split ``"held-out"`` for :data:`FAMILY_HELD_OUT_SEEDS` and
-    ``"development"`` for every other seed."""
-    d = draw(seed)
-    split: Split = "held-out" if d.seed in FAMILY_HELD_OUT_SEEDS else "development"
-    redrawn = f" (attempt {d.attempt})" if d.attempt else ""
-    return SuiteWorld(family_name(d.seed), split, f"family draw {d.seed}{redrawn}: "
-                      f"{d.description}", d.n_contexts, d.make, train_seeds=(0, 1, 2),
-                      validation_seeds=(100, 101, 102), test_seeds=(1000, 1001, 1002))
-
-
-def family_world(name: str) -> SuiteWorld:
-    """The draw named ``name`` (``family-0042``).
-
-    Raises
-    ------
-    InvalidParameterError
-        When ``name`` is not a draw's name.
-    """
-    seed = family_seed(name)
-    if seed is None:
-        raise InvalidParameterError(f"{name!r} is not the name of a family draw "
-                                    f"({PREFIX}NNNN)")
-    return draw_world(seed)

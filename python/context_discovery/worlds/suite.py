@@ -34,17 +34,16 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
-from functools import cached_property
-from typing import Literal, Protocol
-
-import numpy as np
+from functools import cache, cached_property
+from typing import Literal
 
 from ..errors import InvalidParameterError
-from ..validation import check_choice, check_float, check_int, check_seed
-from .grids import FourRooms, GridWorld, neighborhood_codes
-from .markov import SourceWalk, SwitchingMarkovSource, since_first_hit
+from ..validation import check_choice, check_int
+from .family import FAMILY_DEVELOPMENT_SEEDS, FAMILY_HELD_OUT_SEEDS, draw, family_name, family_seed
+from .grids import FourRooms, GridWorld
+from .markov import SourceWalk, SwitchingMarkovSource
 from .rooms import DEFAULT_OBJECT_SETS, RoomsWorld
-from .simulation import simulate
+from .sources import GridSource, Source, flip_bits, rooms_in_a_row
 
 __all__ = [
     "SUITE",
@@ -52,6 +51,7 @@ __all__ = [
     "GridSource",
     "SuiteWorld",
     "Source",
+    "family_world",
     "flip_bits",
     "suite_worlds",
 ]
@@ -60,112 +60,6 @@ Split = Literal["development", "held-out"]
 
 #: The two sets of worlds.
 SPLITS: tuple[Split, ...] = ("development", "held-out")
-
-#: Bits of a ``"neighborhood"`` code that a noisy sensor may flip: the eight
-#: neighbours (bit 4, the robot's own free cell, is always 0).
-_NEIGHBOUR_BITS = (0, 1, 2, 3, 5, 6, 7, 8)
-
-
-class Source(Protocol):
-    """What the suite needs of a world: labelled walks and a context count."""
-
-    @property
-    def n_contexts(self) -> int: ...
-
-    def walk(self, n_steps: int, seed: int = 0) -> SourceWalk: ...
-
-
-def flip_bits(observations: np.ndarray, p: float, seed: int) -> np.ndarray:
-    """``"neighborhood"`` observations seen through a noisy sensor: each of the
-    eight neighbour bits flipped independently with probability ``p``.
-
-    Parameters
-    ----------
-    observations : ndarray of int, shape (n,)
-    p : float in [0, 1]
-    seed : int
-        Seeds the noise (numpy's PCG64), apart from the walk's own seed.
-
-    Returns
-    -------
-    ndarray of uint16, shape (n,)
-    """
-    p = check_float("p", p, 0.0, 1.0)
-    rng = np.random.default_rng(check_seed(seed))
-    noisy = np.asarray(observations).astype(np.uint16)
-    for bit in _NEIGHBOUR_BITS:
-        flip = np.asarray(rng.random(noisy.shape[0]) < p, dtype=np.uint16)
-        noisy ^= flip << bit
-    return noisy
-
-
-class GridSource:
-    """A grid world as a suite source.
-
-    Parameters
-    ----------
-    world : RoomsWorld or GridWorld
-        For a :class:`RoomsWorld`, a visit is one generated room (its
-        ``room_ids``) and the specific observations are the world's
-        :meth:`~RoomsWorld.type_specific_observations`; for a static
-        :class:`GridWorld`, a visit is a stretch of steps in one context and
-        an observation is specific to a context when no free cell of another
-        context shows it.
-    noise : float, default 0.0
-        Bit-flip probability of the sensor (:func:`flip_bits`); the informed
-        steps are those of the noiseless walk.
-    """
-
-    def __init__(self, world: RoomsWorld | GridWorld, noise: float = 0.0) -> None:
-        self.world = world
-        self.noise = check_float("noise", noise, 0.0, 1.0)
-
-    @property
-    def n_contexts(self) -> int:
-        if isinstance(self.world, RoomsWorld):
-            return len(self.world.room_types)
-        return int(self.world.contexts.max()) + 1
-
-    @cached_property
-    def specific(self) -> dict[int, np.ndarray]:
-        """Context -> its specific (noiseless) observations."""
-        if isinstance(self.world, RoomsWorld):
-            return self.world.type_specific_observations()
-        codes = neighborhood_codes(self.world.layout)
-        free = ~self.world.layout & (self.world.contexts >= 0)
-        seen = [set(np.unique(codes[free & (self.world.contexts == k)]).tolist())
-                for k in range(self.n_contexts)]
-        return {k: np.array(sorted(own - set().union(*(s for j, s in enumerate(seen) if j != k))),
-                            dtype=np.int64) for k, own in enumerate(seen)}
-
-    def walk(self, n_steps: int, seed: int = 0) -> SourceWalk:
-        """One random walk of ``n_steps`` (one episode)."""
-        trajectory = simulate(self.world, n_steps, seed=seed)
-        context = trajectory.context
-        if isinstance(self.world, RoomsWorld):
-            visits = trajectory.room_ids.astype(np.int64)
-        else:
-            visits = np.cumsum(np.r_[True, context[1:] != context[:-1]]) - 1
-        informed = _informed(trajectory.observations, context, visits, self.specific)
-        observations = trajectory.observations
-        if self.noise > 0:
-            # the noise is seeded apart from the walk, by the same seed
-            observations = flip_bits(observations, self.noise, seed=seed + 2**32)
-        return SourceWalk(episodes=[observations], context=context, segment_ids=visits,
-                          informed=informed)
-
-
-def _informed(observations: np.ndarray, context: np.ndarray, visits: np.ndarray,
-              specific: Mapping[int, np.ndarray]) -> np.ndarray:
-    """Steps with a context at or after the first observation specific to
-    that context in the current visit."""
-    obs = observations.astype(np.int64)
-    size = max(int(obs.max()) + 1, 1)
-    table = np.zeros((len(specific) + 1, size), dtype=bool)
-    for k, values in specific.items():
-        table[k, values[values < size]] = True
-    row = np.where(context >= 0, context, len(specific)).astype(np.int64)
-    return (context >= 0) & since_first_hit(table[row, obs], visits)
 
 
 @dataclass(frozen=True)
@@ -232,30 +126,10 @@ FOUR_TYPES = {**THREE_TYPES, "l": ("#./#./##",)}
 TWO_SHAPES = {"p": ("##/##", "#.#"), "x": ("#.#/.#./#.#", "#/./#")}
 
 
-def _rooms_in_a_row(furniture: Sequence[Sequence[str]], side: int = 14) -> str:
-    """An ASCII map: rooms ``a``, ``b``, ... of ``side`` x ``side`` free cells
-    in a row, a door (``.``) in the middle of each wall between two rooms;
-    ``furniture[i]`` is a tile (rows of ``#``/``.``) repeated over room i with
-    a free margin of one cell."""
-    width = len(furniture) * (side + 1) + 1
-    rows = [["#"] * width for _ in range(side + 2)]
-    for i, tile in enumerate(furniture):
-        letter = chr(ord("a") + i)
-        left = 1 + i * (side + 1)
-        for r in range(side):
-            for c in range(side):
-                inner = 1 <= r < side - 1 and 1 <= c < side - 1
-                mark = tile[(r - 1) % len(tile)][(c - 1) % len(tile[0])] if inner else "."
-                rows[1 + r][left + c] = "#" if mark == "#" else letter
-        if i:
-            rows[1 + side // 2][left - 1] = "."
-    return "\n".join("".join(r) for r in rows)
-
-
-_MAP_DEV = _rooms_in_a_row([["#...", "....", "....", "...."],       # pillars
+_MAP_DEV = rooms_in_a_row([["#...", "....", "....", "...."],       # pillars
                             ["###..", ".....", "....."],              # bars
                             [".#...", "###..", ".#...", "....."]])    # crosses
-_MAP_HELD_OUT = _rooms_in_a_row([["#....", ".....", "..#..", "....."],  # staggered pillars
+_MAP_HELD_OUT = rooms_in_a_row([["#....", ".....", "..#..", "....."],  # staggered pillars
                                  ["#...", "#...", "...."],              # vertical bars
                                  ["##...", "##...", "....."],           # blocks
                                  ["###..", ".#...", "....."]])          # tees
@@ -308,6 +182,42 @@ def _suite() -> dict[str, SuiteWorld]:
     return {w.name: w for w in worlds}
 
 
+def _family_split(seed: int) -> Split:
+    """``"held-out"`` for the family's held-out seeds, else ``"development"``."""
+    return "held-out" if seed in FAMILY_HELD_OUT_SEEDS else "development"
+
+
+@cache
+def _draw_world(seed: int) -> SuiteWorld:
+    """The family's draw of ``seed`` as a suite world (built once)."""
+    d = draw(seed)
+    redrawn = f" (attempt {d.attempt})" if d.attempt else ""
+    return SuiteWorld(family_name(d.seed), _family_split(d.seed),
+                      f"family draw {d.seed}{redrawn}: {d.description}", d.n_contexts, d.make,
+                      train_seeds=(0, 1, 2), validation_seeds=(100, 101, 102),
+                      test_seeds=(1000, 1001, 1002))
+
+
+def family_world(name_or_seed: str | int) -> SuiteWorld:
+    """A draw of the world family (:mod:`.family`) as a suite world, by its
+    name (``family-0042``) or its seed; split ``"held-out"`` for
+    :data:`~.family.FAMILY_HELD_OUT_SEEDS`, ``"development"`` for every
+    other seed; 3 training, validation and test seeds.
+
+    Raises
+    ------
+    InvalidParameterError
+        For a name that is not a draw's.
+    """
+    if isinstance(name_or_seed, str):
+        seed = family_seed(name_or_seed)
+        if seed is None:
+            raise InvalidParameterError(f"{name_or_seed!r} is not the name of a family draw "
+                                        "(family-NNNN)")
+        return _draw_world(seed)
+    return _draw_world(check_int("seed", name_or_seed, 0))
+
+
 class _Suite(Mapping[str, SuiteWorld]):
     """The suite by name: the named worlds, then the family's development
     and held-out draws, each draw built on first access."""
@@ -317,19 +227,14 @@ class _Suite(Mapping[str, SuiteWorld]):
 
     @cached_property
     def _draws(self) -> dict[str, int]:
-        """Draw name -> seed; the family is imported on first use (it builds
-        on this module)."""
-        from .family import FAMILY_DEVELOPMENT_SEEDS, FAMILY_HELD_OUT_SEEDS, family_name
-
+        """Draw name -> seed."""
         return {family_name(s): s for s in (*FAMILY_DEVELOPMENT_SEEDS, *FAMILY_HELD_OUT_SEEDS)}
 
     def __getitem__(self, name: str) -> SuiteWorld:
         if name in self._named:
             return self._named[name]
         if name in self._draws:
-            from .family import draw_world
-
-            return draw_world(self._draws[name])
+            return _draw_world(self._draws[name])
         raise KeyError(name)
 
     def __iter__(self) -> Iterator[str]:
@@ -346,9 +251,7 @@ class _Suite(Mapping[str, SuiteWorld]):
         """The split of a world, without building a family draw."""
         if name in self._named:
             return self._named[name].split
-        from .family import FAMILY_HELD_OUT_SEEDS
-
-        return "held-out" if self._draws[name] in FAMILY_HELD_OUT_SEEDS else "development"
+        return _family_split(self._draws[name])
 
     @property
     def named(self) -> dict[str, SuiteWorld]:
