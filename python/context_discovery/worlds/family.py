@@ -31,7 +31,7 @@ kind            prob.  parameters
                        quarter of the placement area and every room can be
                        furnished; sensor noise 0 with probability 1/2, else
                        ``U[0, 0.05]`` (:func:`~.sources.flip_bits`)
-``map``        0.15   a static map of ``U{3..6}`` rooms in a row (side
+``map``         0.15   a static map of ``U{3..6}`` rooms in a row (side
                        ``U{8..16}``, a door in each wall between two rooms),
                        room ``i`` furnished by one distinct random polyomino of
                        ``U{1..6}`` cells repeated on a tile with free gaps of
