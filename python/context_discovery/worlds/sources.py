@@ -1,8 +1,9 @@
 """What the suite needs of a world, and the grid worlds as such sources: a
 labelled walk with its informed steps (:class:`Source`, :class:`GridSource`),
 the noisy sensor (:func:`flip_bits`) and a map of furnished rooms in a row
-(:func:`rooms_in_a_row`). Shared by the suite (:mod:`.suite`) and the world
-family (:mod:`.family`)."""
+(:func:`rooms_in_a_row`). Shared by the suite
+(:mod:`context_discovery.worlds.suite`) and the world family
+(:mod:`context_discovery.worlds.family`)."""
 
 from __future__ import annotations
 

@@ -80,8 +80,8 @@ class CeilingPeer:
     n_contexts : int, default 2
         The true number of contexts; the training labels are in
         ``[-1, n_contexts)``.
-    smoothing : float, default :data:`SMOOTHING`
-        Added to every count.
+    smoothing : float, default 0.01
+        Added to every count (:data:`~context_discovery.reproduction.peers.ceiling.SMOOTHING`).
 
     Attributes
     ----------
@@ -89,13 +89,13 @@ class CeilingPeer:
         The training symbols, sorted; any other symbol is the reserved
         symbol ``V`` (counted nowhere: it gets the smoothing only).
     n_states_ : int
-        ``n_contexts``, plus one for the outside state when the training walk
-        has steps of no context.
-    transmat_ : ndarray of float64, shape (n_states_, n_states_)
-    bigrams_ : ndarray of float64, shape (n_states_, V + 1, V + 1)
+        ``S``: ``n_contexts``, plus one for the outside state when the
+        training walk has steps of no context.
+    transmat_ : ndarray of float64, shape (S, S)
+    bigrams_ : ndarray of float64, shape (S, V + 1, V + 1)
         ``P(x_t | x_{t-1}, z_t)``.
-    startprob_ : ndarray of float64, shape (n_states_,)
-    unigrams_ : ndarray of float64, shape (n_states_, V + 1)
+    startprob_ : ndarray of float64, shape (S,)
+    unigrams_ : ndarray of float64, shape (S, V + 1)
         ``P(x_0 | z_0)``.
     n_contexts_ : int
     """
