@@ -51,7 +51,8 @@ def test_the_shapes_and_tiles_of_a_draw_are_golden() -> None:
 
 def test_every_committed_draw_builds_and_walks() -> None:
     seeds = (*FAMILY_DEVELOPMENT_SEEDS, *FAMILY_HELD_OUT_SEEDS)
-    assert len(FAMILY_HELD_OUT_SEEDS) >= 40 and not set(seeds[:10]) & set(seeds[10:])
+    assert len(FAMILY_HELD_OUT_SEEDS) >= 40
+    assert not set(FAMILY_DEVELOPMENT_SEEDS) & set(FAMILY_HELD_OUT_SEEDS)
     kinds = set()
     for seed in seeds:
         world = family_world(seed)
@@ -64,6 +65,8 @@ def test_every_committed_draw_builds_and_walks() -> None:
         assert not (walk.informed & (walk.context < 0)).any()
         assert len(world.train_seeds) == len(world.test_seeds) == 3
     assert kinds == set(family.KINDS)
+    # every kind is among the development draws too
+    assert {draw(s).kind for s in FAMILY_DEVELOPMENT_SEEDS} == set(family.KINDS)
 
 
 def test_a_draw_has_rooms_of_distinct_connected_shapes() -> None:

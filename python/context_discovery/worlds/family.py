@@ -107,8 +107,9 @@ KINDS: dict[str, float] = {"rooms": 0.35, "map": 0.15, "four-rooms": 0.15, "chai
 CHECK_STEPS = 200_000
 #: Attempts of one seed before the draw fails.
 MAX_ATTEMPTS = 100
-#: Development draws: methods and defaults may be chosen on them.
-FAMILY_DEVELOPMENT_SEEDS: tuple[int, ...] = tuple(range(10))
+#: Development draws: methods and defaults may be chosen on them. Twenty,
+#: so that every kind is among them (seeds 0-9 drew no ``map``).
+FAMILY_DEVELOPMENT_SEEDS: tuple[int, ...] = tuple(range(20))
 #: The held-out draws: fixed before any method work on them, never tuned on.
 FAMILY_HELD_OUT_SEEDS: tuple[int, ...] = tuple(range(10_000, 10_040))
 #: The name prefix of a draw.
