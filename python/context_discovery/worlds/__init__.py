@@ -6,6 +6,10 @@
   noisy range sensors (continuous observations);
 * :mod:`.simulation`: :func:`simulate` (the random walk, Rust core) and
   :class:`Trajectory`;
+* :mod:`.suite`: the world suite (named worlds with a fixed seed split),
+  :mod:`.family`: the world family, a generator of worlds whose held-out
+  draws are the suite's held-out set, and :mod:`.sources`: what both need of
+  a world, a labelled walk with its informed steps (imported on their own);
 * :mod:`.envs`: the worlds as Gymnasium environments (needs ``gymnasium``;
   imported on its own: ``import context_discovery.worlds.envs``).
 """

@@ -9,29 +9,41 @@ seen so far (in-room steps at or after the first observation specific to the
 room's type in the current visit; for the Markov sources, steps at or after
 the first symbol specific to the active chain in the current segment).
 
-The suite (:data:`SUITE`) holds grid worlds of the rooms kind (the paper's
-world and variations: shared and rare cues, three and four room types, sparse
-and dense furniture, small and large rooms, noisy sensors), static ASCII maps
-whose rooms are the contexts, switching Markov chains (a non-grid source),
-and two sources without any hidden context (for which a method should find
-one context). :data:`SUITE` describes each world (its ``description``).
+The suite (:data:`SUITE`) holds, in this order:
+
+* the 20 *named* worlds, all of the development set (they have all been
+  looked at): grid worlds of the rooms kind (the paper's world and
+  variations: shared and rare cues, three and four room types, sparse and
+  dense furniture, small and large rooms, noisy sensors), static ASCII maps
+  whose rooms are the contexts, the four-room map, switching Markov chains
+  (a non-grid source), and two sources without any hidden context (for
+  which a method should find one context);
+* the world family's development draws
+  (:data:`~context_discovery.worlds.family.FAMILY_DEVELOPMENT_SEEDS`, named
+  ``family-0000`` ...), also of the development set;
+* the family's held-out draws
+  (:data:`~context_discovery.worlds.family.FAMILY_HELD_OUT_SEEDS`,
+  ``family-10000`` ...): the held-out set.
+
+A family draw is built on first use (a draw walks :data:`~.family.CHECK_STEPS`
+steps for its redraw rule), so listing the names or the named worlds costs
+nothing. :data:`SUITE` describes each world (its ``description``).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
-from functools import cached_property
-from typing import Literal, Protocol
-
-import numpy as np
+from functools import cache, cached_property
+from typing import Literal
 
 from ..errors import InvalidParameterError
-from ..validation import check_choice, check_float, check_int, check_seed
-from .grids import FourRooms, GridWorld, neighborhood_codes
-from .markov import SourceWalk, SwitchingMarkovSource, since_first_hit
+from ..validation import check_choice, check_int
+from .family import FAMILY_DEVELOPMENT_SEEDS, FAMILY_HELD_OUT_SEEDS, draw, family_name, family_seed
+from .grids import FourRooms, GridWorld
+from .markov import SourceWalk, SwitchingMarkovSource
 from .rooms import DEFAULT_OBJECT_SETS, RoomsWorld
-from .simulation import simulate
+from .sources import GridSource, Source, flip_bits, rooms_in_a_row
 
 __all__ = [
     "SUITE",
@@ -39,6 +51,7 @@ __all__ = [
     "GridSource",
     "SuiteWorld",
     "Source",
+    "family_world",
     "flip_bits",
     "suite_worlds",
 ]
@@ -47,112 +60,6 @@ Split = Literal["development", "held-out"]
 
 #: The two sets of worlds.
 SPLITS: tuple[Split, ...] = ("development", "held-out")
-
-#: Bits of a ``"neighborhood"`` code that a noisy sensor may flip: the eight
-#: neighbours (bit 4, the robot's own free cell, is always 0).
-_NEIGHBOUR_BITS = (0, 1, 2, 3, 5, 6, 7, 8)
-
-
-class Source(Protocol):
-    """What the suite needs of a world: labelled walks and a context count."""
-
-    @property
-    def n_contexts(self) -> int: ...
-
-    def walk(self, n_steps: int, seed: int = 0) -> SourceWalk: ...
-
-
-def flip_bits(observations: np.ndarray, p: float, seed: int) -> np.ndarray:
-    """``"neighborhood"`` observations seen through a noisy sensor: each of the
-    eight neighbour bits flipped independently with probability ``p``.
-
-    Parameters
-    ----------
-    observations : ndarray of int, shape (n,)
-    p : float in [0, 1]
-    seed : int
-        Seeds the noise (numpy's PCG64), apart from the walk's own seed.
-
-    Returns
-    -------
-    ndarray of uint16, shape (n,)
-    """
-    p = check_float("p", p, 0.0, 1.0)
-    rng = np.random.default_rng(check_seed(seed))
-    noisy = np.asarray(observations).astype(np.uint16)
-    for bit in _NEIGHBOUR_BITS:
-        flip = np.asarray(rng.random(noisy.shape[0]) < p, dtype=np.uint16)
-        noisy ^= flip << bit
-    return noisy
-
-
-class GridSource:
-    """A grid world as a suite source.
-
-    Parameters
-    ----------
-    world : RoomsWorld or GridWorld
-        For a :class:`RoomsWorld`, a visit is one generated room (its
-        ``room_ids``) and the specific observations are the world's
-        :meth:`~RoomsWorld.type_specific_observations`; for a static
-        :class:`GridWorld`, a visit is a stretch of steps in one context and
-        an observation is specific to a context when no free cell of another
-        context shows it.
-    noise : float, default 0.0
-        Bit-flip probability of the sensor (:func:`flip_bits`); the informed
-        steps are those of the noiseless walk.
-    """
-
-    def __init__(self, world: RoomsWorld | GridWorld, noise: float = 0.0) -> None:
-        self.world = world
-        self.noise = check_float("noise", noise, 0.0, 1.0)
-
-    @property
-    def n_contexts(self) -> int:
-        if isinstance(self.world, RoomsWorld):
-            return len(self.world.room_types)
-        return int(self.world.contexts.max()) + 1
-
-    @cached_property
-    def specific(self) -> dict[int, np.ndarray]:
-        """Context -> its specific (noiseless) observations."""
-        if isinstance(self.world, RoomsWorld):
-            return self.world.type_specific_observations()
-        codes = neighborhood_codes(self.world.layout)
-        free = ~self.world.layout & (self.world.contexts >= 0)
-        seen = [set(np.unique(codes[free & (self.world.contexts == k)]).tolist())
-                for k in range(self.n_contexts)]
-        return {k: np.array(sorted(own - set().union(*(s for j, s in enumerate(seen) if j != k))),
-                            dtype=np.int64) for k, own in enumerate(seen)}
-
-    def walk(self, n_steps: int, seed: int = 0) -> SourceWalk:
-        """One random walk of ``n_steps`` (one episode)."""
-        trajectory = simulate(self.world, n_steps, seed=seed)
-        context = trajectory.context
-        if isinstance(self.world, RoomsWorld):
-            visits = trajectory.room_ids.astype(np.int64)
-        else:
-            visits = np.cumsum(np.r_[True, context[1:] != context[:-1]]) - 1
-        informed = _informed(trajectory.observations, context, visits, self.specific)
-        observations = trajectory.observations
-        if self.noise > 0:
-            # the noise is seeded apart from the walk, by the same seed
-            observations = flip_bits(observations, self.noise, seed=seed + 2**32)
-        return SourceWalk(episodes=[observations], context=context, segment_ids=visits,
-                          informed=informed)
-
-
-def _informed(observations: np.ndarray, context: np.ndarray, visits: np.ndarray,
-              specific: Mapping[int, np.ndarray]) -> np.ndarray:
-    """Steps with a context at or after the first observation specific to
-    that context in the current visit."""
-    obs = observations.astype(np.int64)
-    size = max(int(obs.max()) + 1, 1)
-    table = np.zeros((len(specific) + 1, size), dtype=bool)
-    for k, values in specific.items():
-        table[k, values[values < size]] = True
-    row = np.where(context >= 0, context, len(specific)).astype(np.int64)
-    return (context >= 0) & since_first_hit(table[row, obs], visits)
 
 
 @dataclass(frozen=True)
@@ -219,38 +126,18 @@ FOUR_TYPES = {**THREE_TYPES, "l": ("#./#./##",)}
 TWO_SHAPES = {"p": ("##/##", "#.#"), "x": ("#.#/.#./#.#", "#/./#")}
 
 
-def _rooms_in_a_row(furniture: Sequence[Sequence[str]], side: int = 14) -> str:
-    """An ASCII map: rooms ``a``, ``b``, ... of ``side`` x ``side`` free cells
-    in a row, a door (``.``) in the middle of each wall between two rooms;
-    ``furniture[i]`` is a tile (rows of ``#``/``.``) repeated over room i with
-    a free margin of one cell."""
-    width = len(furniture) * (side + 1) + 1
-    rows = [["#"] * width for _ in range(side + 2)]
-    for i, tile in enumerate(furniture):
-        letter = chr(ord("a") + i)
-        left = 1 + i * (side + 1)
-        for r in range(side):
-            for c in range(side):
-                inner = 1 <= r < side - 1 and 1 <= c < side - 1
-                mark = tile[(r - 1) % len(tile)][(c - 1) % len(tile[0])] if inner else "."
-                rows[1 + r][left + c] = "#" if mark == "#" else letter
-        if i:
-            rows[1 + side // 2][left - 1] = "."
-    return "\n".join("".join(r) for r in rows)
-
-
-_MAP_DEV = _rooms_in_a_row([["#...", "....", "....", "...."],       # pillars
+_MAP_DEV = rooms_in_a_row([["#...", "....", "....", "...."],       # pillars
                             ["###..", ".....", "....."],              # bars
                             [".#...", "###..", ".#...", "....."]])    # crosses
-_MAP_HELD_OUT = _rooms_in_a_row([["#....", ".....", "..#..", "....."],  # staggered pillars
+_MAP_HELD_OUT = rooms_in_a_row([["#....", ".....", "..#..", "....."],  # staggered pillars
                                  ["#...", "#...", "...."],              # vertical bars
                                  ["##...", "##...", "....."],           # blocks
                                  ["###..", ".#...", "....."]])          # tees
 
 
 def _suite() -> dict[str, SuiteWorld]:
+    # every named world has been looked at: all are development worlds now
     dev: Split = "development"
-    held: Split = "held-out"
     worlds = [
         SuiteWorld("paper", dev, "the paper's world: y and s rooms, 20 objects, 50 x 50", 2,
                    _rooms()),
@@ -268,38 +155,121 @@ def _suite() -> dict[str, SuiteWorld]:
                    "each, switching every 1000 steps on average", 2, _chains(n_contexts=2)),
         SuiteWorld("chain-1", dev, "one Markov chain (no hidden context)", 1,
                    _chains(n_contexts=1, n_specific=0)),
-        SuiteWorld("tl", held, "t and l rooms (the alternative shapes)", 2,
+        # held out until issue #23 made the world family the held-out set
+        SuiteWorld("tl", dev, "t and l rooms (the alternative shapes)", 2,
                    _rooms(object_sets={"t": ("###\n.#.",), "l": ("#.\n#.\n##",)})),
-        SuiteWorld("shared-rare", held, "y and s rooms, three of four shapes shared small ones "
+        SuiteWorld("shared-rare", dev, "y and s rooms, three of four shapes shared small ones "
                    "(rarer cues)", 2, _rooms(object_sets=SHARED_RARE)),
-        SuiteWorld("two-shapes", held, "p and x rooms, two shapes per type", 2,
+        SuiteWorld("two-shapes", dev, "p and x rooms, two shapes per type", 2,
                    _rooms(object_sets=TWO_SHAPES)),
-        SuiteWorld("four-types", held, "y, s, t and l rooms", 4, _rooms(object_sets=FOUR_TYPES)),
-        SuiteWorld("dense", held, "the paper's rooms with 40 objects", 2, _rooms(n_objects=40)),
-        SuiteWorld("large-rooms", held, "the paper's rooms, 100 x 100 with 40 objects", 2,
+        SuiteWorld("four-types", dev, "y, s, t and l rooms", 4, _rooms(object_sets=FOUR_TYPES)),
+        SuiteWorld("dense", dev, "the paper's rooms with 40 objects", 2, _rooms(n_objects=40)),
+        SuiteWorld("large-rooms", dev, "the paper's rooms, 100 x 100 with 40 objects", 2,
                    _rooms(size=100, n_objects=40)),
-        SuiteWorld("noisy-0.05", held, "the paper's world, each sensor bit flipped with "
+        SuiteWorld("noisy-0.05", dev, "the paper's world, each sensor bit flipped with "
                    "p = 0.05", 2, _rooms(noise=0.05)),
-        SuiteWorld("map-four", held, "an ASCII map of four rooms of different furniture in a "
+        SuiteWorld("map-four", dev, "an ASCII map of four rooms of different furniture in a "
                    "row", 4, _grid(_MAP_HELD_OUT, "map-four")),
-        SuiteWorld("fourrooms", held, "the four-room map, 3x3 observations, the rooms as "
+        SuiteWorld("fourrooms", dev, "the four-room map, 3x3 observations, the rooms as "
                    "contexts", 4, lambda: GridSource(FourRooms())),
-        SuiteWorld("chains-4", held, "four Markov chains over 32 shared symbols, switching "
+        SuiteWorld("chains-4", dev, "four Markov chains over 32 shared symbols, switching "
                    "every 2000 steps on average", 4,
                    _chains(n_contexts=4, n_shared=32, switch_rate=0.0005, structure_seed=7)),
-        SuiteWorld("iid", held, "i.i.d. symbols (no hidden context)", 1,
+        SuiteWorld("iid", dev, "i.i.d. symbols (no hidden context)", 1,
                    _chains(n_contexts=1, n_specific=0, successors=24, concentration=100.0,
                            structure_seed=3)),
     ]
     return {w.name: w for w in worlds}
 
 
-#: Every world of the suite by name, development worlds first.
-SUITE: dict[str, SuiteWorld] = _suite()
+def _family_split(seed: int) -> Split:
+    """``"held-out"`` for the family's held-out seeds, else ``"development"``."""
+    return "held-out" if seed in FAMILY_HELD_OUT_SEEDS else "development"
+
+
+@cache
+def _draw_world(seed: int) -> SuiteWorld:
+    """The family's draw of ``seed`` as a suite world (built once)."""
+    d = draw(seed)
+    redrawn = f" (attempt {d.attempt})" if d.attempt else ""
+    return SuiteWorld(family_name(d.seed), _family_split(d.seed),
+                      f"family draw {d.seed}{redrawn}: {d.description}", d.n_contexts, d.make,
+                      train_seeds=(0, 1, 2), validation_seeds=(100, 101, 102),
+                      test_seeds=(1000, 1001, 1002))
+
+
+def family_world(name_or_seed: str | int) -> SuiteWorld:
+    """A draw of the world family (:mod:`.family`) as a suite world, by its
+    name (``family-0042``) or its seed; split ``"held-out"`` for
+    :data:`~.family.FAMILY_HELD_OUT_SEEDS`, ``"development"`` for every
+    other seed; 3 training, validation and test seeds.
+
+    Raises
+    ------
+    InvalidParameterError
+        For a name that is not a draw's.
+    """
+    if isinstance(name_or_seed, str):
+        seed = family_seed(name_or_seed)
+        if seed is None:
+            raise InvalidParameterError(f"{name_or_seed!r} is not the name of a family draw "
+                                        "(family-NNNN)")
+        return _draw_world(seed)
+    return _draw_world(check_int("seed", name_or_seed, 0))
+
+
+class _Suite(Mapping[str, SuiteWorld]):
+    """The suite by name: the named worlds, then the family's development
+    and held-out draws, each draw built on first access."""
+
+    def __init__(self, named: dict[str, SuiteWorld]) -> None:
+        self._named = named
+
+    @cached_property
+    def _draws(self) -> dict[str, int]:
+        """Draw name -> seed."""
+        return {family_name(s): s for s in (*FAMILY_DEVELOPMENT_SEEDS, *FAMILY_HELD_OUT_SEEDS)}
+
+    def __getitem__(self, name: str) -> SuiteWorld:
+        if name in self._named:
+            return self._named[name]
+        if name in self._draws:
+            return _draw_world(self._draws[name])
+        raise KeyError(name)
+
+    def __iter__(self) -> Iterator[str]:
+        yield from self._named
+        yield from self._draws
+
+    def __len__(self) -> int:
+        return len(self._named) + len(self._draws)
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._named or name in self._draws
+
+    def split_of(self, name: str) -> Split:
+        """The split of a world, without building a family draw."""
+        if name in self._named:
+            return self._named[name].split
+        return _family_split(self._draws[name])
+
+    @property
+    def named(self) -> dict[str, SuiteWorld]:
+        """The 20 named worlds (no family draw)."""
+        return dict(self._named)
+
+
+#: Every world of the suite by name: the named worlds, then the family's
+#: development draws, then its held-out draws (a mapping; a draw is built
+#: when first looked up).
+SUITE: _Suite = _Suite(_suite())
 
 
 def suite_worlds(split: str | None = None, names: Sequence[str] | None = None) -> list[SuiteWorld]:
     """The suite's worlds of one split (None: both), or the ones named.
+
+    ``"development"`` is the named worlds and the family's development
+    draws; ``"held-out"`` the family's held-out draws.
 
     Raises
     ------
@@ -315,4 +285,4 @@ def suite_worlds(split: str | None = None, names: Sequence[str] | None = None) -
     if split is None:
         return list(SUITE.values())
     check_choice("split", split, SPLITS)
-    return [w for w in SUITE.values() if w.split == split]
+    return [SUITE[n] for n in SUITE if SUITE.split_of(n) == split]
