@@ -62,7 +62,10 @@ environment so that each observation also carries the units the fitted model
 tracks online (:meth:`HierarchicalTransitionModel.tracker`)::
 
     env = ContextObservation(gym.make("context_discovery/Rooms-v0"), model)
-    obs, info = env.reset(seed=0)      # {"observation": ..., "context": [top unit + 1]}
+    obs, info = env.reset(seed=0)      # {"observation": ..., "context": [context + 1]}
+
+(the last row of ``transform``: the context layer, or the top level's unit
+for a model without one).
 """
 
 from .environments import ACTIONS, ENV_IDS, FourRoomsEnv, GridWorldEnv, RoomsEnv

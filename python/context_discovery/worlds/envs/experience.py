@@ -203,9 +203,11 @@ class ContextObservation(gym.Wrapper):
     """Add the context the model tracks to each observation of ``env``.
 
     The observation becomes ``{"observation": obs, "context": units}``, a
-    ``Dict`` space whose ``"context"`` is ``MultiDiscrete([n_units + 1, ...])``
-    over the chosen levels: the level's active unit plus one, 0 while the
-    level has no unit yet in the episode (a unit of -1 in ``transform``).
+    ``Dict`` space whose ``"context"`` is ``MultiDiscrete([n + 1, ...])``
+    over the chosen rows of ``transform``: the row's active unit (or
+    context) plus one, 0 while it has none yet in the episode (a -1 in
+    ``transform``); ``n`` is the level's number of units, or the model's
+    ``n_contexts_`` for the context layer.
     Observations are encoded into the model's symbols as
     :func:`collect_observations` encodes them, each ``reset`` starts a new
     episode of the tracker, so the context at each step is exactly
@@ -219,8 +221,11 @@ class ContextObservation(gym.Wrapper):
     model : HierarchicalTransitionModel
         A fitted model.
     levels : sequence of int, default (-1,)
-        The levels to add, in this order (negative values count from the
-        top: ``(-1,)`` is the top level only).
+        The rows of ``model.transform`` to add, in this order: ``0 ..
+        n_levels_ - 1`` the levels and, when the model has a context layer
+        (``n_contexts`` not None), ``n_levels_`` the contexts. Negative
+        values count from the last row: ``(-1,)`` is the context layer
+        alone, or the top level for a model without one.
     """
 
     def __init__(self, env: gym.Env, model: HierarchicalTransitionModel,
@@ -231,10 +236,12 @@ class ContextObservation(gym.Wrapper):
         super().__init__(env)
         self._encode = _encoder(env.observation_space)
         self._tracker = model.tracker()
-        n = model.n_levels_
-        self._levels = np.array(check_int_tuple("levels", levels, low=-n, high=n - 1),
-                                dtype=np.intp)
-        n_units = [model.levels_[lv].n_units + 1 for lv in self._levels]
+        # the tracker's rows are transform's: the levels, then the context layer
+        n = model.n_outputs_
+        rows = [row % n for row in check_int_tuple("levels", levels, low=-n, high=n - 1)]
+        self._levels = np.array(rows, dtype=np.intp)
+        n_units = [(model.levels_[row].n_units if row < model.n_levels_
+                    else int(model.n_contexts_ or 0)) + 1 for row in rows]
         self.observation_space = spaces.Dict({
             "observation": env.observation_space,
             "context": spaces.MultiDiscrete(n_units, dtype=np.int64),
