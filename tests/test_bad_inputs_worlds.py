@@ -308,3 +308,23 @@ def test_bad_input(case_id: str, call: Callable[[], object], error: type[BaseExc
 def test_case_ids_are_unique() -> None:
     ids = [row[0] for row in BAD_INPUTS]
     assert len(ids) == len(set(ids))
+
+
+def test_a_save_onto_a_directory_is_refused(tmp_path: Path) -> None:
+    """``save`` of a path that names a directory (an existing one, or one
+    ending with a separator, existing or not) raises InvalidParameterError
+    naming the path instead of writing ``<dir>.npz`` beside it; the check
+    is files.npz_target's, shared by trajectories, models and ``--out``."""
+    traj = cd.simulate(FourRooms(), 500, seed=0)
+    model = cd.HierarchicalTransitionModel(n_clusters=(4,), n_restarts=1,
+                                           n_contexts=None).fit(traj.observations)
+    (tmp_path / "existing").mkdir()
+    for save in (traj.save, model.save):
+        for given in (tmp_path / "existing", f"{tmp_path / 'existing'}/",
+                      f"{tmp_path / 'missing'}/", str(tmp_path) + "/.."):
+            with pytest.raises(InvalidParameterError, match=r"^path: .* (names|is) a directory"):
+                save(given)
+        with pytest.raises(InvalidParameterError, match=r"^path is empty"):
+            save("")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["existing"]
+    assert not list((tmp_path / "existing").iterdir())

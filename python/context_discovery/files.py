@@ -24,10 +24,10 @@ from typing import IO, Any
 
 import numpy as np
 
-from .errors import FileFormatError
+from .errors import FileFormatError, InvalidParameterError, InvalidTypeError
 
-__all__ = ["TEMP_PREFIX", "atomic_write", "read_npz", "npz_array", "npz_int", "to_jsonable",
-           "write_json"]
+__all__ = ["TEMP_PREFIX", "atomic_write", "npz_target", "read_npz", "npz_array", "npz_int",
+           "to_jsonable", "write_json"]
 
 #: Temporary files of :func:`atomic_write` are named ``.cd-tmp-<pid>-<hex>``
 #: (short, so that any legal target name can be saved).
@@ -102,6 +102,52 @@ def atomic_write(path: str | os.PathLike[str], write: Callable[[IO[bytes]], None
         tmp.unlink(missing_ok=True)
         raise
     return path
+
+
+def npz_target(path: str | os.PathLike[str], name: str = "path") -> Path:
+    """The ``.npz`` file a save of ``path`` writes: ``path`` itself when it
+    ends in ``.npz``, else ``path`` + ``.npz``.
+
+    The one check of a save's target, for the API (``model.save``,
+    ``Trajectory.save``) and the command line (``--out``): a path that names
+    a directory is refused rather than turned into a file beside it
+    (``Path("runs/")`` is ``runs``, which would become ``runs.npz``).
+
+    Parameters
+    ----------
+    path : str or path-like
+        The target the user gave.
+    name : str, default "path"
+        The argument or option, for the message (``"--out"``).
+
+    Returns
+    -------
+    pathlib.Path
+
+    Raises
+    ------
+    InvalidParameterError
+        When ``path`` is empty, ends with a path separator, or it or its
+        ``.npz`` form is an existing directory.
+    """
+    if not isinstance(path, str | os.PathLike):
+        raise InvalidTypeError(f"{name} must be a str or path, got {type(path).__name__}")
+    text = os.fspath(path)
+    if not isinstance(text, str):
+        raise InvalidTypeError(f"{name} must be a str path, got {type(text).__name__}")
+    if not text.strip():
+        raise InvalidParameterError(f"{name} is empty; give a file name, e.g. out.npz")
+    given = Path(text)
+    separators = tuple(s for s in (os.sep, os.altsep) if s)
+    if text.endswith(separators) or given.name in ("", ".", ".."):
+        raise InvalidParameterError(f"{name}: {text!r} names a directory; give a file name, "
+                                    f"e.g. {given / 'out.npz'}")
+    target = given if given.suffix == ".npz" else given.with_suffix(given.suffix + ".npz")
+    for p in (given, target):
+        if p.is_dir():
+            raise InvalidParameterError(
+                f"{name}: {p} is a directory; give a file name, e.g. {p / 'out.npz'}")
+    return target
 
 
 def _member_header(zf: zipfile.ZipFile, info: zipfile.ZipInfo, where: str) -> None:

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import FileFormatError, InvalidParameterError
-from ..files import to_jsonable, write_json
+from ..files import npz_target, to_jsonable, write_json
 from ..learning import metrics
 from ..learning.evaluation import evaluate_levels
 from ..learning.hierarchy import HierarchicalTransitionModel
@@ -61,14 +61,10 @@ def _check_writable(directory: Path, option: str) -> None:
 
 
 def output_file(path: str, option: str = "--out") -> Path:
-    """The ``.npz`` file a save of ``path`` writes, checked: not a
-    directory, in an existing writable directory."""
-    given = Path(path)
-    target = given if given.suffix == ".npz" else given.with_suffix(given.suffix + ".npz")
-    for p in (given, target):
-        if p.is_dir():
-            raise InvalidParameterError(
-                f"{option}: {p} is a directory; give a file name, e.g. {p / 'out.npz'}")
+    """The ``.npz`` file a save of ``path`` writes, checked: not empty, not
+    a directory (:func:`~context_discovery.files.npz_target`), in an
+    existing writable directory."""
+    target = npz_target(path, option)
     parent = target.parent
     if parent.exists() and not parent.is_dir():
         raise InvalidParameterError(f"{option}: {parent} is a file, not a directory")
@@ -81,6 +77,8 @@ def output_file(path: str, option: str = "--out") -> Path:
 def output_dir(path: str, option: str = "--out") -> Path:
     """Make the output directory ``path`` (and missing parents) after
     checking that it is, or can be, a writable directory."""
+    if not path.strip():  # Path("") is "." and would write into the working directory
+        raise InvalidParameterError(f"{option} is empty; give a directory, e.g. results")
     p = Path(path)
     existing = p
     while not existing.exists() and existing != existing.parent:

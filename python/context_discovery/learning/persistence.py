@@ -38,7 +38,7 @@ import numpy as np
 
 from .._native import __version__
 from ..errors import FileFormatError
-from ..files import atomic_write, read_npz
+from ..files import atomic_write, npz_target, read_npz
 
 __all__ = [
     "write_archive",
@@ -86,9 +86,7 @@ def write_archive(
     payload = {_META_KEY: np.array(json.dumps(meta, sort_keys=True))}
     for name, arr in arrays.items():
         payload[_ARRAY_PREFIX + name] = np.asarray(arr)
-    target = Path(path)
-    if target.suffix != ".npz":
-        target = target.with_suffix(target.suffix + ".npz")
+    target = npz_target(path)
     atomic_write(target, lambda fh: np.savez_compressed(fh, **payload))  # type: ignore[arg-type]
     return target
 

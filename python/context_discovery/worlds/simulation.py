@@ -18,7 +18,7 @@ import numpy as np
 
 from .. import _native
 from ..errors import FileFormatError, InvalidParameterError, InvalidTypeError
-from ..files import atomic_write, npz_array, npz_int, read_npz
+from ..files import atomic_write, npz_array, npz_int, npz_target, read_npz
 from ..memory import check_memory
 from ..validation import check_bool, check_choice, check_int, check_seed, is_integer
 from .grids import MAX_SIDE, OBSERVATION_MODELS, GridWorld
@@ -86,10 +86,16 @@ class Trajectory:
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Write the trajectory to an ``.npz`` file, atomically (a temporary
         file renamed into place, so an interrupted save leaves nothing half
-        written). Returns the path written."""
-        path = Path(path)
-        if path.suffix != ".npz":
-            path = path.with_suffix(path.suffix + ".npz")
+        written). Returns the path written: ``path``, with ``.npz`` added
+        when it has another suffix.
+
+        Raises
+        ------
+        InvalidParameterError
+            When ``path`` names a directory (an existing one, or a path
+            ending with a separator).
+        """
+        path = npz_target(path)
         def write(fh: IO[bytes]) -> None:
             np.savez(
                 fh,
