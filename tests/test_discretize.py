@@ -68,6 +68,22 @@ def test_integer_input_is_read_as_float() -> None:
     assert codes.shape == (500,)
 
 
+@pytest.mark.parametrize(("fitted", "given"), [(np.float64, np.float32),
+                                                (np.float64, np.int64),
+                                                (np.float32, np.float64),
+                                                (np.float32, np.int64)])
+def test_transform_converts_to_the_fitted_dtype(fitted: type, given: type) -> None:
+    """A codebook fitted on one dtype codes another (k-means' own predict
+    raised "Buffer dtype mismatch"), the same codes as the fitted dtype."""
+    x = np.round(blobs(1000) * 2).astype(fitted)
+    book = ObservationCodebook(n_codes=4, random_state=0).fit(x)
+    assert book.cluster_centers_.dtype == np.dtype(fitted)
+    codes = book.transform(x.astype(given))
+    np.testing.assert_array_equal(codes, book.transform(x))
+    episodes = book.transform([x[:10].astype(given), x[10:].astype(given)])
+    np.testing.assert_array_equal(np.concatenate(episodes), codes)
+
+
 def test_pipeline_with_the_hierarchy_end_to_end() -> None:
     x = blobs(3000)
     episodes = [x[:1500], x[1500:]]

@@ -137,6 +137,10 @@ class ObservationCodebook(TransformerMixin, BaseEstimator):
         Parameters
         ----------
         observations : array_like of float, shape (n_steps, ``n_features_in_``), or list of such
+            Converted to the dtype the codebook was fitted on (the centres'
+            dtype, float32 or float64) when of another one, as
+            scikit-learn's own estimators do: float32 or integer
+            observations code with a float64 codebook, and the other way.
 
         Returns
         -------
@@ -145,6 +149,8 @@ class ObservationCodebook(TransformerMixin, BaseEstimator):
         """
         check_is_fitted(self, "kmeans_")
         x, lengths = _as_rows(observations, self.n_features_in_)
+        # k-means' compiled predict takes the centres' dtype only ("Buffer dtype mismatch")
+        x = x.astype(self.cluster_centers_.dtype, copy=False)
         codes = self.kmeans_.predict(x).astype(code_dtype(int(self.n_codes)))
         if lengths is None:
             return codes
