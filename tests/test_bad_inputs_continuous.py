@@ -19,6 +19,7 @@ from context_discovery.errors import (
 )
 from context_discovery.learning.discretize import ObservationCodebook
 from context_discovery.reproduction.continuous import continuous
+from context_discovery.reproduction.sweep import sweep
 from context_discovery.worlds.sensors import RangeSensorWorld
 
 X = np.random.default_rng(0).normal(size=(50, 3)).astype(np.float32)
@@ -134,6 +135,15 @@ BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
      r"n_jobs must be an integer >= 1 or < 0 \(-1: all cores\), got 0"),
     ("n_jobs not an integer", lambda: continuous(n_jobs=1.5),  # type: ignore[arg-type]
      InvalidTypeError, r"n_jobs must be an integer, got float 1.5"),
+    ("n_jobs absurd", lambda: continuous(n_jobs=10**19), InvalidParameterError,
+     r"n_jobs must be at most 1024 \(and at least -1024; -1: all cores\), got "
+     r"10000000000000000000"),
+    ("n_jobs too negative", lambda: continuous(n_jobs=-1025), InvalidParameterError,
+     r"n_jobs must be at most 1024 .*got -1025"),
+    ("rooms n_jobs absurd", lambda: cd.experiments.rooms(n_jobs=10**19),
+     InvalidParameterError, r"n_jobs must be at most 1024"),
+    ("sweep n_jobs absurd", lambda: list(sweep(int, [("1",)], n_jobs=2**70)),
+     InvalidParameterError, r"n_jobs must be at most 1024"),
     ("rooms n_jobs 0", lambda: cd.experiments.rooms(n_jobs=0), InvalidParameterError,
      r"n_jobs must be an integer >= 1 or < 0 \(-1: all cores\), got 0"),
     ("configurations not a mapping", lambda: continuous(configurations=["default"]),  # type: ignore[arg-type]

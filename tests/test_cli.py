@@ -226,9 +226,13 @@ def test_error_bad_number(tmp_path, capsys, value):
     assert "--steps" in msg
 
 
-def test_error_bad_jobs(tmp_path, capsys):
-    msg = _error(["reproduce", "rooms", "--jobs", "0", "--out", str(tmp_path)], capsys)
-    assert "--jobs" in msg and "expected an integer >= 1 or -1" in msg
+@pytest.mark.parametrize("value", ["0", "-2", "1025", "10000000000000000000"])
+def test_error_bad_jobs(tmp_path, capsys, value):
+    # an absurd count was a 67-line OverflowError traceback from joblib's workers
+    msg = _error(["reproduce", "suite", "--quick", "--jobs", value, "--out",
+                  str(tmp_path / "r")], capsys)
+    assert "--jobs" in msg and "expected an integer from 1 to 1024 or -1" in msg
+    assert not (tmp_path / "r").exists()
 
 
 @pytest.mark.parametrize("args", [["--seed", "-1"], ["--seed", "x"], ["--n-clusters", "3,a"],

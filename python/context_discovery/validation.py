@@ -25,6 +25,7 @@ __all__ = [
     "is_integer",
     "check_int",
     "check_n_jobs",
+    "MAX_N_JOBS",
     "check_seed",
     "check_bool",
     "check_choice",
@@ -38,6 +39,10 @@ __all__ = [
     "check_float",
     "split_list",
 ]
+
+#: The most workers ``n_jobs`` may ask for (a Dask cluster's are all used
+#: with -1).
+MAX_N_JOBS = 1024
 
 #: The largest seed: seeds are unsigned 64-bit integers.
 SEED_MAX = 2**64 - 1
@@ -81,11 +86,16 @@ def check_seed(seed: object, name: str = "seed") -> int:
 
 def check_n_jobs(n_jobs: object) -> int:
     """``n_jobs`` as joblib takes it: a positive number of workers, or a
-    negative one counted from the number of cores (-1: all of them)."""
+    negative one counted from the number of cores (-1: all of them), at
+    most :data:`MAX_N_JOBS` either way (joblib's workers fail with a long
+    OverflowError traceback on absurd counts)."""
     number = check_int("n_jobs", n_jobs)
     if number == 0:
         raise InvalidParameterError("n_jobs must be an integer >= 1 or < 0 (-1: all cores), "
                                     "got 0")
+    if abs(number) > MAX_N_JOBS:
+        raise InvalidParameterError(f"n_jobs must be at most {MAX_N_JOBS} (and at least "
+                                    f"-{MAX_N_JOBS}; -1: all cores), got {number}")
     return number
 
 

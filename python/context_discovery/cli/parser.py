@@ -34,7 +34,7 @@ from collections.abc import Callable, Sequence
 from typing import Any, NoReturn
 
 from ..errors import InvalidParameterError
-from ..validation import split_list
+from ..validation import MAX_N_JOBS, split_list
 
 __all__ = ["main", "build_parser"]
 
@@ -105,11 +105,12 @@ def seed_int(text: str) -> int:
 
 
 def jobs_int(text: str) -> int:
-    """A number of parallel runs: an integer >= 1, or -1 for every core."""
+    """A number of parallel runs: an integer in ``[1, MAX_N_JOBS]``, or -1
+    for every core."""
     value = _parse_int(text)
-    if value < 1 and value != -1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1 or -1 (every core), "
-                                         f"got {text!r}")
+    if (value < 1 and value != -1) or value > MAX_N_JOBS:
+        raise argparse.ArgumentTypeError(f"expected an integer from 1 to {MAX_N_JOBS} or -1 "
+                                         f"(every core), got {text!r}")
     return value
 
 
@@ -162,7 +163,8 @@ def _add_reproduce(sub: argparse._SubParsersAction) -> None:
                    help="output directory, made if missing (default: results/)")
     p.add_argument("--jobs", type=jobs_int, default=1, metavar="N",
                    help="independent runs (seeds x configurations) at once in worker "
-                        "processes, -1: every core (default 1); the numbers do not change")
+                        f"processes, at most {MAX_N_JOBS}, -1: every core (default 1); the "
+                        "numbers do not change")
     p.add_argument("--methods", default=None, metavar="M[,M...]",
                    help="suite and peers only: the methods to run (defaults, paper, "
                         "flat-spectral, hmm, hmm-4x, chmm; default: the experiment's own)")
