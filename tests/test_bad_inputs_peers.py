@@ -4,12 +4,15 @@ bad value."""
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 import pytest
 from sklearn.exceptions import NotFittedError
 
+from context_discovery.cli import main
 from context_discovery.errors import (
     CapacityError,
     InvalidParameterError,
@@ -23,6 +26,8 @@ from context_discovery.reproduction.peers import (
     FlatSpectralPeer,
     HierarchicalPeer,
 )
+from context_discovery.reproduction.reproduce import EXPERIMENTS, check_selection
+from context_discovery.reproduction.suite import SuiteSelection
 
 _EPISODES = [np.array([0, 1, 2, 1, 0, 2] * 20)]
 
@@ -104,3 +109,28 @@ def test_clone_hmm_refuses_a_walk_beyond_the_memory(monkeypatch: pytest.MonkeyPa
 def test_bad_input(call: Callable[[], object], error: type[BaseException], match: str) -> None:
     with pytest.raises(error, match=match):
         call()
+
+
+@pytest.mark.parametrize("args", [["peers"], ["peers", "--methods", "defaults,hmm"],
+                                  ["suite", "--methods", "hmm-4x"]])
+def test_missing_hmmlearn_is_one_line_before_any_work(
+        args: list[str], monkeypatch: pytest.MonkeyPatch, tmp_path: Path,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    """Without hmmlearn, a reproduce that would run an HMM peer stops at once
+    with one line naming the extra to install, exit 2, nothing written (it
+    was a ModuleNotFoundError traceback after the other methods had run,
+    leaving an empty peers/ directory)."""
+    monkeypatch.setitem(sys.modules, "hmmlearn", None)  # import hmmlearn fails
+    monkeypatch.setitem(sys.modules, "hmmlearn.hmm", None)
+    code = main(["reproduce", *args, "--quick", "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2
+    assert len(err) == 1 and err[0].startswith("context-discovery: error: ")
+    assert 'hmmlearn is not installed (the optional extra peers): pip install ' \
+           '"context-discovery[peers]"' in err[0]
+    assert not (tmp_path / "out").exists()
+    with pytest.raises(InvalidParameterError, match=r"^CategoricalHMMPeer: hmmlearn is not"):
+        CategoricalHMMPeer(n_states=2, n_contexts=2).fit([np.array([0, 1, 0, 1])])
+    # the experiments without an HMM need no hmmlearn
+    check_selection([*EXPERIMENTS, "suite"], None)
+    check_selection(["peers"], SuiteSelection(methods=("defaults", "chmm")))

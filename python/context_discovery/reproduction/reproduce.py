@@ -36,6 +36,7 @@ from . import continuous as continuous_sensor
 from . import experiments, suite
 from . import figures as plots
 from .experiments import StageSeconds
+from .peers import check_dependencies
 
 __all__ = ["EXPERIMENTS", "HEATMAP_STEPS", "HEATMAP_STEPS_QUICK", "Console", "Report",
            "ReportSeconds", "run", "reproduce", "check_selection", "versions", "environment",
@@ -528,17 +529,30 @@ def run(experiment: str, out: Path, quick: bool = False, seed: int = 0,
     return _RUNNERS[experiment](out, quick, seed, console, n_jobs)
 
 
+#: The methods ``suite`` and ``peers`` run when ``--methods`` is not given.
+_DEFAULT_METHODS: dict[str, tuple[str, ...]] = {"suite": suite.SUITE_METHODS,
+                                                "peers": suite.PEER_METHODS}
+
+
 def check_selection(names: Sequence[str], selection: suite.SuiteSelection | None) -> None:
-    """Raise :class:`~context_discovery.errors.InvalidParameterError` when
+    """The checks ``reproduce`` makes before any output: raise
+    :class:`~context_discovery.errors.InvalidParameterError` when
     ``selection`` selects something and an experiment of ``names`` is not
-    of the suite (the check ``reproduce`` makes before any output)."""
-    if selection is None or selection == suite.SuiteSelection():
-        return
+    of the suite, or when a method the suite experiments of ``names`` would
+    run needs an optional dependency that is not installed (hmmlearn)."""
+    selected = selection is not None and selection != suite.SuiteSelection()
     others = [n for n in names if n not in _SUITE_RUNNERS]
-    if others:
+    if selected and others:
         raise InvalidParameterError(
             f"--methods and --worlds select within {' and '.join(SUITE_EXPERIMENTS)}, not "
             f"{', '.join(others)}")
+    for name in names:
+        if name not in _SUITE_RUNNERS:
+            continue
+        if selection is not None and selection.methods is not None:
+            check_dependencies(selection.methods, "--methods")
+        else:
+            check_dependencies(_DEFAULT_METHODS[name], f"reproduce {name}, default method(s)")
 
 
 def reproduce(names: Sequence[str], root: Path, quick: bool, seed: int,

@@ -24,19 +24,21 @@ bits per predicted step are ``-ll / ln 2 / (n - n_episodes)``.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Protocol
 
 import numpy as np
 
 from ...learning.hierarchy import HierarchicalTransitionModel
-from .categorical_hmm import UNSEEN_PROBABILITY, CategoricalHMMPeer
+from .categorical_hmm import UNSEEN_PROBABILITY, CategoricalHMMPeer, hmmlearn_hmm
 from .clone_hmm import CloneHMMPeer
 from .flat import FlatSpectralPeer, observation_clusters
 from .hierarchical import HierarchicalPeer
 
 __all__ = [
     "PEERS",
+    "NEEDS_HMMLEARN",
+    "check_dependencies",
     "Peer",
     "PredictivePeer",
     "CategoricalHMMPeer",
@@ -75,3 +77,19 @@ PEERS: dict[str, Callable[[int], Peer]] = {
     "paper": lambda k: HierarchicalPeer(HierarchicalTransitionModel.paper()),
     "defaults": lambda k: HierarchicalPeer(HierarchicalTransitionModel()),
 }
+
+#: The methods of :data:`PEERS` that need hmmlearn (the extra ``peers``).
+NEEDS_HMMLEARN: tuple[str, ...] = ("hmm", "hmm-4x")
+
+
+def check_dependencies(methods: Sequence[str], what: str = "the method") -> None:
+    """Raise :class:`~context_discovery.errors.InvalidParameterError` when a
+    method of ``methods`` needs an optional dependency that is not
+    installed, before any run starts (so nothing is half done).
+
+    ``what`` says in the message where the methods come from (``"--methods"``,
+    ``"reproduce peers, default methods"``).
+    """
+    needing = [m for m in methods if m in NEEDS_HMMLEARN]
+    if needing:
+        hmmlearn_hmm(f"{what} {', '.join(repr(m) for m in needing)}")

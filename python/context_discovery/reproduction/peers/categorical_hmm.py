@@ -8,6 +8,9 @@ hmmlearn's own posteriors are smoothed over the whole sequence, not causal.
 
 from __future__ import annotations
 
+import importlib
+from types import ModuleType
+
 import numpy as np
 
 from ...errors import InvalidParameterError
@@ -23,12 +26,31 @@ from .filtering import (
     with_identity,
 )
 
-__all__ = ["CategoricalHMMPeer", "UNSEEN_PROBABILITY"]
+__all__ = ["CategoricalHMMPeer", "UNSEEN_PROBABILITY", "HMMLEARN_MISSING", "hmmlearn_hmm"]
+
+#: What to do when hmmlearn is not installed (the end of the error message).
+HMMLEARN_MISSING = ('hmmlearn is not installed (the optional extra peers): pip install '
+                    '"context-discovery[peers]"')
 
 #: The probability with which every state emits the reserved symbol (any
 #: symbol never seen in training), the emission rows renormalised: such a
 #: symbol neither stops the filter nor makes the log-likelihood infinite.
 UNSEEN_PROBABILITY = 1e-6
+
+
+def hmmlearn_hmm(what: str = "CategoricalHMMPeer") -> ModuleType:
+    """``hmmlearn.hmm``, the optional extra ``peers``.
+
+    Raises
+    ------
+    InvalidParameterError
+        When hmmlearn cannot be imported: one line naming ``what`` needs it
+        and the extra to install (instead of a ModuleNotFoundError traceback).
+    """
+    try:
+        return importlib.import_module("hmmlearn.hmm")
+    except ImportError:
+        raise InvalidParameterError(f"{what}: {HMMLEARN_MISSING}") from None
 
 
 class CategoricalHMMPeer:
@@ -90,9 +112,10 @@ class CategoricalHMMPeer:
         Raises
         ------
         InvalidParameterError
-            When the state map needs ``context`` and it is missing.
+            When the state map needs ``context`` and it is missing, or
+            hmmlearn is not installed.
         """
-        from hmmlearn.hmm import CategoricalHMM  # the optional extra
+        CategoricalHMM = hmmlearn_hmm().CategoricalHMM  # noqa: N806 (a class)
 
         seq, starts = check_episodes(episodes)
         mapped = self.n_states > self.n_contexts
