@@ -328,3 +328,55 @@ def test_a_save_onto_a_directory_is_refused(tmp_path: Path) -> None:
             save("")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["existing"]
     assert not list((tmp_path / "existing").iterdir())
+
+
+def test_the_vectorised_map_parser_agrees_with_the_row_by_row_one() -> None:
+    """Maps of '#', '.', letters and whitespace are parsed with numpy; on
+    random ones (well formed or not), the cells and every message are those
+    of the row-by-row parser (which handles any other character)."""
+    import random
+
+    from context_discovery.worlds import grids
+
+    def parse(function: Callable[[str], np.ndarray], text: str) -> object:
+        try:
+            return function(text).tolist()
+        except WorldError as err:
+            return str(err)
+
+    rng = random.Random(0)
+    pieces = ["#", ".", "a", "B", " ", "\t", "\n", "\r", "\r\n", "\n\n", "  \n"]
+    for _ in range(3000):
+        if rng.random() < 0.5:
+            text = "".join(rng.choice(pieces) for _ in range(rng.randint(0, 30)))
+        else:  # a map, some rows spoilt
+            width = rng.randint(1, 4)
+            rows = ["".join(rng.choice("#.a") for _ in range(width))
+                    + (rng.choice([" ", "#", "\n", " #"]) if rng.random() < 0.15 else "")
+                    for _ in range(rng.randint(1, 4))]
+            separator = rng.choice(["\n", "\r\n", "\r"])
+            text = (rng.choice(["", "\n", " \n", "\t"]) + separator.join(rows)
+                    + rng.choice(["", "\n", "\n\n ", " "]))
+        assert parse(grids._map_chars, text) == parse(grids._map_chars_by_row, text), repr(text)
+
+
+def test_a_map_is_checked_against_memory_before_it_is_parsed(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """from_ascii refuses a map larger than the memory it would take
+    (CapacityError naming its length) before allocating anything: a 4000 x
+    4000 map ran 6 s and a 20000 x 20000 one ended in a bare MemoryError."""
+    monkeypatch.setenv("CONTEXT_DISCOVERY_MEMORY_LIMIT", str(10**6))
+    wall, room = "#" * 1000 + "\n", "#" + "." * 998 + "#\n"
+    big = wall + room * 998 + wall
+    with pytest.raises(CapacityError, match=r"^len\(map\)=1001000 needs 16\.0 MB \(16 bytes "
+                                            r"per character to parse it\)"):
+        GridWorld.from_ascii(big)
+    with pytest.raises(CapacityError, match=r"^len\(map\)=1001000 needs"):
+        GridWorld.from_ascii(big.replace("#", "?"))
+    monkeypatch.setenv("CONTEXT_DISCOVERY_MEMORY_LIMIT", str(17 * 10**6))
+    assert GridWorld.from_ascii(big).shape == (1000, 1000)
+
+
+def test_a_map_with_a_byte_order_mark() -> None:
+    """A leading BOM is dropped (it made line 1 one character longer)."""
+    assert GridWorld.from_ascii("\ufeff" + LABELLED).context_names == ("a", "b")

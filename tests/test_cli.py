@@ -440,3 +440,25 @@ def test_reproduce_suite_and_peers_run_the_selection_only(tmp_path: Path) -> Non
     peers = _report(tmp_path, "peers")["metrics"]["runs"]
     assert [(r["world"], r["method"], r["n_contexts_found"]) for r in peers] == [
         ("chain-1", "defaults", 1)]
+
+
+def test_map_file_with_a_byte_order_mark(tmp_path, capsys):
+    # a BOM (Windows editors) made line 1 one character longer than line 2
+    room = tmp_path / "map.txt"
+    room.write_bytes(b"\xef\xbb\xbf#######\r\n#aa.bb#\r\n#######\r\n")
+    traj = tmp_path / "t.npz"
+    assert main(["simulate", str(room), "--steps", "500", "--out", str(traj), "--quiet"]) == 0
+    assert cd.Trajectory.load(traj).world == "map"
+
+
+def test_map_file_is_checked_against_memory_before_it_is_read(tmp_path, capsys, monkeypatch):
+    # 10 MB of newlines took 1.25 GB while the whole file was read and split
+    big = tmp_path / "big.txt"
+    big.write_bytes(b"\n" * 1_000_000)
+    monkeypatch.setenv("CONTEXT_DISCOVERY_MEMORY_LIMIT", str(10**7))
+    read = []
+    monkeypatch.setattr(Path, "read_bytes", lambda self: read.append(self) or b"")
+    msg = _error(["simulate", str(big), "--steps", "1000", "--out", str(tmp_path / "t.npz")],
+                 capsys)
+    assert f"the size of {big}=1000000 needs 18.0 MB (18 bytes per byte of a map file" in msg
+    assert not read

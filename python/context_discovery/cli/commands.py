@@ -32,12 +32,14 @@ from ..files import npz_target, to_jsonable, write_json
 from ..learning import metrics
 from ..learning.evaluation import evaluate_levels
 from ..learning.hierarchy import HierarchicalTransitionModel
+from ..memory import check_memory
 from ..reproduction import figures as plots
 from ..reproduction import reproduce as repro
 from ..reproduction.experiments import ALTERNATIVE_OBJECT_SETS
 from ..reproduction.suite import SuiteSelection
 from ..validation import split_list
 from ..worlds import FourRooms, GridWorld, RoomsWorld
+from ..worlds.grids import MAP_BYTES_PER_CHAR
 from ..worlds.simulation import Trajectory
 from ..worlds.simulation import simulate as simulate_walk
 
@@ -166,15 +168,28 @@ def _world_from_args(args: argparse.Namespace) -> GridWorld | RoomsWorld:
         return FourRooms()
     p = Path(args.world)
     if p.is_file():
-        try:
-            text = p.read_text(encoding="utf-8")
-        except UnicodeDecodeError:
-            raise InvalidParameterError(f"{args.world} is not a text file with an ASCII map"
-                                        ) from None
-        return GridWorld.from_ascii(text, name=p.stem)
+        return GridWorld.from_ascii(_read_map(p), name=p.stem)
     raise InvalidParameterError(
         f"unknown world {args.world!r}: use one of {', '.join(WORLDS)} or the path of an ASCII "
         "map file ('#' wall, '.' free)")
+
+
+#: Bytes of memory per byte of an ASCII map file, read and parsed: the
+#: file's bytes, their text, and :data:`~context_discovery.worlds.grids.MAP_BYTES_PER_CHAR`
+#: for the parse (a map of other characters is checked again by the parser).
+MAP_FILE_BYTES_PER_BYTE = 2 + MAP_BYTES_PER_CHAR
+
+
+def _read_map(path: Path) -> str:
+    """The text of an ASCII map file, its size checked against memory
+    before it is read; a UTF-8 byte-order mark (Windows editors) is dropped."""
+    size = path.stat().st_size
+    check_memory(f"the size of {path}", size, size * MAP_FILE_BYTES_PER_BYTE,
+                 f"{MAP_FILE_BYTES_PER_BYTE} bytes per byte of a map file, read and parsed")
+    try:
+        return path.read_bytes().decode("utf-8-sig")
+    except UnicodeDecodeError:
+        raise InvalidParameterError(f"{path} is not a text file with an ASCII map") from None
 
 
 def _warn_single_context(trajectory: Trajectory, path: str) -> None:

@@ -24,6 +24,7 @@ import numpy as np
 
 from .. import _native
 from ..errors import InvalidParameterError, InvalidTypeError, WorldError
+from ..memory import check_memory
 from ..validation import as_bool_array, as_int_array, check_array_range
 
 __all__ = [
@@ -109,29 +110,126 @@ def parse_shape(text: str) -> np.ndarray:
     return shape
 
 
+#: Bytes of memory :meth:`GridWorld.from_ascii` takes per character of a map
+#: of only ``#``, ``.``, letters, spaces, tabs and line breaks, at its peak,
+#: the world's arrays included (tracemalloc: 10.0 on a 4000 x 4000 map, 13.8
+#: on a map of 3 columns, the narrowest one; 4.0 on blank lines), checked
+#: before parsing.
+MAP_BYTES_PER_CHAR = 16
+
+#: The same for any other map, parsed row by row in Python (for the messages
+#: that name the line and cell of a mistake): per character, and per line
+#: (tracemalloc: 3.4 per character on a 1000 x 1000 map, 85 per character on
+#: 30000 x 3, i.e. about 4 per character and 330 per line).
+MAP_BYTES_PER_CHAR_SLOW, MAP_BYTES_PER_LINE_SLOW = 4, 400
+
+# byte classes of the vectorised parser (any other byte: the row-by-row one)
+_OTHER, _BREAK, _BLANK, _CELL = 0, 1, 2, 3
+_CLASS = np.zeros(256, dtype=np.uint8)
+_CLASS[[ord("\n"), ord("\r")]] = _BREAK
+_CLASS[[ord(" "), ord("\t")]] = _BLANK
+_CLASS[[ord(c) for c in WALL + FREE + string.ascii_letters]] = _CELL
+
+#: Cells per chunk where a whole-map pass would take 8 bytes per cell.
+_CHUNK = 1 << 20
+
+_MAP_HINT = ("use '#' for a wall, '.' for a free cell and a letter for the free cells of a "
+             "named room")
+
+
+def _single_line(row: str) -> WorldError:
+    return WorldError(f"map has a single line, {row!r}; a map needs a wall row above "
+                      "and below (to read a file: GridWorld.from_ascii(path.read_text()))")
+
+
+def _map_chars(text: str) -> np.ndarray:
+    """The cells of an ASCII map as a 2-D array of character codes (uint8),
+    with the checks and messages of :func:`_ascii_rows` and
+    :func:`_check_characters` (a map of any other character goes through
+    them, row by row)."""
+    check_memory("len(map)", len(text), len(text) * MAP_BYTES_PER_CHAR,
+                 f"{MAP_BYTES_PER_CHAR} bytes per character to parse it")
+    raw = np.frombuffer(text.encode("utf-8"), dtype=np.uint8)
+    cls = _CLASS[raw]
+    if raw.size and cls.min() == _OTHER:
+        # a character the vectorised rules do not cover (an unknown one, a
+        # vertical tab, ...): Python's own splitlines and strip, as before
+        n_lines = text.count("\n") + text.count("\r") + text.count("\v") + 1
+        check_memory("len(map)", len(text),
+                     len(text) * MAP_BYTES_PER_CHAR_SLOW + n_lines * MAP_BYTES_PER_LINE_SLOW,
+                     f"{MAP_BYTES_PER_CHAR_SLOW} bytes per character and "
+                     f"{MAP_BYTES_PER_LINE_SLOW} per line ({n_lines} lines) to parse a map "
+                     "with characters other than '#', '.', letters and whitespace")
+        del raw, cls
+        return _map_chars_by_row(text)
+    # "\r\n" is one line break, as for splitlines: its "\r" is a blank
+    cls[:-1][(raw[:-1] == ord("\r")) & (raw[1:] == ord("\n"))] = _BLANK
+    cell = cls == _CELL
+    if not cell.any():
+        raise WorldError("map is empty")
+    first = int(np.argmax(cell))
+    last = cell.size - 1 - int(np.argmax(cell[::-1]))
+    del cell
+    lines_before = int(np.count_nonzero(cls[:first] == _BREAK))  # line of row 0, minus 1
+    core_cls, core = cls[first:last + 1], raw[first:last + 1]
+    kept = core_cls != _BLANK
+    seq_cls = core_cls[kept]  # the rows' cells and the breaks between them
+    breaks = seq_cls == _BREAK
+    double = breaks[:-1] & breaks[1:]
+    if double.any():
+        k = int(np.count_nonzero(breaks[:int(np.argmax(double))]))
+        raise WorldError(f"map: line {lines_before + k + 2} is blank; the rows of a map or "
+                         "shape must follow one another")
+    # a row is one run of cells: a blank between two cells of a row is an
+    # unknown character, for the row-by-row messages
+    run_starts = (core_cls == _CELL) & np.r_[True, core_cls[:-1] != _CELL]
+    if int(np.count_nonzero(run_starts)) != int(np.count_nonzero(breaks)) + 1:
+        del raw, cls, core_cls, core, kept, seq_cls, breaks, double, run_starts
+        return _map_chars_by_row(text)
+    ends = np.flatnonzero(breaks)
+    lengths = np.diff(np.r_[-1, ends, breaks.size]) - 1
+    if lengths.size == 1:
+        raise _single_line(core.tobytes().decode("ascii"))
+    wrong = np.flatnonzero(lengths != lengths[0])
+    if wrong.size:
+        k = int(wrong[0])
+        raise WorldError(f"map: line {lines_before + k + 1} has {int(lengths[k])} characters, "
+                         f"line {lines_before + 1} has {int(lengths[0])} (rows must be of "
+                         "equal length)")
+    return core[kept][~breaks].reshape(lengths.size, int(lengths[0]))
+
+
+def _map_chars_by_row(text: str) -> np.ndarray:
+    """:func:`_map_chars` in Python, row by row (any character)."""
+    rows = _ascii_rows(text, "map")
+    if len(rows) == 1:
+        raise _single_line(rows[0][1])
+    _check_characters(rows, "map", ROOM_LETTERS | {WALL, FREE}, _MAP_HINT)
+    return np.array([np.frombuffer(row.encode("ascii"), dtype=np.uint8) for _, row in rows])
+
+
 def _parse_map(text: str) -> tuple[np.ndarray, np.ndarray | None, tuple[str, ...]]:
     """An ASCII map as ``(layout, contexts, context_names)``: the contexts of
     its room letters (in alphabetical order), or None and ``()`` for a map of
-    only ``#`` and ``.``."""
+    only ``#`` and ``.``. A leading byte-order mark (``\ufeff``) is dropped."""
     if isinstance(text, PurePath):
         raise InvalidTypeError(f"map must be the text of a map, got the path {str(text)!r}; "
                                "read it first: GridWorld.from_ascii(path.read_text())")
-    rows = _ascii_rows(text, "map")
-    if len(rows) == 1:
-        raise WorldError(f"map has a single line, {rows[0][1]!r}; a map needs a wall row above "
-                         "and below (to read a file: GridWorld.from_ascii(path.read_text()))")
-    _check_characters(rows, "map", ROOM_LETTERS | {WALL, FREE},
-                      "use '#' for a wall, '.' for a free cell and a letter for the free "
-                      "cells of a named room")
-    chars = np.array([list(row) for _, row in rows])
-    layout = chars == WALL
-    letters = tuple(sorted(set(chars.ravel().tolist()) & ROOM_LETTERS))
-    if not letters:
+    if not isinstance(text, str):
+        raise InvalidTypeError(f"map must be a str of '#' and '.' rows, got "
+                               f"{type(text).__name__}")
+    chars = _map_chars(text.removeprefix("\ufeff"))
+    layout = chars == ord(WALL)
+    if int(chars.max()) < ord("A"):  # '#' and '.' only: the letters all come after
         return layout, None, ()
-    contexts = np.full(chars.shape, -1, dtype=np.int8)
-    for k, letter in enumerate(letters):
-        contexts[chars == letter] = k
-    return layout, contexts, letters
+    present = np.zeros(256, dtype=bool)
+    flat = chars.ravel()
+    for start in range(0, flat.size, _CHUNK):  # indexing takes 8 bytes per index
+        present[flat[start:start + _CHUNK]] = True
+    letters = tuple(c for c in sorted(ROOM_LETTERS) if present[ord(c)])
+    lookup = np.full(256, -1, dtype=np.int8)
+    lookup[[ord(c) for c in letters]] = np.arange(len(letters), dtype=np.int8)
+    return layout, lookup[chars], letters
 
 
 def neighborhood_codes(layout: np.ndarray) -> np.ndarray:
@@ -197,7 +295,9 @@ class GridWorld:
         layout = as_bool_array(layout, "layout", ndim=2)
         if not isinstance(name, str):
             raise InvalidTypeError(f"name must be a str, got {type(name).__name__} {name!r}")
-        ctx = np.where(layout, -1, 0 if contexts is None else _checked_contexts(contexts, layout))
+        # int8 throughout when no contexts are given (a map's size in bytes, not 8 times it)
+        ctx = np.where(layout, np.int8(-1),
+                       np.int8(0) if contexts is None else _checked_contexts(contexts, layout))
         ctx = np.ascontiguousarray(ctx, dtype=np.int8)
         # the geometry rules (size, walls all around, a free cell) are the core's
         _native.validate_grid(np.ascontiguousarray(layout), ctx)
@@ -233,7 +333,14 @@ class GridWorld:
 
         Messages name a line of ``text`` counted from 1, as an editor does,
         and a cell by its (row, column) in the map, counted from 0 (row 0 is
-        the first row of the map, whichever line it is on).
+        the first row of the map, whichever line it is on). A leading
+        byte-order mark (``"\ufeff"``, as Windows editors write) is dropped.
+
+        A map of only those characters, spaces, tabs and line breaks is
+        parsed with numpy, in tens of nanoseconds per cell; any other
+        character sends it through the row-by-row parser that names it. The
+        memory either takes (:data:`MAP_BYTES_PER_CHAR` bytes per character
+        of ``text``) is checked before anything is allocated.
 
         Parameters
         ----------
@@ -244,6 +351,13 @@ class GridWorld:
             room letters.
         name : str, default "grid"
             A label used in reports.
+
+        Raises
+        ------
+        WorldError
+            For a map that breaks a rule above, naming the line.
+        CapacityError
+            When parsing ``text`` would take more memory than is available.
         """
         layout, letter_contexts, letters = _parse_map(text)
         if letter_contexts is None:
