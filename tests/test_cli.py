@@ -462,3 +462,23 @@ def test_map_file_is_checked_against_memory_before_it_is_read(tmp_path, capsys, 
                  capsys)
     assert f"the size of {big}=1000000 needs 18.0 MB (18 bytes per byte of a map file" in msg
     assert not read
+
+
+@pytest.mark.parametrize(("world", "observation"), [("fourrooms", "neighborhood"),
+                                                     ("fourrooms", "position")])
+def test_evaluate_warns_on_a_trajectory_of_another_world(tmp_path, capsys, world,
+                                                        observation):
+    # a rooms model on a four-rooms or position walk printed its table without a word
+    train, other = tmp_path / "train.npz", tmp_path / "other.npz"
+    assert main(["simulate", "rooms", "--steps", "30000", "--out", str(train), "--quiet"]) == 0
+    assert main(["simulate", world, "--observation", observation, "--steps", "20000",
+                 "--seed", "1", "--out", str(other), "--quiet"]) == 0
+    model = _fit_small(tmp_path, train)
+    capsys.readouterr()
+    assert main(["evaluate", str(model), str(train), "--out", str(tmp_path / "e1"), "--quiet"]) == 0
+    assert "never saw" not in capsys.readouterr().err
+    assert main(["evaluate", str(model), str(other), "--out", str(tmp_path / "e2"), "--quiet"]) == 0
+    err = capsys.readouterr().err
+    assert err.count("context-discovery: warning: ") == 1, err
+    assert f"of the steps of {other} are observations the model never saw in training" in err
+    assert f"({world}, {observation})" in err

@@ -202,6 +202,30 @@ def _warn_single_context(trajectory: Trajectory, path: str) -> None:
             "(one letter per room type) or use the rooms world\n")
 
 
+#: The share of a trajectory's steps whose observation the model never saw
+#: in training above which ``evaluate`` and ``plot`` warn: a held-out walk of
+#: the world the model was fitted on has under 1% (0.1-0.5% after 20k steps
+#: of rooms training, up to 6% after only 5k), a four-rooms walk 9% for a
+#: rooms model, a position walk 80%.
+UNSEEN_WARNING = 0.05
+
+
+def _warn_unseen(model: HierarchicalTransitionModel, trajectory: Trajectory, path: str) -> None:
+    """One line on stderr when many of the trajectory's observations are
+    outside the model's alphabet (a model of another world or observation
+    model: the table would be printed as if it meant something)."""
+    observations = np.asarray(trajectory.observations)
+    unseen = ~np.isin(observations, model.vocabulary_)
+    share = float(unseen.mean()) if unseen.size else 0.0
+    if share > UNSEEN_WARNING:
+        distinct = np.unique(observations[unseen]).size
+        sys.stderr.write(
+            f"{PROG}: warning: {share:.0%} of the steps of {path} are observations the model "
+            f"never saw in training ({distinct} distinct ones); was it fitted on this world and "
+            f"observation model ({trajectory.world}, {trajectory.observation})? If not, its "
+            "scores are meaningless\n")
+
+
 # ------------------------------------------------------------ inputs
 def _load_trajectory(path: str) -> Trajectory:
     if Path(path).is_dir():
@@ -317,6 +341,7 @@ def evaluate(args: argparse.Namespace) -> int:
     train = _load_trajectory(args.train) if args.train else None
     out = output_dir(args.out)
     _warn_single_context(traj, args.trajectory)
+    _warn_unseen(model, traj, args.trajectory)
     informed = _informed_mask(traj, world_of(traj))
     result = evaluate_levels(model, traj.observations, traj.context, informed,
                              None if train is None else train.observations)
@@ -377,6 +402,7 @@ def plot(args: argparse.Namespace) -> int:
     model, traj = _load_model_and_trajectory(args)
     levels = _levels_arg(args.levels, model.n_outputs_, model.context_layer_ is not None)
     out = output_dir(args.out)
+    _warn_unseen(model, traj, args.trajectory)
     world = world_of(traj)
     names = world.room_types if isinstance(world, RoomsWorld) else None
     written = []
