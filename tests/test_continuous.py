@@ -62,3 +62,22 @@ def test_configurations_of_one_sensor_share_their_episodes(
 
 def test_development_and_held_out_seeds_are_disjoint() -> None:
     assert not set(DEVELOPMENT_SEEDS) & set(HELD_OUT_SEEDS)
+
+
+def _without_seconds(result: ContinuousResult) -> dict[str, object]:
+    data = result.to_json()
+    for run in data["runs"]:
+        del run["seconds"]
+    return data
+
+
+def test_two_runs_give_the_same_result_whatever_n_jobs() -> None:
+    """The experiment is a function of its seeds: run twice, serially and in
+    two worker processes (one thread each, where the serial run has every
+    core's threads), every number but the timings is the same."""
+    kwargs = {"seeds": [11], "n_steps": 20_000, "test_steps": 10_000,
+              "configurations": {"default": {}, "16 codes": {"n_codes": 16},
+                                 "noise 0.2": {"noise_std": 0.2}}}
+    serial = _without_seconds(continuous(**kwargs, n_jobs=1))  # type: ignore[arg-type]
+    assert serial == _without_seconds(continuous(**kwargs, n_jobs=1))  # type: ignore[arg-type]
+    assert serial == _without_seconds(continuous(**kwargs, n_jobs=2))  # type: ignore[arg-type]
