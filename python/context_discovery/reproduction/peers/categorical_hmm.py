@@ -30,7 +30,7 @@ __all__ = ["CategoricalHMMPeer", "UNSEEN_PROBABILITY", "HMMLEARN_MISSING", "hmml
 
 #: What to do when hmmlearn is not installed (the end of the error message).
 HMMLEARN_MISSING = ('hmmlearn is not installed (the optional extra peers): pip install '
-                    '"context-discovery[peers]"')
+                    '"context-discovery[peers]" (in a clone: pip install ".[peers]")')
 
 #: The probability with which every state emits the reserved symbol (any
 #: symbol never seen in training), the emission rows renormalised: such a
