@@ -32,13 +32,14 @@ test seeds 1011-1015). What was measured there (top-level accuracy, median
   cell) is reported beside it.
 
 Reported (held-out seeds 11-15, 10M training and 1M test steps, median
-[min, max]; all five configurations in 4.3 minutes on 2 shared cores, the
-same numbers on a second run):
-default 0.942 [0.931, 0.952] (coverage 0.967 [0.962, 0.973]); noise-free
-0.941 [0.928, 0.953]; noise 0.2: 0.545 [0.501, 0.861] (separates the types
-on 2 of the 5 seeds); 32 codes: 0.590 [0.503, 0.909]; 128 codes: 0.950
-[0.926, 0.954]. Quick runs (300k + 300k steps, about 20 episodes each):
-default 0.813 [0.557, 0.862].
+[min, max]; ``context-discovery reproduce continuous`` on 2026-12-21, the
+same report field for field, timings aside, with ``--jobs 1`` and ``--jobs
+2``; 22.6 and 8.2 minutes on 2 cores shared with other work):
+default 0.996 [0.788, 0.999] (coverage 0.996 [0.986, 0.996]; seed 13 is the
+0.788); noise-free 0.999 [0.995, 0.999]; noise 0.2: 0.996 [0.810, 0.999];
+32 codes: 0.997 [0.993, 0.998]; 128 codes: 0.999 [0.998, 1.000]. (The
+numbers before the context layer, the levels' top alone, were 0.942
+[0.931, 0.952] for the default.)
 """
 
 from __future__ import annotations
