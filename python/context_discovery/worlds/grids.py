@@ -142,13 +142,15 @@ def _single_line(row: str) -> WorldError:
                       "and below (to read a file: GridWorld.from_ascii(path.read_text()))")
 
 
-def _map_chars(text: str) -> np.ndarray:
+def _map_chars(text: str, checked: bool = True) -> np.ndarray:
     """The cells of an ASCII map as a 2-D array of character codes (uint8),
     with the checks and messages of :func:`_ascii_rows` and
     :func:`_check_characters` (a map of any other character goes through
-    them, row by row)."""
-    check_memory("len(map)", len(text), len(text) * MAP_BYTES_PER_CHAR,
-                 f"{MAP_BYTES_PER_CHAR} bytes per character to parse it")
+    them, row by row). ``checked``: check the memory first (not for the
+    package's own maps)."""
+    if checked:
+        check_memory("len(map)", len(text), len(text) * MAP_BYTES_PER_CHAR,
+                     f"{MAP_BYTES_PER_CHAR} bytes per character to parse it")
     raw = np.frombuffer(text.encode("utf-8"), dtype=np.uint8)
     cls = _CLASS[raw]
     if raw.size and cls.min() == _OTHER:
@@ -208,17 +210,19 @@ def _map_chars_by_row(text: str) -> np.ndarray:
     return np.array([np.frombuffer(row.encode("ascii"), dtype=np.uint8) for _, row in rows])
 
 
-def _parse_map(text: str) -> tuple[np.ndarray, np.ndarray | None, tuple[str, ...]]:
+def _parse_map(text: str, checked: bool = True
+               ) -> tuple[np.ndarray, np.ndarray | None, tuple[str, ...]]:
     """An ASCII map as ``(layout, contexts, context_names)``: the contexts of
     its room letters (in alphabetical order), or None and ``()`` for a map of
-    only ``#`` and ``.``. A leading byte-order mark (``\ufeff``) is dropped."""
+    only ``#`` and ``.``. A leading byte-order mark (``\ufeff``) is dropped.
+    ``checked``: as for :func:`_map_chars`."""
     if isinstance(text, PurePath):
         raise InvalidTypeError(f"map must be the text of a map, got the path {str(text)!r}; "
                                "read it first: GridWorld.from_ascii(path.read_text())")
     if not isinstance(text, str):
         raise InvalidTypeError(f"map must be a str of '#' and '.' rows, got "
                                f"{type(text).__name__}")
-    chars = _map_chars(text.removeprefix("\ufeff"))
+    chars = _map_chars(text.removeprefix("\ufeff"), checked)
     layout = chars == ord(WALL)
     if int(chars.max()) < ord("A"):  # '#' and '.' only: the letters all come after
         return layout, None, ()
@@ -420,7 +424,8 @@ class FourRooms(GridWorld):
     def __init__(self) -> None:
         # The map's rooms are the letters a-d, in the order of ROOM_NAMES.
         text = resources.files(__package__ or "").joinpath("maps/fourrooms.txt").read_text()
-        layout, contexts, _ = _parse_map(text)
+        # the package's own 13 x 13 map: not sized by the user, so no memory check
+        layout, contexts, _ = _parse_map(text, checked=False)
         super().__init__(layout, contexts=contexts, name="fourrooms",
                          context_names=self.ROOM_NAMES)
 
