@@ -226,9 +226,13 @@ def test_error_bad_number(tmp_path, capsys, value):
     assert "--steps" in msg
 
 
-def test_error_bad_jobs(tmp_path, capsys):
-    msg = _error(["reproduce", "rooms", "--jobs", "0", "--out", str(tmp_path)], capsys)
-    assert "--jobs" in msg and "expected an integer >= 1 or -1" in msg
+@pytest.mark.parametrize("value", ["0", "-2", "1025", "10000000000000000000"])
+def test_error_bad_jobs(tmp_path, capsys, value):
+    # an absurd count was a 67-line OverflowError traceback from joblib's workers
+    msg = _error(["reproduce", "suite", "--quick", "--jobs", value, "--out",
+                  str(tmp_path / "r")], capsys)
+    assert "--jobs" in msg and "expected an integer from 1 to 1024 or -1" in msg
+    assert not (tmp_path / "r").exists()
 
 
 @pytest.mark.parametrize("args", [["--seed", "-1"], ["--seed", "x"], ["--n-clusters", "3,a"],
@@ -436,3 +440,45 @@ def test_reproduce_suite_and_peers_run_the_selection_only(tmp_path: Path) -> Non
     peers = _report(tmp_path, "peers")["metrics"]["runs"]
     assert [(r["world"], r["method"], r["n_contexts_found"]) for r in peers] == [
         ("chain-1", "defaults", 1)]
+
+
+def test_map_file_with_a_byte_order_mark(tmp_path, capsys):
+    # a BOM (Windows editors) made line 1 one character longer than line 2
+    room = tmp_path / "map.txt"
+    room.write_bytes(b"\xef\xbb\xbf#######\r\n#aa.bb#\r\n#######\r\n")
+    traj = tmp_path / "t.npz"
+    assert main(["simulate", str(room), "--steps", "500", "--out", str(traj), "--quiet"]) == 0
+    assert cd.Trajectory.load(traj).world == "map"
+
+
+def test_map_file_is_checked_against_memory_before_it_is_read(tmp_path, capsys, monkeypatch):
+    # 10 MB of newlines took 1.25 GB while the whole file was read and split
+    big = tmp_path / "big.txt"
+    big.write_bytes(b"\n" * 1_000_000)
+    monkeypatch.setenv("CONTEXT_DISCOVERY_MEMORY_LIMIT", str(10**7))
+    read = []
+    monkeypatch.setattr(Path, "read_bytes", lambda self: read.append(self) or b"")
+    msg = _error(["simulate", str(big), "--steps", "1000", "--out", str(tmp_path / "t.npz")],
+                 capsys)
+    assert f"the size of {big}=1000000 needs 18.0 MB (18 bytes per byte of a map file" in msg
+    assert not read
+
+
+@pytest.mark.parametrize(("world", "observation"), [("fourrooms", "neighborhood"),
+                                                     ("fourrooms", "position")])
+def test_evaluate_warns_on_a_trajectory_of_another_world(tmp_path, capsys, world,
+                                                        observation):
+    # a rooms model on a four-rooms or position walk printed its table without a word
+    train, other = tmp_path / "train.npz", tmp_path / "other.npz"
+    assert main(["simulate", "rooms", "--steps", "30000", "--out", str(train), "--quiet"]) == 0
+    assert main(["simulate", world, "--observation", observation, "--steps", "20000",
+                 "--seed", "1", "--out", str(other), "--quiet"]) == 0
+    model = _fit_small(tmp_path, train)
+    capsys.readouterr()
+    assert main(["evaluate", str(model), str(train), "--out", str(tmp_path / "e1"), "--quiet"]) == 0
+    assert "never saw" not in capsys.readouterr().err
+    assert main(["evaluate", str(model), str(other), "--out", str(tmp_path / "e2"), "--quiet"]) == 0
+    err = capsys.readouterr().err
+    assert err.count("context-discovery: warning: ") == 1, err
+    assert f"of the steps of {other} are observations the model never saw in training" in err
+    assert f"({world}, {observation})" in err

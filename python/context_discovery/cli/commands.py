@@ -28,16 +28,18 @@ from typing import Any
 import numpy as np
 
 from ..errors import FileFormatError, InvalidParameterError
-from ..files import to_jsonable, write_json
+from ..files import npz_target, to_jsonable, write_json
 from ..learning import metrics
 from ..learning.evaluation import evaluate_levels
 from ..learning.hierarchy import HierarchicalTransitionModel
+from ..memory import check_memory
 from ..reproduction import figures as plots
 from ..reproduction import reproduce as repro
 from ..reproduction.experiments import ALTERNATIVE_OBJECT_SETS
 from ..reproduction.suite import SuiteSelection
 from ..validation import split_list
 from ..worlds import FourRooms, GridWorld, RoomsWorld
+from ..worlds.grids import MAP_BYTES_PER_CHAR
 from ..worlds.simulation import Trajectory
 from ..worlds.simulation import simulate as simulate_walk
 
@@ -61,14 +63,10 @@ def _check_writable(directory: Path, option: str) -> None:
 
 
 def output_file(path: str, option: str = "--out") -> Path:
-    """The ``.npz`` file a save of ``path`` writes, checked: not a
-    directory, in an existing writable directory."""
-    given = Path(path)
-    target = given if given.suffix == ".npz" else given.with_suffix(given.suffix + ".npz")
-    for p in (given, target):
-        if p.is_dir():
-            raise InvalidParameterError(
-                f"{option}: {p} is a directory; give a file name, e.g. {p / 'out.npz'}")
+    """The ``.npz`` file a save of ``path`` writes, checked: not empty, not
+    a directory (:func:`~context_discovery.files.npz_target`), in an
+    existing writable directory."""
+    target = npz_target(path, option)
     parent = target.parent
     if parent.exists() and not parent.is_dir():
         raise InvalidParameterError(f"{option}: {parent} is a file, not a directory")
@@ -81,6 +79,8 @@ def output_file(path: str, option: str = "--out") -> Path:
 def output_dir(path: str, option: str = "--out") -> Path:
     """Make the output directory ``path`` (and missing parents) after
     checking that it is, or can be, a writable directory."""
+    if not path.strip():  # Path("") is "." and would write into the working directory
+        raise InvalidParameterError(f"{option} is empty; give a directory, e.g. results")
     p = Path(path)
     existing = p
     while not existing.exists() and existing != existing.parent:
@@ -168,15 +168,28 @@ def _world_from_args(args: argparse.Namespace) -> GridWorld | RoomsWorld:
         return FourRooms()
     p = Path(args.world)
     if p.is_file():
-        try:
-            text = p.read_text(encoding="utf-8")
-        except UnicodeDecodeError:
-            raise InvalidParameterError(f"{args.world} is not a text file with an ASCII map"
-                                        ) from None
-        return GridWorld.from_ascii(text, name=p.stem)
+        return GridWorld.from_ascii(_read_map(p), name=p.stem)
     raise InvalidParameterError(
         f"unknown world {args.world!r}: use one of {', '.join(WORLDS)} or the path of an ASCII "
         "map file ('#' wall, '.' free)")
+
+
+#: Bytes of memory per byte of an ASCII map file, read and parsed: the
+#: file's bytes, their text, and :data:`~context_discovery.worlds.grids.MAP_BYTES_PER_CHAR`
+#: for the parse (a map of other characters is checked again by the parser).
+MAP_FILE_BYTES_PER_BYTE = 2 + MAP_BYTES_PER_CHAR
+
+
+def _read_map(path: Path) -> str:
+    """The text of an ASCII map file, its size checked against memory
+    before it is read; a UTF-8 byte-order mark (Windows editors) is dropped."""
+    size = path.stat().st_size
+    check_memory(f"the size of {path}", size, size * MAP_FILE_BYTES_PER_BYTE,
+                 f"{MAP_FILE_BYTES_PER_BYTE} bytes per byte of a map file, read and parsed")
+    try:
+        return path.read_bytes().decode("utf-8-sig")
+    except UnicodeDecodeError:
+        raise InvalidParameterError(f"{path} is not a text file with an ASCII map") from None
 
 
 def _warn_single_context(trajectory: Trajectory, path: str) -> None:
@@ -187,6 +200,30 @@ def _warn_single_context(trajectory: Trajectory, path: str) -> None:
             f"{PROG}: warning: {path} has a single context, so its context scores (accuracy, "
             "purity, ARI, NMI) are meaningless; label the rooms of an ASCII map with letters "
             "(one letter per room type) or use the rooms world\n")
+
+
+#: The share of a trajectory's steps whose observation the model never saw
+#: in training above which ``evaluate`` and ``plot`` warn: a held-out walk of
+#: the world the model was fitted on has under 1% (0.1-0.5% after 20k steps
+#: of rooms training, up to 6% after only 5k), a four-rooms walk 9% for a
+#: rooms model, a position walk 80%.
+UNSEEN_WARNING = 0.05
+
+
+def _warn_unseen(model: HierarchicalTransitionModel, trajectory: Trajectory, path: str) -> None:
+    """One line on stderr when many of the trajectory's observations are
+    outside the model's alphabet (a model of another world or observation
+    model: the table would be printed as if it meant something)."""
+    observations = np.asarray(trajectory.observations)
+    unseen = ~np.isin(observations, model.vocabulary_)
+    share = float(unseen.mean()) if unseen.size else 0.0
+    if share > UNSEEN_WARNING:
+        distinct = np.unique(observations[unseen]).size
+        sys.stderr.write(
+            f"{PROG}: warning: {share:.0%} of the steps of {path} are observations the model "
+            f"never saw in training ({distinct} distinct ones); was it fitted on this world and "
+            f"observation model ({trajectory.world}, {trajectory.observation})? If not, its "
+            "scores are meaningless\n")
 
 
 # ------------------------------------------------------------ inputs
@@ -304,6 +341,7 @@ def evaluate(args: argparse.Namespace) -> int:
     train = _load_trajectory(args.train) if args.train else None
     out = output_dir(args.out)
     _warn_single_context(traj, args.trajectory)
+    _warn_unseen(model, traj, args.trajectory)
     informed = _informed_mask(traj, world_of(traj))
     result = evaluate_levels(model, traj.observations, traj.context, informed,
                              None if train is None else train.observations)
@@ -364,6 +402,7 @@ def plot(args: argparse.Namespace) -> int:
     model, traj = _load_model_and_trajectory(args)
     levels = _levels_arg(args.levels, model.n_outputs_, model.context_layer_ is not None)
     out = output_dir(args.out)
+    _warn_unseen(model, traj, args.trajectory)
     world = world_of(traj)
     names = world.room_types if isinstance(world, RoomsWorld) else None
     written = []
