@@ -167,11 +167,14 @@ def _add_reproduce(sub: argparse._SubParsersAction) -> None:
                         "numbers do not change")
     p.add_argument("--methods", default=None, metavar="M[,M...]",
                    help="suite and peers only: the methods to run (defaults, paper, "
-                        "flat-spectral, hmm, hmm-4x, chmm; default: the experiment's own)")
+                        "flat-spectral, hmm, hmm-4x, chmm, and ceiling: the supervised "
+                        "reference; default: the experiment's own)")
     p.add_argument("--worlds", default=None, metavar="W[,W...]",
-                   help="suite and peers only: the suite's worlds to run, or a split "
-                        "(development, held-out) for its worlds (default: all; the "
-                        "sample-efficiency curve only runs over all of them)")
+                   help="suite and peers only: the suite's worlds to run (the 20 named "
+                        "worlds, family-NNNN draws), or a split: development (the named "
+                        "worlds and the family's development draws) or held-out (the "
+                        "family's held-out draws) (default: all; the sample-efficiency "
+                        "curve only runs over all of them)")
     _common(p, "shifts every seed of the experiments by this much; 0 gives the reported numbers")
 
 

@@ -441,9 +441,12 @@ def _suite_report(experiment: str, quick: bool, seed: int, runs: list[suite.Suit
 def _defaults_headline(runs: list[suite.SuiteRun]) -> str:
     """One line on the defaults' runs (or on the runs when the defaults were
     not selected): accuracy over the runs that have one, contexts right."""
-    ours = [r for r in runs if r.method == "defaults"]
-    name = "defaults" if ours else ", ".join(sorted({r.method for r in runs}))
-    ours = ours or runs
+    # without the defaults: every method's runs but the reference's (the
+    # ceiling), unless the reference is all that ran
+    ours = ([r for r in runs if r.method == "defaults"]
+            or [r for r in runs if not r.reference] or runs)
+    name = ("defaults" if ours[0].method == "defaults"
+            else ", ".join(sorted({r.method for r in ours})))
     acc = [r.accuracy for r in ours if r.accuracy is not None]
     right = np.mean([r.n_contexts_found == r.n_contexts_true for r in ours])
     scored = (f"accuracy median {fmt(float(np.median(acc)))} [min {fmt(min(acc))}] over "
