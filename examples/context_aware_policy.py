@@ -16,7 +16,8 @@ import gymnasium as gym
 import numpy as np
 
 import context_discovery as cd
-from context_discovery.worlds.envs import ContextObservation, collect_observations
+from context_discovery.agents import ContextObservation
+from context_discovery.worlds.envs import collect_observations
 
 env = gym.make("context_discovery/FourRooms-v0")  # 3x3 observations, 1,000-step episodes
 model = cd.HierarchicalTransitionModel(n_clusters=(20, 12, 4), n_restarts=1, min_count=10)

@@ -21,14 +21,14 @@ LEAVES = {"errors", "validation", "files", "memory", "_native"}
 ALLOWED: dict[str, set[str]] = {
     "learning": LEAVES,
     "worlds": LEAVES,
+    # the fitted model in an agent's loop: joins the library and the worlds
+    "agents": LEAVES | {"learning", "worlds"},
     "reproduction": LEAVES | {"learning", "worlds"},
     "cli": LEAVES | {"learning", "worlds", "reproduction"},
     "__main__": {"cli"},
     "__init__": LEAVES | {"learning", "worlds", "reproduction", "cli"},
 }
-#: Single modules allowed an extra part: experience from Gymnasium environments
-#: fits the estimator on it and tracks its context.
-EXCEPTIONS: dict[str, set[str]] = {f"{PACKAGE}.worlds.envs.experience": {"learning"}}
+
 
 
 def _module_name(path: Path) -> str:
@@ -127,7 +127,7 @@ def test_no_import_cycles():
 @pytest.mark.parametrize("module", sorted(_modules()))
 def test_parts_depend_in_one_direction(module):
     part = _part(module)
-    allowed = ALLOWED.get(part, LEAVES) | {part} | EXCEPTIONS.get(module, set())
+    allowed = ALLOWED.get(part, LEAVES) | {part}
     if part in LEAVES:
         allowed = {part, "_native"} | ({"errors"} if part != "errors" else set())
     wrong = sorted(m for m in _graph()[module] if _part(m) not in allowed)

@@ -105,7 +105,8 @@ def _context(level: int = 0, v: int = 2) -> tuple[int, np.ndarray, np.ndarray, n
 def _wrap(model: object = _MODEL, levels: object = (-1,), space: object = None) -> object:
     """A :class:`ContextObservation` of a FourRooms env (another observation
     space when ``space`` is given)."""
-    from context_discovery.worlds.envs import ContextObservation, FourRoomsEnv
+    from context_discovery.agents import ContextObservation
+    from context_discovery.worlds.envs import FourRoomsEnv
     env = FourRoomsEnv()
     if space is not None:
         env.observation_space = space

@@ -9,11 +9,8 @@ import pytest
 gym = pytest.importorskip("gymnasium")
 
 import context_discovery as cd  # noqa: E402
-from context_discovery.worlds.envs import (  # noqa: E402
-    ContextObservation,
-    FourRoomsEnv,
-    collect_observations,
-)
+from context_discovery.agents import ContextObservation  # noqa: E402
+from context_discovery.worlds.envs import FourRoomsEnv, collect_observations  # noqa: E402
 
 
 @pytest.fixture(scope="module")

@@ -175,5 +175,7 @@ def test_collect_observations_other_discrete_spaces():
 
 def test_fit_on_env():
     env = gym.make("context_discovery/FourRooms-v0")
-    model = envs.fit_on_env(env, 3_000, model=cd.HierarchicalTransitionModel(n_clusters=(8, 4)))
+    from context_discovery.agents import fit_on_env
+
+    model = fit_on_env(env, 3_000, model=cd.HierarchicalTransitionModel(n_clusters=(8, 4)))
     assert model.n_levels_ == 2

@@ -34,6 +34,7 @@ __all__ = [
     "MOVES",
     "parse_shape",
     "neighborhood_codes",
+    "MAP_BYTES_PER_CHAR",
 ]
 
 #: The observation models every world supports.

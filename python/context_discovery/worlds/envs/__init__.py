@@ -57,7 +57,8 @@ No transition is counted across episode boundaries. The default policy picks
 uniformly among the valid moves when the environment reports an
 ``action_mask`` (the paper's policy), otherwise it samples the action space.
 
-Giving a policy the discovered context: :class:`ContextObservation` wraps the
+Giving a policy the discovered context:
+:class:`context_discovery.agents.ContextObservation` wraps the
 environment so that each observation also carries the units the fitted model
 tracks online (:meth:`HierarchicalTransitionModel.tracker`)::
 
@@ -69,16 +70,14 @@ for a model without one).
 """
 
 from .environments import ACTIONS, ENV_IDS, FourRoomsEnv, GridWorldEnv, RoomsEnv
-from .experience import ContextObservation, collect_observations, fit_on_env, valid_move_policy
+from .experience import collect_observations, valid_move_policy
 
 __all__ = [
     "GridWorldEnv",
     "FourRoomsEnv",
     "RoomsEnv",
-    "ContextObservation",
     "ACTIONS",
     "collect_observations",
-    "fit_on_env",
     "valid_move_policy",
     "ENV_IDS",
 ]

@@ -1,6 +1,7 @@
-"""Experience from any discrete-observation environment, to fit a model on,
-and the fitted model's tracked context given back to a policy
-(:class:`ContextObservation`)."""
+"""Experience from any discrete-observation environment, to fit a model on:
+observations encoded into integer symbols, one episode per ``reset``. (The
+fitted model's context given back to a policy is
+:class:`context_discovery.agents.ContextObservation`.)"""
 
 from __future__ import annotations
 
@@ -12,12 +13,11 @@ import numpy as np
 from gymnasium import spaces
 
 from ...errors import InvalidParameterError, InvalidTypeError
-from ...learning.hierarchy import HierarchicalTransitionModel
-from ...validation import check_bool, check_int, check_int_tuple, check_seed
+from ...validation import check_bool, check_int, check_seed
 
-__all__ = ["ContextObservation", "collect_observations", "fit_on_env", "valid_move_policy"]
+__all__ = ["collect_observations", "encoder", "valid_move_policy"]
 
-# a policy: (observation, info) -> action
+#: A policy: ``(observation, info) -> action``.
 Policy = Callable[[Any, dict[str, Any]], Any]
 
 
@@ -39,7 +39,7 @@ def valid_move_policy(rng: np.random.Generator, action_space: spaces.Space) -> P
     return policy
 
 
-def _encoder(space: spaces.Space) -> Callable[[Any], int]:
+def encoder(space: spaces.Space) -> Callable[[Any], int]:
     """Map an observation of a discrete space to one non-negative integer."""
     if isinstance(space, spaces.Discrete):
         start = int(space.start)
@@ -116,7 +116,7 @@ def collect_observations(
         raise InvalidTypeError(f"policy must be a callable (observation, info) -> action or "
                                f"None, got {type(policy).__name__}")
     return_infos = check_bool("return_infos", return_infos)
-    encode = _encoder(env.observation_space)
+    encode = encoder(env.observation_space)
     if policy is None:
         policy = valid_move_policy(np.random.default_rng(seed), env.action_space)
     env.action_space.seed(seed)
@@ -169,96 +169,3 @@ def _stack_infos(items: Sequence[dict[str, Any]]) -> dict[str, np.ndarray]:
         if arr.dtype != object:
             out[key] = arr
     return out
-
-
-def fit_on_env(
-    env: gym.Env,
-    n_steps: int,
-    model: Any = None,
-    policy: Policy | None = None,
-    seed: int = 0,
-) -> Any:
-    """Collect ``n_steps`` observations with :func:`collect_observations` and
-    fit a model on them.
-
-    Parameters
-    ----------
-    env, n_steps, policy, seed
-        As for :func:`collect_observations`.
-    model : HierarchicalTransitionModel, optional
-        The (unfitted) estimator; default ``HierarchicalTransitionModel()``.
-        A schedule of fewer levels (e.g. ``n_clusters=(30, 30, 2)``) suits
-        short collections.
-
-    Returns
-    -------
-    The fitted model.
-    """
-    if model is None:
-        model = HierarchicalTransitionModel()
-    return model.fit(collect_observations(env, n_steps, policy=policy, seed=seed))
-
-
-class ContextObservation(gym.Wrapper):
-    """Add the context the model tracks to each observation of ``env``.
-
-    The observation becomes ``{"observation": obs, "context": units}``, a
-    ``Dict`` space whose ``"context"`` is ``MultiDiscrete([n + 1, ...])``
-    over the chosen rows of ``transform``: the row's active unit (or
-    context) plus one, 0 while it has none yet in the episode (a -1 in
-    ``transform``); ``n`` is the level's number of units, or the model's
-    ``n_contexts_`` for the context layer.
-    Observations are encoded into the model's symbols as
-    :func:`collect_observations` encodes them, each ``reset`` starts a new
-    episode of the tracker, so the context at each step is exactly
-    ``model.transform(episodes)`` of the episodes seen so far.
-
-    Parameters
-    ----------
-    env : gymnasium.Env
-        An environment with a ``Discrete``, ``MultiBinary`` or
-        ``MultiDiscrete`` observation space (that the model was fitted on).
-    model : HierarchicalTransitionModel
-        A fitted model.
-    levels : sequence of int, default (-1,)
-        The rows of ``model.transform`` to add, in this order: ``0 ..
-        n_levels_ - 1`` the levels and, when the model has a context layer
-        (``n_contexts`` not None), ``n_levels_`` the contexts. Negative
-        values count from the last row: ``(-1,)`` is the context layer
-        alone, or the top level for a model without one.
-    """
-
-    def __init__(self, env: gym.Env, model: HierarchicalTransitionModel,
-                 levels: Sequence[int] = (-1,)) -> None:
-        if not isinstance(model, HierarchicalTransitionModel):
-            raise InvalidTypeError(f"model must be a HierarchicalTransitionModel, got "
-                                   f"{type(model).__name__}")
-        super().__init__(env)
-        self._encode = _encoder(env.observation_space)
-        self._tracker = model.tracker()
-        # the tracker's rows are transform's: the levels, then the context layer
-        n = model.n_outputs_
-        rows = [row % n for row in check_int_tuple("levels", levels, low=-n, high=n - 1)]
-        self._levels = np.array(rows, dtype=np.intp)
-        n_units = [(model.levels_[row].n_units if row < model.n_levels_
-                    else int(model.n_contexts_ or 0)) + 1 for row in rows]
-        self.observation_space = spaces.Dict({
-            "observation": env.observation_space,
-            "context": spaces.MultiDiscrete(n_units, dtype=np.int64),
-        })
-
-    def _with_context(self, obs: Any) -> dict[str, Any]:
-        units = self._tracker.update(self._encode(obs))
-        return {"observation": obs, "context": units[self._levels].astype(np.int64) + 1}
-
-    def reset(self, *, seed: int | None = None,
-              options: dict[str, Any] | None = None) -> tuple[dict[str, Any], dict[str, Any]]:
-        """Reset the environment and start a new episode of the tracker."""
-        obs, info = self.env.reset(seed=seed, options=options)
-        self._tracker.reset()
-        return self._with_context(obs), info
-
-    def step(self, action: Any) -> tuple[dict[str, Any], Any, bool, bool, dict[str, Any]]:
-        """Step the environment and the tracker."""
-        obs, reward, terminated, truncated, info = self.env.step(action)
-        return self._with_context(obs), reward, terminated, truncated, info
