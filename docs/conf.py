@@ -108,7 +108,7 @@ def _resolve_public_alias(
     app: Sphinx, env: BuildEnvironment, node: nodes.Element, contnode: nodes.TextElement
 ) -> nodes.Element | None:
     """Resolve a reference by a public alias (``cd.simulate``,
-    ``context_discovery.worlds.GridWorld``, ``metrics.informed_mask`` from
+    ``context_discovery.worlds.GridWorld``, ``metrics.context_accuracy`` from
     inside :mod:`context_discovery.learning`) to the object's documentation,
     which is where it is defined."""
     if node.get("refdomain") != "py" or not str(node.get("reftarget", "")):

@@ -314,10 +314,10 @@ def test_evaluate_informed_steps_use_the_worlds_type_specific_observations(tmp_p
     assert main(["simulate", "rooms", "--steps", "20000", "--seed", "6", "--out", str(test),
                  "--quiet"]) == 0
     walk = cd.Trajectory.load(test)
-    mask = cd.metrics.informed_mask(walk, cd.metrics.type_specific_observations(world))
+    mask = cd.worlds.informed_mask(walk, world.type_specific_observations())
     # the walk's own view of the specific observations differs here, so the
     # test tells the two definitions apart
-    assert not np.array_equal(mask, cd.metrics.informed_mask(walk))
+    assert not np.array_equal(mask, cd.worlds.informed_mask(walk))
     model = _fit_small(tmp_path, train)
     assert main(["evaluate", str(model), str(test), "--out", str(tmp_path), "--quiet"]) == 0
     report = json.loads((tmp_path / "metrics.json").read_text())
@@ -401,7 +401,7 @@ def test_simulate_custom_object_sets_and_evaluate_with_them(tmp_path):
     model = _fit_small(tmp_path, train)
     assert main(["evaluate", str(model), str(test), "--out", str(tmp_path), "--quiet"]) == 0
     report = json.loads((tmp_path / "metrics.json").read_text())
-    mask = cd.metrics.informed_mask(walk, cd.metrics.type_specific_observations(world))
+    mask = cd.worlds.informed_mask(walk, world.type_specific_observations())
     assert report["informed_fraction"] == float(mask.sum() / np.count_nonzero(walk.context >= 0))
     assert report["world"] == walk.world
 

@@ -55,7 +55,7 @@ def test_evaluate_levels_on_a_fitted_model() -> None:
     test = cd.simulate(world, 20_000, seed=4)
     model = cd.HierarchicalTransitionModel(n_clusters=(10, 2), n_restarts=1).fit(
         train.observations)
-    informed = metrics.informed_mask(test, metrics.type_specific_observations(world))
+    informed = cd.worlds.informed_mask(test, world.type_specific_observations())
     result = evaluate_levels(model, test.observations, test.context, informed,
                              train.observations)
     # two levels and the context layer

@@ -34,7 +34,7 @@ def walk() -> np.ndarray:
 @pytest.fixture(scope="module")
 def small_rooms() -> tuple[cd.RoomsWorld, dict[int, np.ndarray]]:
     world = cd.RoomsWorld(size=20, n_objects=6)
-    return world, metrics.type_specific_observations(world, n_rooms=30)
+    return world, world.type_specific_observations(n_rooms=30)
 
 
 def test_defaults_and_paper_settings() -> None:
@@ -223,7 +223,7 @@ def test_top_level_separates_room_types_on_a_small_world(
         n_clusters=(30,) * 6 + (2,), weighting="duration", min_count=20
     ).fit(train.observations)
     u = m.transform(test.observations)
-    informed = metrics.informed_mask(test, specific)
+    informed = cd.worlds.informed_mask(test, specific)
     acc = metrics.context_accuracy(u[-1], test.context.astype(np.int64), informed)
     assert acc > 0.75
     bits = metrics.bits_per_step(train.observations, m.transform(train.observations)[-1],

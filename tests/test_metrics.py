@@ -63,15 +63,15 @@ def test_informed_mask_hand_made() -> None:
         room_ids=np.array([0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1]),
     )
     specific = {0: np.array([7]), 1: np.array([9])}
-    got = metrics.informed_mask(traj, specific)
+    got = cd.worlds.informed_mask(traj, specific)
     expected = np.array([0, 0, 0, 1, 1, 0, 0, 0, 1, 1, 0], dtype=bool)
     np.testing.assert_array_equal(got, expected)
     # a flat list: any specific observation informs
-    got = metrics.informed_mask(traj, np.array([7, 9]))
+    got = cd.worlds.informed_mask(traj, np.array([7, 9]))
     np.testing.assert_array_equal(got, np.array([0, 0, 0, 1, 1, 0, 0, 1, 1, 1, 0], dtype=bool))
     # default: specific observations derived from the trajectory itself: 1 only
     # in type 0, 7 in both, 9 only in type 1
-    got = metrics.informed_mask(traj)
+    got = cd.worlds.informed_mask(traj)
     np.testing.assert_array_equal(got, np.array([0, 0, 1, 1, 1, 0, 0, 0, 1, 1, 0], dtype=bool))
 
 
@@ -123,7 +123,7 @@ def test_neighborhood_codes_match_simulation() -> None:
 
 
 def test_type_specific_observations_default_world() -> None:
-    spec = metrics.type_specific_observations(cd.RoomsWorld(), n_rooms=20)
+    spec = cd.RoomsWorld().type_specific_observations(n_rooms=20)
     assert set(spec) == {0, 1}
     assert len(spec[0]) > 5 and len(spec[1]) > 5
     assert not set(spec[0].tolist()) & set(spec[1].tolist())

@@ -29,7 +29,6 @@ import numpy as np
 
 from ..errors import FileFormatError, InvalidParameterError
 from ..files import npz_target, to_jsonable, write_json
-from ..learning import metrics
 from ..learning.evaluation import evaluate_levels
 from ..learning.hierarchy import HierarchicalTransitionModel
 from ..memory import check_memory
@@ -40,6 +39,7 @@ from ..reproduction.suite import SuiteSelection
 from ..validation import split_list
 from ..worlds import FourRooms, GridWorld, RoomsWorld
 from ..worlds.grids import MAP_BYTES_PER_CHAR
+from ..worlds.informed import informed_mask
 from ..worlds.simulation import Trajectory
 from ..worlds.simulation import simulate as simulate_walk
 
@@ -313,10 +313,10 @@ def fit(args: argparse.Namespace) -> int:
 
 def _informed_mask(traj: Trajectory, world: FourRooms | RoomsWorld | None) -> np.ndarray | None:
     """The informed steps of a rooms-world trajectory, from its world's
-    type-specific observations (the README's definition); None elsewhere."""
+    type-specific observations (the definition of docs/method.md); None elsewhere."""
     if not isinstance(world, RoomsWorld):
         return None
-    return metrics.informed_mask(traj, metrics.type_specific_observations(world))
+    return informed_mask(traj, world.type_specific_observations())
 
 
 def _fmt_table(levels: list[dict[str, Any]], bits: bool) -> str:

@@ -132,7 +132,7 @@ _WORLD_HELP = (
 _INFORMED_HELP = (
     "Informed steps are the in-room steps after the first room-type-specific observation of "
     "the room visit, the type-specific observations being those of the trajectory's world "
-    "(metrics.type_specific_observations(world), as in reproduce). A trajectory with a single "
+    "(RoomsWorld.type_specific_observations, as in reproduce). A trajectory with a single "
     "context gets a warning: its scores are meaningless"
 )
 

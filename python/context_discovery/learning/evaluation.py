@@ -4,8 +4,8 @@ behind ``context-discovery evaluate``, ``context-discovery reproduce`` and
 
 The caller passes arrays only (observations, true contexts, an optional
 informed-step mask): this module knows nothing about worlds. In the rooms
-world the mask is ``metrics.informed_mask(walk,
-metrics.type_specific_observations(world))``.
+world the mask is ``worlds.informed_mask(walk,
+world.type_specific_observations())``.
 """
 
 from __future__ import annotations
@@ -119,7 +119,7 @@ def score_level(
     context : ndarray of int, shape (n,)
         The true context per step (-1: none).
     informed : ndarray of bool, shape (n,), optional
-        The informed steps (:func:`metrics.informed_mask`).
+        The informed steps (e.g. :func:`context_discovery.worlds.informed_mask`).
     bits : dict, optional
         The level's bits per step, passed through.
     ari_nmi : bool, default True

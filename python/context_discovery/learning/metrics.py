@@ -14,7 +14,7 @@ Conventions shared by every function here:
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -31,9 +31,6 @@ __all__ = [
     "context_purity",
     "adjusted_rand",
     "normalized_mutual_info",
-    "type_specific_observations",
-    "specific_from_trajectory",
-    "informed_mask",
     "bits_per_step",
     "bits_per_level",
     "bits_of",
@@ -90,7 +87,8 @@ def context_accuracy(
     ----------
     units, context : array_like of int, shape (n,)
     mask : ndarray of bool, shape (n,), optional
-        Only steps where it is True are scored (e.g. :func:`informed_mask`).
+        Only steps where it is True are scored (e.g. the informed steps,
+        :func:`context_discovery.worlds.informed_mask`).
 
     Returns
     -------
@@ -155,92 +153,6 @@ def normalized_mutual_info(
 
     u, c = _scored(labels, truth, mask)
     return float(normalized_mutual_info_score(c, u))
-
-
-def type_specific_observations(
-    world: Any, n_rooms: int = 100, seed: int = 0
-) -> dict[int, np.ndarray]:
-    """The room-type-specific observations of a rooms world:
-    ``world.type_specific_observations(n_rooms, seed)`` (see
-    :meth:`context_discovery.RoomsWorld.type_specific_observations`), the
-    source :func:`informed_mask` is given in the experiments and the command
-    line."""
-    result: dict[int, np.ndarray] = world.type_specific_observations(n_rooms=n_rooms, seed=seed)
-    return result
-
-
-def specific_from_trajectory(trajectory: object) -> dict[int, np.ndarray]:
-    """Room-type-specific observations as seen in one walk: observations that
-    occur at in-room steps of exactly one context. A cheaper, walk-dependent
-    alternative to :func:`type_specific_observations` (a rare shared
-    observation seen in only one type by chance is counted as specific)."""
-    obs = np.asarray(trajectory.observations, dtype=np.int64)  # type: ignore[attr-defined]
-    ctx = np.asarray(trajectory.context, dtype=np.int64)  # type: ignore[attr-defined]
-    inroom = ctx >= 0
-    if not inroom.any():
-        return {}
-    n_types = int(ctx.max()) + 1
-    sets = [set(np.unique(obs[ctx == k]).tolist()) for k in range(n_types)]
-    out = {}
-    for k in range(n_types):
-        others = set().union(*(sets[j] for j in range(n_types) if j != k))
-        out[k] = np.array(sorted(sets[k] - others), dtype=np.int64)
-    return out
-
-
-def informed_mask(
-    trajectory: object, specific: Mapping[int, np.ndarray] | np.ndarray | None = None
-) -> np.ndarray:
-    """In-room steps at or after the first room-type-specific observation of
-    the current room visit: the steps at which the room type can be known.
-
-    A room visit is a maximal stretch of steps with the same ``room_ids``
-    value (the rooms world makes a new room, and a new id, each time the robot
-    leaves through the door). A step is informed when its context is not -1
-    and some step of the same visit up to and including it observed an
-    observation specific to *that visit's* room type.
-
-    Parameters
-    ----------
-    trajectory : Trajectory
-        Needs ``observations``, ``context`` and ``room_ids``.
-    specific : mapping of int to array, or array of int, optional
-        Room type -> its specific observations (e.g. from
-        :func:`type_specific_observations`, the documented source used by the
-        experiments), or one flat array of observations specific to some type.
-        Default: :func:`specific_from_trajectory` of this trajectory.
-
-    Returns
-    -------
-    ndarray of bool, shape (n,)
-    """
-    obs = np.asarray(trajectory.observations, dtype=np.int64)  # type: ignore[attr-defined]
-    ctx = np.asarray(trajectory.context, dtype=np.int64)  # type: ignore[attr-defined]
-    rooms = np.asarray(trajectory.room_ids, dtype=np.int64)  # type: ignore[attr-defined]
-    n = obs.shape[0]
-    if n == 0:
-        return np.zeros(0, dtype=bool)
-    if specific is None:
-        specific = specific_from_trajectory(trajectory)
-    size = int(obs.max()) + 1
-    if isinstance(specific, Mapping):
-        table = np.zeros((max([*specific.keys(), -1]) + 2, size), dtype=bool)
-        for k, values in specific.items():
-            v = np.asarray(values, dtype=np.int64)
-            table[k, v[v < size]] = True
-        row = np.where(ctx >= 0, np.minimum(ctx, table.shape[0] - 1), table.shape[0] - 1)
-        table[-1] = False  # steps without a context never inform
-        hit = table[row, obs]
-    else:
-        flat = np.zeros(size, dtype=bool)
-        v = np.asarray(specific, dtype=np.int64)
-        flat[v[(v >= 0) & (v < size)]] = True
-        hit = flat[obs] & (ctx >= 0)
-    visit_start = np.r_[True, rooms[1:] != rooms[:-1]]
-    csum = np.cumsum(hit)
-    before = (csum - hit)[visit_start]  # hits before each visit
-    visit = np.cumsum(visit_start) - 1
-    return (ctx >= 0) & (csum - before[visit] > 0)
 
 
 def score_or_none(score: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:

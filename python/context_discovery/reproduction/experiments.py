@@ -51,6 +51,7 @@ from ..learning.evaluation import evaluate_levels
 from ..learning.hierarchy import HierarchicalTransitionModel
 from ..validation import check_n_jobs
 from ..worlds.grids import FourRooms
+from ..worlds.informed import informed_mask
 from ..worlds.rooms import RoomsWorld
 from ..worlds.simulation import Trajectory, simulate
 from .peers.flat import observation_clusters
@@ -253,11 +254,11 @@ def evaluate_rooms(
     test = simulate(world, test_steps, seed=test_seed)
     t_sim = time.perf_counter() - t0
     if specific is None:
-        specific = metrics.type_specific_observations(world)
+        specific = world.type_specific_observations()
     t1 = time.perf_counter()
     model.fit(train.observations)
     t_fit = time.perf_counter() - t1
-    informed = metrics.informed_mask(test, specific)
+    informed = informed_mask(test, specific)
     # bits per step from the counts fit kept of this very training walk
     scored = evaluate_levels(model, test.observations, test.context, informed,
                              ari_nmi=False, bits=bits)
@@ -350,7 +351,7 @@ def rooms(
         configs = {"default": HierarchicalTransitionModel,
                    "paper": HierarchicalTransitionModel.paper}
     t0 = time.perf_counter()
-    specific = metrics.type_specific_observations(world)
+    specific = world.type_specific_observations()
     t_specific = time.perf_counter() - t0
     tasks = [(configs[name], world, int(s), int(s) + test_seed_offset, n_steps, test_steps,
               specific, bits) for name in configs for s in seeds]

@@ -6,6 +6,8 @@
   noisy range sensors (continuous observations);
 * :mod:`.simulation`: :func:`simulate` (the random walk, Rust core) and
   :class:`Trajectory`;
+* :mod:`.informed`: the informed steps of a walk (:func:`informed_mask`),
+  the steps at which its context can be known, for the scores;
 * :mod:`.suite`: the world suite (named worlds with a fixed seed split),
   :mod:`.family`: the world family, a generator of worlds whose held-out
   draws are the suite's held-out set, and :mod:`.sources`: what both need of
@@ -15,11 +17,13 @@
 """
 
 from .grids import OBSERVATION_MODELS, FourRooms, GridWorld, neighborhood_codes, parse_shape
+from .informed import informed_mask
 from .rooms import DEFAULT_OBJECT_SETS, RoomsWorld
 from .sensors import RangeSensorWorld, SensorEpisodes
 from .simulation import Trajectory, World, simulate, simulate_many
 
 __all__ = [
+    "informed_mask",
     "DEFAULT_OBJECT_SETS",
     "OBSERVATION_MODELS",
     "FourRooms",

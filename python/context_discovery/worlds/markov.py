@@ -27,8 +27,9 @@ import numpy as np
 
 from ..errors import InvalidParameterError
 from ..validation import check_float, check_int, check_seed
+from .informed import since_first_hit
 
-__all__ = ["SwitchingMarkovSource", "SourceWalk", "since_first_hit"]
+__all__ = ["SwitchingMarkovSource", "SourceWalk"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -52,18 +53,6 @@ class SourceWalk:
     context: np.ndarray
     segment_ids: np.ndarray
     informed: np.ndarray
-
-
-def since_first_hit(hit: np.ndarray, segment_ids: np.ndarray) -> np.ndarray:
-    """Steps at or after the first ``hit`` of their segment (a stretch of
-    equal ``segment_ids``): bool, shape (n,). The informed steps of every
-    source of the suite."""
-    if hit.size == 0:
-        return np.zeros(0, dtype=bool)
-    first = np.r_[True, segment_ids[1:] != segment_ids[:-1]]
-    hits = np.cumsum(hit)
-    before = (hits - hit)[first][np.cumsum(first) - 1]  # hits before each segment
-    return hits - before > 0
 
 
 class SwitchingMarkovSource:

@@ -7,7 +7,7 @@ the noisy sensor (:func:`flip_bits`) and a map of furnished rooms in a row
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from functools import cached_property
 from typing import Protocol
 
@@ -15,7 +15,8 @@ import numpy as np
 
 from ..validation import check_float, check_seed
 from .grids import GridWorld, neighborhood_codes
-from .markov import SourceWalk, since_first_hit
+from .informed import informed_steps
+from .markov import SourceWalk
 from .rooms import RoomsWorld
 from .simulation import simulate
 
@@ -106,7 +107,7 @@ class GridSource:
             visits = trajectory.room_ids.astype(np.int64)
         else:
             visits = np.cumsum(np.r_[True, context[1:] != context[:-1]]) - 1
-        informed = _informed(trajectory.observations, context, visits, self.specific)
+        informed = informed_steps(trajectory.observations, context, visits, self.specific)
         observations = trajectory.observations
         if self.noise > 0:
             # the noise is seeded apart from the walk, by the same seed
@@ -114,18 +115,6 @@ class GridSource:
         return SourceWalk(episodes=[observations], context=context, segment_ids=visits,
                           informed=informed)
 
-
-def _informed(observations: np.ndarray, context: np.ndarray, visits: np.ndarray,
-              specific: Mapping[int, np.ndarray]) -> np.ndarray:
-    """Steps with a context at or after the first observation specific to
-    that context in the current visit."""
-    obs = observations.astype(np.int64)
-    size = max(int(obs.max()) + 1, 1)
-    table = np.zeros((len(specific) + 1, size), dtype=bool)
-    for k, values in specific.items():
-        table[k, values[values < size]] = True
-    row = np.where(context >= 0, context, len(specific)).astype(np.int64)
-    return (context >= 0) & since_first_hit(table[row, obs], visits)
 
 
 def rooms_in_a_row(furniture: Sequence[Sequence[str]], side: int = 14) -> str:
