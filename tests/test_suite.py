@@ -68,6 +68,8 @@ def test_a_selection_names_methods_and_worlds_or_splits() -> None:
     assert {"tl", "paper", "family-0000"} <= {w.name for w in development}
     assert [w.name for w in sel.world_list()] == list(sel.worlds)
     assert sel.methods_or(suite.SUITE_METHODS) == ("defaults", "paper")
+    named = suite.SuiteSelection.parse(None, "named")
+    assert named.worlds == tuple(suite.SUITE.named) and len(named.worlds) == 20
     everything = suite.SuiteSelection.parse(None, None)
     assert everything.world_list() == suite_worlds()
     assert everything.methods_or(suite.PEER_METHODS) == suite.PEER_METHODS

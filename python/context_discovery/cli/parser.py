@@ -172,9 +172,10 @@ def _add_reproduce(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--worlds", default=None, metavar="W[,W...]",
                    help="suite and peers only: the suite's worlds to run (the 20 named "
                         "worlds, family-NNNN draws), or a split: development (the named "
-                        "worlds and the family's development draws) or held-out (the "
-                        "family's held-out draws) (default: all; the sample-efficiency "
-                        "curve only runs over all of them)")
+                        "worlds and the family's development draws), held-out (the "
+                        "family's held-out draws) or named (the 20 named worlds) "
+                        "(default: all; the sample-efficiency curve only runs over all "
+                        "of them)")
     _common(p, "shifts every seed of the experiments by this much; 0 gives the reported numbers")
 
 

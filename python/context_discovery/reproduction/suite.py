@@ -44,7 +44,7 @@ from .results import median_min_max
 from .sweep import sweep
 
 __all__ = ["SuiteRun", "SuiteSelection", "SUITE_METHODS", "PEER_METHODS", "REFERENCE_METHODS",
-           "TRAINING_LENGTHS", "run_suite", "summarize", "sample_efficiency"]
+           "NAMED", "TRAINING_LENGTHS", "run_suite", "summarize", "sample_efficiency"]
 
 #: Methods of ``reproduce suite`` (all trained on the full walks), the
 #: reference (:data:`REFERENCE_METHODS`) last.
@@ -57,6 +57,8 @@ PEER_METHODS: tuple[str, ...] = ("defaults", "hmm", "hmm-4x", "chmm", "flat-spec
 #: each world's ceiling for bigram evidence. Reported beside the methods,
 #: marked ``reference`` in every run and summary, never a default.
 REFERENCE_METHODS: tuple[str, ...] = ("ceiling",)
+#: The ``--worlds`` word for the 20 named worlds (no family draw).
+NAMED = "named"
 #: The seeds a run is scored on: the test seeds (what is reported) or the
 #: validation seeds (what defaults are chosen on; development worlds only).
 ScoredOn = Literal["test", "validation"]
@@ -79,17 +81,19 @@ class SuiteSelection:
     def parse(cls, methods: str | None, worlds: str | None) -> SuiteSelection:
         """The selection of the command line's ``--methods`` and ``--worlds``
         (comma-separated names; a split name, ``development`` or
-        ``held-out``, stands for its worlds).
+        ``held-out``, stands for its worlds, and ``named`` for the 20 named
+        worlds).
 
         Raises
         ------
         InvalidParameterError
             For an empty list or a name the suite does not have.
         """
-        named = _names("--worlds", worlds, (*SPLITS, *SUITE))
+        named = _names("--worlds", worlds, (*SPLITS, NAMED, *SUITE))
         # by name and split, without building a family draw
         chosen = None if named is None else tuple(
-            n for n in SUITE if n in named or SUITE.split_of(n) in named)
+            n for n in SUITE if n in named or SUITE.split_of(n) in named
+            or (NAMED in named and n in SUITE.named))
         return cls(_names("--methods", methods, tuple(PEERS)), chosen)
 
     def arguments(self) -> tuple[str, ...]:
