@@ -14,6 +14,7 @@ from context_discovery.learning.hierarchy import HierarchicalTransitionModel
 from context_discovery.learning.metrics import context_accuracy
 from context_discovery.reproduction.peers import (
     PEERS,
+    BICCategoricalHMMPeer,
     CategoricalHMMPeer,
     CeilingPeer,
     CloneHMMPeer,
@@ -34,6 +35,11 @@ def _walk(world: str, split: str, n_steps: int) -> SourceWalk:
     return w.walk(n_steps, w.train_seeds[0] if split == "train" else w.test_seeds[0])
 
 
+def _hmm_bic(k: int) -> Peer:
+    pytest.importorskip("hmmlearn")
+    return BICCategoricalHMMPeer(max_states=3, n_iter=5)
+
+
 def _hmm(n_states: int) -> Callable[[int], Peer]:
     def make(k: int) -> Peer:
         pytest.importorskip("hmmlearn")
@@ -45,6 +51,7 @@ def _hmm(n_states: int) -> Callable[[int], Peer]:
 SMALL: dict[str, Callable[[int], Peer]] = {
     "hmm": _hmm(1),
     "hmm-4x": _hmm(4),
+    "hmm-bic": _hmm_bic,
     "chmm": lambda k: CloneHMMPeer(n_clones=4, n_contexts=k, n_iter=10, chunk_length=1000),
     "flat-spectral": lambda k: FlatSpectralPeer(n_contexts=k),
     "paper": lambda k: HierarchicalPeer(HierarchicalTransitionModel.paper()),
@@ -70,6 +77,8 @@ def test_registry_builds_each_peer_from_the_number_of_contexts(name: str) -> Non
         model = (HierarchicalTransitionModel.paper() if name == "paper"
                  else HierarchicalTransitionModel())
         assert peer.model.get_params() == model.get_params()
+    elif isinstance(peer, BICCategoricalHMMPeer):
+        assert peer.max_states == 6  # its number of contexts is its own choice
     else:
         assert peer.n_contexts == 3  # type: ignore[attr-defined]
 
@@ -220,3 +229,14 @@ def test_the_ceiling_needs_the_labels_and_some_smoothing() -> None:
         CeilingPeer(2).fit(train.episodes)
     with pytest.raises(InvalidParameterError, match=r"smoothing"):
         CeilingPeer(2, smoothing=0.0)
+
+
+def test_the_bic_peer_keeps_the_number_of_states_with_the_smallest_bic() -> None:
+    peer = _fitted("chains-2", "hmm-bic")
+    assert isinstance(peer, BICCategoricalHMMPeer)
+    assert peer.bics_.shape == (3,) and np.all(np.isfinite(peer.bics_))
+    assert peer.n_contexts_ == int(np.argmin(peer.bics_)) + 1 == peer.n_states
+    # the chosen number refitted alone is the same model
+    alone = CategoricalHMMPeer(n_states=peer.n_states, n_contexts=peer.n_states, n_iter=5)
+    alone.fit(_walk("chains-2", "train", 30_000).episodes)
+    np.testing.assert_array_equal(alone.transmat_, peer.transmat_)

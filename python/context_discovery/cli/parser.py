@@ -167,7 +167,7 @@ def _add_reproduce(sub: argparse._SubParsersAction) -> None:
                         "numbers do not change")
     p.add_argument("--methods", default=None, metavar="M[,M...]",
                    help="suite and peers only: the methods to run (defaults, paper, "
-                        "flat-spectral, hmm, hmm-4x, chmm, and ceiling: the supervised "
+                        "flat-spectral, hmm, hmm-4x, hmm-bic, chmm, and ceiling: the supervised "
                         "reference; default: the experiment's own)")
     p.add_argument("--worlds", default=None, metavar="W[,W...]",
                    help="suite and peers only: the suite's worlds to run (the 20 named "

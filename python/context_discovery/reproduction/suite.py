@@ -50,8 +50,8 @@ __all__ = ["SuiteRun", "SuiteSelection", "SUITE_METHODS", "PEER_METHODS", "REFER
 #: reference (:data:`REFERENCE_METHODS`) last.
 SUITE_METHODS: tuple[str, ...] = ("defaults", "paper", "flat-spectral", "ceiling")
 #: Methods of ``reproduce peers`` (the HMMs are slow: shorter walks, one seed).
-PEER_METHODS: tuple[str, ...] = ("defaults", "hmm", "hmm-4x", "chmm", "flat-spectral",
-                                 "ceiling")
+PEER_METHODS: tuple[str, ...] = ("defaults", "hmm", "hmm-4x", "hmm-bic", "chmm",
+                                 "flat-spectral", "ceiling")
 #: References, not methods: ``"ceiling"``, the supervised bigram filter
 #: (:class:`~context_discovery.reproduction.peers.CeilingPeer`, labels used),
 #: each world's ceiling for bigram evidence. Reported beside the methods,

@@ -7,14 +7,16 @@ most with ``log_likelihood(episodes)``.
 * :class:`.CategoricalHMMPeer`: hmmlearn's ``CategoricalHMM`` (the optional
   extra ``peers``), one state per context or more states mapped to contexts
   by majority on the training walk (which uses its true contexts);
+  :class:`.BICCategoricalHMMPeer` the same with its number of states chosen
+  by hmmlearn's own ``bic()`` (no label used);
 * :class:`.CloneHMMPeer`: the cloned HMM of George et al. 2021 without
   actions, its clone graph clustered spectrally into contexts;
 * :class:`.FlatSpectralPeer`: spectral clusters of the observations;
 * :class:`.HierarchicalPeer`: the paper's settings and the defaults of
   :class:`~context_discovery.learning.hierarchy.HierarchicalTransitionModel`.
 
-Every peer but the defaults is given the true number of contexts: none of
-them can find it from the data. :data:`PEERS` builds each by name from that
+Every peer but the defaults and ``hmm-bic`` is given the true number of
+contexts: none of the others can find it from the data. :data:`PEERS` builds each by name from that
 number.
 
 ``log_likelihood`` is the total natural-log probability of each symbol given
@@ -30,7 +32,12 @@ from typing import Protocol
 import numpy as np
 
 from ...learning.hierarchy import HierarchicalTransitionModel
-from .categorical_hmm import UNSEEN_PROBABILITY, CategoricalHMMPeer, hmmlearn_hmm
+from .categorical_hmm import (
+    UNSEEN_PROBABILITY,
+    BICCategoricalHMMPeer,
+    CategoricalHMMPeer,
+    hmmlearn_hmm,
+)
 from .ceiling import CeilingPeer
 from .clone_hmm import CloneHMMPeer
 from .flat import FlatSpectralPeer, observation_clusters
@@ -43,6 +50,7 @@ __all__ = [
     "Peer",
     "PredictivePeer",
     "CategoricalHMMPeer",
+    "BICCategoricalHMMPeer",
     "CeilingPeer",
     "CloneHMMPeer",
     "FlatSpectralPeer",
@@ -75,6 +83,7 @@ class PredictivePeer(Peer, Protocol):
 PEERS: dict[str, Callable[[int], Peer]] = {
     "hmm": lambda k: CategoricalHMMPeer(n_states=k, n_contexts=k),
     "hmm-4x": lambda k: CategoricalHMMPeer(n_states=4 * k, n_contexts=k),
+    "hmm-bic": lambda k: BICCategoricalHMMPeer(max_states=6),
     "chmm": lambda k: CloneHMMPeer(n_clones=10, n_contexts=k),
     "flat-spectral": lambda k: FlatSpectralPeer(n_contexts=k),
     "paper": lambda k: HierarchicalPeer(HierarchicalTransitionModel.paper()),
@@ -83,7 +92,7 @@ PEERS: dict[str, Callable[[int], Peer]] = {
 }
 
 #: The methods of :data:`PEERS` that need hmmlearn (the extra ``peers``).
-NEEDS_HMMLEARN: tuple[str, ...] = ("hmm", "hmm-4x")
+NEEDS_HMMLEARN: tuple[str, ...] = ("hmm", "hmm-4x", "hmm-bic")
 
 
 def check_dependencies(methods: Sequence[str], what: str = "the method") -> None:

@@ -26,7 +26,8 @@ from .filtering import (
     with_identity,
 )
 
-__all__ = ["CategoricalHMMPeer", "UNSEEN_PROBABILITY", "HMMLEARN_MISSING", "hmmlearn_hmm"]
+__all__ = ["CategoricalHMMPeer", "BICCategoricalHMMPeer", "UNSEEN_PROBABILITY",
+           "HMMLEARN_MISSING", "hmmlearn_hmm"]
 
 #: What to do when hmmlearn is not installed (the end of the error message).
 HMMLEARN_MISSING = ('hmmlearn is not installed (the optional extra peers): pip install '
@@ -178,3 +179,57 @@ class CategoricalHMMPeer:
         """Sum of ``log P(x_t | x_0 .. x_{t-1})`` (natural log) over every
         step but the first of each episode."""
         return self._states(*self._checked(episodes))[1]
+
+
+class BICCategoricalHMMPeer(CategoricalHMMPeer):
+    """A categorical HMM (hmmlearn) whose number of states, one state per
+    context, is chosen by hmmlearn's own ``bic()`` on the training walk:
+    ``1 .. max_states`` states are fitted and the one with the smallest BIC
+    kept. No label is used; the number of contexts it reports is the number
+    of states chosen.
+
+    Parameters
+    ----------
+    max_states : int, default 6
+        The most states tried.
+    n_iter, random_state
+        As for :class:`CategoricalHMMPeer`.
+
+    Attributes
+    ----------
+    bics_ : ndarray of float64, shape (max_states,)
+        The BIC of each number of states (lower is better).
+    n_contexts_ : int
+        The number of states chosen.
+    """
+
+    def __init__(self, max_states: int = 6, n_iter: int = 20, random_state: int = 0) -> None:
+        self.max_states = check_int("max_states", max_states, 1)
+        super().__init__(n_states=1, n_contexts=1, n_iter=n_iter, random_state=random_state)
+
+    def fit(self, episodes: object, context: object = None) -> BICCategoricalHMMPeer:
+        """Fit 1 to ``max_states`` states and keep the smallest BIC
+        (``context`` is ignored: the choice is unsupervised).
+
+        Raises
+        ------
+        InvalidParameterError
+            When hmmlearn is not installed.
+        """
+        CategoricalHMM = hmmlearn_hmm("BICCategoricalHMMPeer").CategoricalHMM  # noqa: N806
+        seq, starts = check_episodes(episodes)
+        codes = encode(seq, np.unique(seq))[:, None]
+        lengths = np.diff(np.r_[np.flatnonzero(starts), seq.size])
+        bics = []
+        for k in range(1, self.max_states + 1):
+            model = CategoricalHMM(n_components=k, n_features=int(codes.max()) + 1,
+                                   n_iter=self.n_iter, random_state=self.random_state,
+                                   implementation="scaling")
+            model.fit(codes, lengths=lengths)
+            bics.append(float(model.bic(codes, lengths=lengths)))
+        self.bics_ = np.asarray(bics)
+        best = int(np.argmin(self.bics_)) + 1
+        # refit the chosen number as a plain peer (same seed: the same fit)
+        self.n_states = self.n_contexts = best
+        super().fit(episodes)
+        return self
