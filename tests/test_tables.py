@@ -49,6 +49,9 @@ def test_the_suite_table_has_a_row_a_world_and_counts_contexts_right() -> None:
     assert lines[2] == ("| paper | development | 2 | 0.990 [0.800, 0.995] | 0.997 [0.996, 0.998] "
                         "| 2 of 3 (2, 2, 3) |")
     assert lines[3] == "| iid | development | 1 | n/a | n/a | 3 of 3 (1, 1, 1) |"
+    without = tables.suite_table({"experiment": "suite", "summary": summary}, split=False)
+    assert without.splitlines()[0] == ("| world | contexts | defaults | ceiling "
+                                       "| contexts right (found) |")
 
 
 def test_a_file_that_is_not_a_report_is_refused(tmp_path: Path) -> None:

@@ -112,16 +112,16 @@ def paper_table(results: Path) -> str:
 
 
 def suite_table(report: Mapping[str, Any], method: str = "defaults",
-                reference: str | None = "ceiling") -> str:
-    """The suite's summary: one row a world, ``method``'s median [min, max]
-    accuracy, the reference's (when the report has it) and the contexts
-    found on each seed against the true number."""
+                reference: str | None = "ceiling", split: bool = True) -> str:
+    """The suite's summary: one row a world (its split when ``split``),
+    ``method``'s median [min, max] accuracy, the reference's (when the report
+    has it) and the contexts found on each seed against the true number."""
     rows = []
     for world, methods in report["summary"].items():
         entry = methods.get(method)
         if entry is None:
             continue
-        row = [world, entry["split"], str(entry["contexts_true"]),
+        row = [world, *([entry["split"]] if split else []), str(entry["contexts_true"]),
                format_range(entry["accuracy"])]
         if reference is not None:
             ref = methods.get(reference)
@@ -130,7 +130,7 @@ def suite_table(report: Mapping[str, Any], method: str = "defaults",
         right = sum(k == entry["contexts_true"] for k in found)
         row.append(f"{right} of {len(found)} ({', '.join(map(str, found))})")
         rows.append(row)
-    header = ["world", "split", "contexts", method]
+    header = ["world", *(["split"] if split else []), "contexts", method]
     if reference is not None:
         header.append(reference)
     header.append("contexts right (found)")
@@ -151,9 +151,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         suite_path = args.suite or args.results / "suite" / "report.json"
         if suite_path.is_file():
             report = load_report(suite_path)
-            has_reference = any("ceiling" in m for m in report["summary"].values())
+            summary = report["summary"].values()
+            has_reference = any("ceiling" in m for m in summary)
+            splits = {e["split"] for m in summary for e in m.values()}
             print()
-            print(suite_table(report, reference="ceiling" if has_reference else None))
+            print(suite_table(report, reference="ceiling" if has_reference else None,
+                              split=len(splits) > 1))
     except FileFormatError as err:
         print(f"tables: error: {err}", file=sys.stderr)
         return 2
