@@ -21,7 +21,7 @@ from functools import partial
 
 from context_discovery import HierarchicalTransitionModel
 from context_discovery.errors import InvalidParameterError
-from context_discovery.reproduction.peers import HierarchicalPeer
+from context_discovery.reproduction.baselines import HierarchicalPeer
 from context_discovery.reproduction.suite import run_suite, summarize
 from context_discovery.worlds.suite import suite_worlds
 

@@ -2,7 +2,8 @@
 
 * :mod:`.experiments`: the paper's experiments as functions;
 * :mod:`.figures`: the paper's figures, from your own runs;
-* :mod:`.peers`: other methods behind one interface, for the world suite;
+* :mod:`.baselines`: the other methods (the peers) and the ceiling behind one
+  interface, for the world suite;
 * :mod:`.reproduce`: ``context-discovery reproduce``: runs the experiments and
   writes ``report.json`` and the figures.
 

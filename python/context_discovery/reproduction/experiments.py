@@ -54,7 +54,7 @@ from ..worlds.grids import FourRooms
 from ..worlds.informed import informed_mask
 from ..worlds.rooms import RoomsWorld
 from ..worlds.simulation import Trajectory, simulate
-from .peers.flat import observation_clusters
+from .baselines.flat import observation_clusters
 from .results import (
     PAPER_FOURROOMS_FULL,
     PAPER_FOURROOMS_PARTIAL,

@@ -35,8 +35,8 @@ from ..worlds.suite import SUITE, suite_worlds
 from . import continuous as continuous_sensor
 from . import experiments, suite
 from . import figures as plots
+from .baselines import check_dependencies
 from .experiments import StageSeconds
-from .peers import check_dependencies
 
 __all__ = ["EXPERIMENTS", "HEATMAP_STEPS", "HEATMAP_STEPS_QUICK", "Console", "Report",
            "ReportSeconds", "run", "reproduce", "check_selection", "versions", "environment",

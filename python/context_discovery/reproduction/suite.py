@@ -39,7 +39,7 @@ from ..errors import InvalidParameterError
 from ..learning import metrics
 from ..validation import check_choice, split_list
 from ..worlds.suite import SPLITS, SUITE, SuiteWorld, suite_worlds
-from .peers import PEERS, Peer
+from .baselines import PEERS, Peer
 from .results import median_min_max
 from .sweep import sweep
 
@@ -53,7 +53,7 @@ SUITE_METHODS: tuple[str, ...] = ("defaults", "paper", "flat-spectral", "ceiling
 PEER_METHODS: tuple[str, ...] = ("defaults", "hmm", "hmm-4x", "hmm-bic", "chmm",
                                  "flat-spectral", "ceiling")
 #: References, not methods: ``"ceiling"``, the supervised bigram filter
-#: (:class:`~context_discovery.reproduction.peers.CeilingPeer`, labels used),
+#: (:class:`~context_discovery.reproduction.baselines.CeilingPeer`, labels used),
 #: each world's ceiling for bigram evidence. Reported beside the methods,
 #: marked ``reference`` in every run and summary, never a default.
 REFERENCE_METHODS: tuple[str, ...] = ("ceiling",)
@@ -70,7 +70,7 @@ TRAINING_LENGTHS: tuple[int, ...] = (100_000, 300_000, 1_000_000, 3_000_000, 10_
 class SuiteSelection:
     """The part of the suite a ``reproduce suite`` or ``reproduce peers``
     run covers: ``methods`` (names of
-    :data:`~context_discovery.reproduction.peers.PEERS`) and ``worlds``
+    :data:`~context_discovery.reproduction.baselines.PEERS`) and ``worlds``
     (names of :data:`~context_discovery.worlds.suite.SUITE`, in the
     suite's order); None: the experiment's own methods, every world."""
 
@@ -214,7 +214,7 @@ def run_suite(
         How many of each world's training seeds (each with its test seed).
     factories : mapping, optional
         Name -> peer factory from the true number of contexts; default
-        :data:`~context_discovery.reproduction.peers.PEERS` (it must pickle
+        :data:`~context_discovery.reproduction.baselines.PEERS` (it must pickle
         when ``n_jobs != 1``).
     progress : callable(str), optional
         Called with one line per run, in order.

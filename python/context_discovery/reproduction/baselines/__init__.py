@@ -1,4 +1,4 @@
-"""Peers of the hierarchical transition model, side by side on the world
+"""The baselines (the peers) of the hierarchical transition model, side by side on the world
 suite (``context_discovery.worlds.suite``): each is a small estimator with
 ``fit(episodes, context=None)`` and a causal ``transform(episodes)`` (the
 label at step ``t`` depends on the steps ``0 .. t`` of its episode only),

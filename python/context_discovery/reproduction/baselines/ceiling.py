@@ -21,7 +21,7 @@ tables, counted with ``numpy.bincount`` and smoothed by adding
 
 The step into ``x_t`` is the matrix ``M_t[i, j] = A[i, j] E[j, x_{t-1}, x_t]``
 (one block per symbol pair), run by
-:func:`~context_discovery.reproduction.peers.filtering.forward_filter` on all
+:func:`~context_discovery.reproduction.baselines.filtering.forward_filter` on all
 episodes at once.
 
 The outside state is not a context. The label of a step is the most probable
@@ -81,7 +81,7 @@ class CeilingPeer:
         The true number of contexts; the training labels are in
         ``[-1, n_contexts)``.
     smoothing : float, default 0.01
-        Added to every count (:data:`~context_discovery.reproduction.peers.ceiling.SMOOTHING`).
+        Added to every count (:data:`~context_discovery.reproduction.baselines.ceiling.SMOOTHING`).
 
     Attributes
     ----------

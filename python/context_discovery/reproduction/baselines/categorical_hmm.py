@@ -84,7 +84,7 @@ class CategoricalHMMPeer:
     transmat_ : ndarray of float64, shape (n_states, n_states)
     emissionprob_ : ndarray of float64, shape (n_states, V + 1)
         hmmlearn's, with
-        :data:`~context_discovery.reproduction.peers.categorical_hmm.UNSEEN_PROBABILITY`
+        :data:`~context_discovery.reproduction.baselines.categorical_hmm.UNSEEN_PROBABILITY`
         for the reserved symbol.
     state_contexts_ : ndarray of int64, shape (n_states,)
         The context of each state.

@@ -1,4 +1,4 @@
-"""Bad inputs of the peers (:mod:`context_discovery.reproduction.peers`):
+"""Bad inputs of the peers (:mod:`context_discovery.reproduction.baselines`):
 each raises its ``errors`` class with a message naming the argument and the
 bad value."""
 
@@ -20,7 +20,7 @@ from context_discovery.errors import (
     SequenceError,
 )
 from context_discovery.learning.hierarchy import HierarchicalTransitionModel
-from context_discovery.reproduction.peers import (
+from context_discovery.reproduction.baselines import (
     CategoricalHMMPeer,
     CloneHMMPeer,
     FlatSpectralPeer,

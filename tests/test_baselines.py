@@ -1,4 +1,4 @@
-"""The peers (:mod:`context_discovery.reproduction.peers`) on small walks of
+"""The peers (:mod:`context_discovery.reproduction.baselines`) on small walks of
 two suite worlds: two switching Markov chains and the paper's rooms world."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import pytest
 from context_discovery.errors import InvalidParameterError
 from context_discovery.learning.hierarchy import HierarchicalTransitionModel
 from context_discovery.learning.metrics import context_accuracy
-from context_discovery.reproduction.peers import (
+from context_discovery.reproduction.baselines import (
     PEERS,
     BICCategoricalHMMPeer,
     CategoricalHMMPeer,
