@@ -197,7 +197,7 @@ def test_the_ceiling_knows_the_chains_and_the_rooms() -> None:
         peer = _fitted(world, "ceiling")
         labels = peer.transform(test.episodes)
         assert context_accuracy(labels, test.context, test.informed) >= least
-        # the filter of the last walk is kept: the same numbers as a fresh one
+        # a refit gives the same numbers, from one run of the filter or two
         train = _walk(world, "train", 30_000)
         fresh = CeilingPeer(SUITE[world].n_contexts).fit(train.episodes, train.context)
         assert peer.log_likelihood(test.episodes) == fresh.log_likelihood(test.episodes)  # type: ignore[attr-defined]
@@ -240,3 +240,12 @@ def test_the_bic_peer_keeps_the_number_of_states_with_the_smallest_bic() -> None
     alone = CategoricalHMMPeer(n_states=peer.n_states, n_contexts=peer.n_states, n_iter=5)
     alone.fit(_walk("chains-2", "train", 30_000).episodes)
     np.testing.assert_array_equal(alone.transmat_, peer.transmat_)
+
+
+@pytest.mark.parametrize("name", ["hmm", "chmm", "ceiling"])
+def test_one_run_of_the_filter_gives_the_labels_and_the_likelihood(name: str) -> None:
+    peer = _fitted("chains-2", name)
+    test = _walk("chains-2", "test", 20_000)
+    labels, log_likelihood = peer.labels_and_log_likelihood(test.episodes)  # type: ignore[attr-defined]
+    np.testing.assert_array_equal(labels, peer.transform(test.episodes))
+    assert log_likelihood == peer.log_likelihood(test.episodes)  # type: ignore[attr-defined]

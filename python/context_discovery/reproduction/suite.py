@@ -152,14 +152,20 @@ def _score(peer: Peer, test_episodes: list[np.ndarray], context: np.ndarray,
     """Accuracy on the informed steps (None when there is none: a world
     without hidden context) and bits per predicted step (None when the
     method does not predict)."""
-    labels = peer.transform(test_episodes)
+    # a filter gives the labels and the likelihood of a walk in one run
+    both = getattr(peer, "labels_and_log_likelihood", None)
+    if both is not None:
+        labels, log_likelihood = both(test_episodes)
+    else:
+        labels = peer.transform(test_episodes)
+        predicts = getattr(peer, "log_likelihood", None)
+        log_likelihood = None if predicts is None else predicts(test_episodes)
     accuracy = (metrics.score_or_none(metrics.context_accuracy, labels, context, informed)
                 if informed.any() else None)
     bits = None
-    log_likelihood = getattr(peer, "log_likelihood", None)
     if log_likelihood is not None:
         predicted = sum(len(e) for e in test_episodes) - len(test_episodes)
-        bits = -float(log_likelihood(test_episodes)) / math.log(2) / max(predicted, 1)
+        bits = -float(log_likelihood) / math.log(2) / max(predicted, 1)
     return accuracy, bits
 
 

@@ -173,7 +173,13 @@ class CategoricalHMMPeer:
     def transform(self, episodes: object) -> np.ndarray:
         """The context of every step: int64 of shape (n,), episodes
         concatenated, in ``[0, n_contexts)``; causal (forward filter)."""
-        return self.state_contexts_[self._states(*self._checked(episodes))[0]]
+        return self.labels_and_log_likelihood(episodes)[0]
+
+    def labels_and_log_likelihood(self, episodes: object) -> tuple[np.ndarray, float]:
+        """:meth:`transform` and :meth:`log_likelihood` of the same walk from
+        one run of the forward filter."""
+        states, log_likelihood = self._states(*self._checked(episodes))
+        return self.state_contexts_[states], log_likelihood
 
     def log_likelihood(self, episodes: object) -> float:
         """Sum of ``log P(x_t | x_0 .. x_{t-1})`` (natural log) over every

@@ -35,8 +35,6 @@ counted wrong, which would flatter the ceiling.
 
 from __future__ import annotations
 
-import hashlib
-
 import numpy as np
 
 from ...errors import InvalidParameterError
@@ -106,7 +104,6 @@ class CeilingPeer:
         if self.smoothing == 0.0:
             raise InvalidParameterError("smoothing must be > 0 (an unseen bigram would stop "
                                         "the filter), got 0.0")
-        self._last: tuple[bytes, np.ndarray, float] | None = None
 
     def fit(self, episodes: object, context: object = None) -> CeilingPeer:
         """Count the tables on a labelled walk.
@@ -155,20 +152,14 @@ class CeilingPeer:
                                      .reshape(n_states, size) + a)
         self.n_states_ = n_states
         self.n_contexts_ = k
-        self._last = None
         return self
 
-    def _filter(self, episodes: object) -> tuple[np.ndarray, float]:
-        """The label of every step (int64, shape (n,)) and the predictive
-        log-likelihood; the last walk's are kept, since the suite asks for
-        both of one test walk and the filter is the slow part (about 10
-        microseconds a step on one long episode)."""
+    def labels_and_log_likelihood(self, episodes: object) -> tuple[np.ndarray, float]:
+        """:meth:`transform` and :meth:`log_likelihood` of the same walk from
+        one run of the filter (the slow part: about 10 microseconds a step
+        on one long episode), as the suite scores them."""
         check_fitted(self, "bigrams_")
         seq, starts = check_episodes(episodes)
-        key = hashlib.blake2b(seq.tobytes() + np.packbits(starts).tobytes()
-                              + str(seq.size).encode()).digest()
-        if self._last is not None and self._last[0] == key:
-            return self._last[1].copy(), self._last[2]
         codes = encode(seq, self.vocabulary_)
         size = self.vocabulary_.size + 1
         pair = np.r_[0, codes[:-1] * size + codes[1:]]  # the block into each step
@@ -179,20 +170,18 @@ class CeilingPeer:
         first = self.startprob_ * self.unigrams_[:, codes[starts]].T
         alphas, norms = forward_filter(first, blocks, rows.codes)
         labels = alphas[:, :, :self.n_contexts_].argmax(axis=2)[rows.valid].astype(np.int64)
-        ll = predictive_log_likelihood(norms, rows.valid)
-        self._last = (key, labels, ll)
-        return labels.copy(), ll
+        return labels, predictive_log_likelihood(norms, rows.valid)
 
     def transform(self, episodes: object) -> np.ndarray:
         """The most probable real context of every step under the forward
         filter: int64 of shape (n,), episodes concatenated, in
         ``[0, n_contexts)``; causal."""
-        return self._filter(episodes)[0]
+        return self.labels_and_log_likelihood(episodes)[0]
 
     def log_likelihood(self, episodes: object) -> float:
         """Sum of ``log P(x_t | x_0 .. x_{t-1})`` (natural log) over every
         step but the first of each episode."""
-        return self._filter(episodes)[1]
+        return self.labels_and_log_likelihood(episodes)[1]
 
 
 def _normalised(counts: np.ndarray) -> np.ndarray:

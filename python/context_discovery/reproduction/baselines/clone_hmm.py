@@ -170,9 +170,14 @@ class CloneHMMPeer:
     def transform(self, episodes: object) -> np.ndarray:
         """The context of every step: int64 of shape (n,), episodes
         concatenated, in ``[0, n_contexts)``; causal (forward filter)."""
-        codes, alphas, _, valid = self._filter(episodes)
+        return self.labels_and_log_likelihood(episodes)[0]
+
+    def labels_and_log_likelihood(self, episodes: object) -> tuple[np.ndarray, float]:
+        """:meth:`transform` and :meth:`log_likelihood` of the same walk from
+        one run of the forward filter."""
+        codes, alphas, norms, valid = self._filter(episodes)
         clone = codes * self.n_clones + alphas.argmax(axis=2)
-        return self.groups_[clone[valid]]
+        return self.groups_[clone[valid]], predictive_log_likelihood(norms, valid)
 
     def log_likelihood(self, episodes: object) -> float:
         """Sum of ``log P(x_t | x_0 .. x_{t-1})`` (natural log) over every
