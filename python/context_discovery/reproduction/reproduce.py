@@ -427,9 +427,11 @@ def _suite_report(experiment: str, quick: bool, seed: int, runs: list[suite.Suit
                   selection: suite.SuiteSelection) -> Report:
     configuration = {"n_steps": runs[0].n_steps, "test_steps": runs[0].test_steps,
                      "methods": sorted({r.method for r in runs}),
+                     # the worlds run (describing every world would draw the whole family)
                      "worlds": {w.name: {"split": w.split, "description": w.description,
                                          "n_contexts": w.n_contexts}
-                                for w in suite_worlds()}}
+                                for w in suite_worlds(names=list(dict.fromkeys(
+                                    r.world for r in runs)))}}
     summary = suite.summarize(runs)
     counts = {"runs": len(runs)}
     metrics = {"runs": [r.to_json() for r in runs], **extra}
