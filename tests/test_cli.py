@@ -26,10 +26,9 @@ FIGURES["rooms-alt"] = FIGURES["rooms"]
 
 
 @pytest.fixture(scope="module")
-def quick(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    out = tmp_path_factory.mktemp("results")
-    assert main(["reproduce", "--quick", "--out", str(out), "--quiet"]) == 0
-    return out
+def quick(quick_results: Path) -> Path:
+    """``reproduce --quick`` of every experiment (conftest.py)."""
+    return quick_results
 
 
 def _report(root: Path, name: str) -> dict:

@@ -4,26 +4,27 @@
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import pytest
 
-from context_discovery import cli
 from context_discovery.errors import FileFormatError
 from context_discovery.reproduction import tables
 
 
 @pytest.fixture(scope="module")
-def quick_results(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    out = tmp_path_factory.mktemp("results")
-    assert cli.main(["reproduce", "fourrooms-partial", "--quick", "--quiet",
-                     "--out", str(out)]) == 0
+def one_report(quick_results: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A results directory with the report of ``fourrooms-partial`` only (of
+    the session's ``reproduce --quick``, conftest.py)."""
+    out = tmp_path_factory.mktemp("one")
+    shutil.copytree(quick_results / "fourrooms-partial", out / "fourrooms-partial")
     return out
 
 
-def test_the_paper_table_quotes_the_reports(quick_results: Path) -> None:
-    report = json.loads((quick_results / "fourrooms-partial" / "report.json").read_text())
-    table = tables.paper_table(quick_results)
+def test_the_paper_table_quotes_the_reports(one_report: Path) -> None:
+    report = json.loads((one_report / "fourrooms-partial" / "report.json").read_text())
+    table = tables.paper_table(one_report)
     flat = f"{report['summary']['flat_ari']['njw']:.3f}"
     top = f"{report['summary']['hierarchy_top_ari']:.3f}"
     assert f"| {flat} |" in table and f"| {top} / " in table
