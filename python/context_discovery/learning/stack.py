@@ -116,8 +116,6 @@ class FittedStack:
         it into as many units as contexts).
     scores : ndarray of float64, shape (n_restarts,)
         Each restart's top-level normalised cut (lower is better).
-    best : int
-        The restart kept.
     seeds : ndarray of int, shape (n_restarts, len(schedule))
         Every restart's per-level seeds.
     """
@@ -125,8 +123,12 @@ class FittedStack:
     levels: list[Level]
     top_data: LevelData
     scores: np.ndarray
-    best: int
     seeds: np.ndarray
+
+    @property
+    def best(self) -> int:
+        """The restart kept: the first with the smallest score."""
+        return int(np.argmin(self.scores))
 
     @property
     def top_seed(self) -> int:
@@ -166,8 +168,7 @@ def fit_stack(data0: LevelData, lift0: Callable[[np.ndarray], LevelSequence],
         if best is None or scores[-1] < min(scores[:-1]):
             best = levels, top
     assert best is not None
-    array = np.asarray(scores, dtype=np.float64)
-    return FittedStack(best[0], best[1], array, int(np.argmin(array)), seeds)
+    return FittedStack(best[0], best[1], np.asarray(scores, dtype=np.float64), seeds)
 
 
 def _restarts(data0: LevelData, lift0: Callable[[np.ndarray], LevelSequence],
