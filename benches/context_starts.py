@@ -17,6 +17,7 @@ diagnosis for the method work, not a result.
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 
 import numpy as np
 
@@ -68,7 +69,7 @@ def main() -> None:
         for name, init in starts.items():
             layer, cand = fit_context_layer(events, init, k, n_units,
                                             max_events=args.max_events)
-            layer = type(layer)(level, layer.emission, layer.transmat, layer.start)
+            layer = replace(layer, level=level)
             labels = layer.labels(test_rows[level], None)
             acc = context_accuracy(labels, test.context, test.informed)
             print(f"  level {level} ({events.units.shape[0]:,} events), {name}: "
