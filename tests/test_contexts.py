@@ -4,12 +4,17 @@ comments; each threshold is well below them and well above chance)."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
 import context_discovery as cd
 from context_discovery.learning.contexts import (
     MAX_EM_EVENTS,
+    ContextCandidate,
+    ContextLayer,
+    ContextSelection,
     fit_context_layer,
     select_contexts,
     supported_contexts,
@@ -17,7 +22,13 @@ from context_discovery.learning.contexts import (
 )
 from context_discovery.learning.contexts.em import _prefix
 from context_discovery.learning.contexts.layer import _fill_steps
-from context_discovery.learning.contexts.selection import AUTO_CONTEXT_LEVELS
+from context_discovery.learning.contexts.selection import (
+    AUTO_CONTEXT_LEVELS,
+    HELD_OUT_SHARE,
+    MIN_STAY_RATIO,
+    RANDOM_START_BLOCKS,
+    random_blocks,
+)
 from context_discovery.learning.metrics import context_accuracy
 from context_discovery.worlds.suite import SUITE
 
@@ -30,7 +41,10 @@ def fitted(name: str, n_steps: int) -> tuple[cd.HierarchicalTransitionModel, obj
 
 
 @pytest.mark.parametrize(("name", "n_steps", "threshold"), [
-    ("shared-small", 1_000_000, 0.70),  # rare cues: 0.79 measured (top level alone: 0.68)
+    ("shared-small", 1_000_000, 0.70),  # rare cues: 0.76 measured (top level alone: 0.68)
+    ("shared-rare", 1_000_000, 0.70),   # the rarest cues: 0.82 (one context before #23)
+    ("fourrooms", 1_000_000, 0.90),     # the four-room map: 0.998 (one context before #23)
+    ("noisy-0.01", 1_000_000, 0.90),    # sensor noise: 0.992
     ("map-three", 1_000_000, 0.85),     # three rooms: 0.98 (top level alone: 0.67)
     ("three-types", 3_000_000, 0.85),   # three room types: 0.99 at 3M (top level: 0.59)
     ("chains-2", 1_000_000, 0.90),      # a non-grid source: 1.00 (top level: 0.98)
@@ -193,26 +207,81 @@ def test_em_reads_the_first_max_events_events() -> None:
     assert not np.array_equal(whole.emission, capped.emission)  # more events, other counts
 
 
-def test_a_context_must_last_min_dwell_steps() -> None:
-    # the regimes last 400 events, here 400 steps: 50 events but not 1,000 steps
-    events, regime = _two_regimes()
-    init = (np.arange(len(regime)) // 400) % 2
+def _candidate(dwell: tuple[float, ...], log_likelihood: float,
+               held_out: float = float("nan")) -> ContextCandidate:
+    k = len(dwell)
+    return ContextCandidate(k, dwell, (1 / k,) * k, log_likelihood, False, 1.0, held_out)
+
+
+def _select(candidates: list[ContextCandidate], min_dwell: float = 30.0) -> ContextSelection:
+    layers = {c.n_contexts: c for c in candidates}
 
     def fit_k(k: int):  # type: ignore[no-untyped-def]
-        return fit_context_layer(events, init % k, k, 6, 50.0, 0.02, min_dwell_steps=steps)
+        return ContextLayer(-1, np.full((k, 2, 1), 1.0), np.eye(k), np.full(k, 1 / k)), layers[k]
 
-    for steps, found in ((100.0, 2), (1_000.0, 1)):
-        layer, selection = select_contexts(fit_k, 3, 50.0, 0.02, steps)
-        assert layer.n_contexts == selection.n_contexts == found
-        assert selection.chosen.n_contexts == found and selection.chosen.accepted
-        two = selection.candidates[1]
-        assert two.accepted == (found == 2)
-        assert min(two.dwell_steps) == pytest.approx(min(two.dwell) * two.steps_per_event)
-        # the reason says how long the kept number's least lasting context lasts
-        least = (f"2 context(s), the least lasting {min(two.dwell):.0f} events: "
-                 if found == 2 else "1 context(s): ")
-        assert selection.reason.startswith(least)
-    assert "steps (< 1000)" in selection.reason
+    return select_contexts(fit_k, len(candidates), min_dwell, 0.02)[1]
+
+
+def test_a_split_must_last_as_long_as_the_contexts_it_splits() -> None:
+    # the four-room map at 10M steps, level 0 (events): K = 4 lasts 43-55
+    # events, the fifth context 8 (a split of the level's own structure)
+    rooms = [_candidate((math.inf,), -1.76), _candidate((94, 100), -1.61),
+             _candidate((49, 92, 92), -1.54), _candidate((43, 47, 50, 55), -1.46),
+             _candidate((8, 43, 47, 50, 55), -1.45)]
+    selection = _select(rooms)
+    assert selection.n_contexts == 4
+    assert [c.accepted for c in selection.candidates] == [True, True, True, True, False]
+    assert "a context of 5 lasts 8 events (< 30)" in selection.reason
+    # the ratio rule, not the floor: a fifth context of 30 events (>= min_dwell)
+    # under MIN_STAY_RATIO of the least lasting of four (43) is refused too
+    short = [*rooms[:4], _candidate((10, 43, 47, 50, 55), -1.45)]
+    assert _select(short, min_dwell=5.0).n_contexts == 4
+    assert (f"a context of 5 lasts 10 events, under {MIN_STAY_RATIO:g} of the 43"
+            in _select(short, min_dwell=5.0).reason)
+    # a split as long as those before it is kept: its stays compare
+    even = [*rooms[:4], _candidate((40, 43, 47, 50, 55), -1.45)]
+    assert _select(even).n_contexts == 5
+
+
+def test_a_split_must_explain_the_held_out_events_better() -> None:
+    # chains-2 at 1M steps, level 5: two contexts fit EM's own events better
+    # (-2.608 against -2.615) but the held-out ones worse (-2.635 against -2.630)
+    one, two = _candidate((math.inf,), -2.615, -2.630), _candidate((207, 255), -2.608, -2.635)
+    selection = _select([one, two])
+    assert selection.n_contexts == 1
+    assert "2 contexts explain the held-out events no better than 1" in selection.reason
+    # without held-out events the training log-likelihood decides
+    assert _select([_candidate((math.inf,), -2.615), _candidate((207, 255), -2.608)]
+                   ).n_contexts == 2
+
+
+def test_em_is_started_several_ways_and_keeps_the_most_likely() -> None:
+    events, regime = _two_regimes()
+    calls: list[np.ndarray] = []
+    real = fit_context_layer
+
+    def spy(events, init, *args, **kwargs):  # type: ignore[no-untyped-def]
+        calls.append(init)
+        return real(events, init, *args, **kwargs)
+
+    from context_discovery.learning.contexts import selection as sel
+    try:
+        sel.fit_context_layer = spy  # type: ignore[assignment]
+        top = np.zeros(len(regime), dtype=np.int64)  # a start that says nothing
+        layer, cand = sel.best_start(events, 2, 6, None, lambda: top)
+    finally:
+        sel.fit_context_layer = real  # type: ignore[assignment]
+    assert len(calls) == 1 + len(RANDOM_START_BLOCKS)
+    n_fit = len(calls[0])
+    assert n_fit == len(regime) - int(len(regime) * HELD_OUT_SHARE)
+    for init, block in zip(calls[1:], RANDOM_START_BLOCKS, strict=True):
+        np.testing.assert_array_equal(init, random_blocks(n_fit, 2, block))
+        assert np.all(init[:block] == init[0])  # one context a block
+    # the kept start is the most likely one, and its held-out events scored
+    fits = [real(_prefix(events, n_fit), init, 2, 6, max_events=None)[1] for init in calls]
+    assert cand.log_likelihood == max(c.log_likelihood for c in fits)
+    assert np.isfinite(cand.held_out_log_likelihood)
+    assert min(cand.dwell) > 100  # the regimes last 400 events
 
 
 def test_an_auto_context_level_keeps_the_layer_with_the_most_contexts() -> None:
@@ -230,7 +299,8 @@ def test_an_auto_context_level_keeps_the_layer_with_the_most_contexts() -> None:
     kept = max(found, key=lambda level: (found[level], lasting[level], level))
     assert auto.context_layer_ is not None and auto.context_layer_.level == kept
     assert auto.n_contexts_ == found[kept]
-    assert ("level 0: 2 context(s), level 3: 2 context(s), level 5: 2 context(s)"
+    # (measured: 2 on levels 0 and 3; level 5 splits nothing that generalises)
+    assert ("level 0: 2 context(s), level 3: 2 context(s), level 5: 1 context(s)"
             in auto.context_selection_.reason)
     # the layer kept is the one a model fixed at that level fits
     np.testing.assert_array_equal(auto.transform(test.episodes, levels=[-1]),
@@ -238,29 +308,27 @@ def test_an_auto_context_level_keeps_the_layer_with_the_most_contexts() -> None:
 
 
 def test_em_reads_fewer_events_of_a_level_below_the_reference(monkeypatch) -> None:
-    # level 0 of chains-2 changes unit about every step: EM reads the first
-    # MAX_EM_EVENTS_LOW of its events (here lowered to 20,000), the levels
-    # from the reference (3) up the first MAX_EM_EVENTS
+    # level 0 of chains-2 changes unit about every step: EM reads (the first
+    # 80% of) the first MAX_EM_EVENTS_LOW of its events (here lowered to
+    # 20,000), the levels from the reference (3) up of the first MAX_EM_EVENTS
     from context_discovery.learning.contexts import selection
 
-    calls: list[tuple[float, int | None, int]] = []
-    real = selection.fit_context_layer
+    calls: list[tuple[int, int]] = []
+    real = selection.best_start
 
-    def spy(events, *args, **kwargs):  # type: ignore[no-untyped-def]
-        layer, candidate = real(events, *args, **kwargs)
-        calls.append((kwargs["min_dwell_steps"], kwargs["max_events"], events.units.shape[0]))
-        return layer, candidate
+    def spy(events, n_contexts, n_units, max_events, top):  # type: ignore[no-untyped-def]
+        calls.append((max_events, events.units.shape[0]))
+        return real(events, n_contexts, n_units, max_events, top)
 
-    monkeypatch.setattr(selection, "fit_context_layer", spy)
+    monkeypatch.setattr(selection, "best_start", spy)
     monkeypatch.setattr(selection, "MAX_EM_EVENTS_LOW", 20_000)
     world = SUITE["chains-2"]
     cd.HierarchicalTransitionModel(n_restarts=1).fit(world.walk(300_000, world.train_seeds[0])
                                                      .episodes)
-    low = [c for c in calls if c[0] > 0]
-    high = [c for c in calls if c[0] == 0]
-    assert low and high
-    assert all(cap == 20_000 and n > 20_000 for _, cap, n in low)
-    assert all(cap == MAX_EM_EVENTS for _, cap, _ in high)
+    low = [c for c in calls if c[0] == 20_000]
+    high = [c for c in calls if c[0] == MAX_EM_EVENTS]
+    assert low and high and len(low) + len(high) == len(calls)
+    assert all(n > 20_000 for _, n in low)
 
 
 def test_the_contexts_a_level_supports_are_five_events_per_cell() -> None:
@@ -298,7 +366,8 @@ def test_contexts_the_events_cannot_tell_apart_are_not_found() -> None:
     assert model.n_contexts_ == 1
     selection = model.context_selection_
     assert selection is not None
-    assert "2 contexts explain the events no better than 1" in selection.reason
+    assert "2 contexts explain the held-out events no better than 1" in selection.reason
     two = selection.candidates[1]
-    assert not two.accepted and two.log_likelihood <= selection.candidates[0].log_likelihood
+    assert not two.accepted
+    assert two.held_out_log_likelihood <= selection.candidates[0].held_out_log_likelihood
     assert set(np.unique(model.transform(x, levels=[-1])[0])) <= {-1, 0}

@@ -187,11 +187,13 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         The context layer on top of the levels
         (:mod:`~context_discovery.learning.contexts`): a sticky hidden context
         filtered over the unit changes of level ``context_level``, fitted by
-        EM from the top level's units. "auto" chooses the number of contexts
-        from the data (the persistence rule: the largest ``K <=
-        max_contexts`` before the first whose least persistent context lasts
-        fewer than ``min_dwell`` events); an int fixes it; None fits no
-        context layer (the paper's model, :meth:`paper`).
+        EM from several starts (the top level's units and random persistent
+        blocks; the best training likelihood kept). "auto" chooses the
+        number of contexts from the data (the persistence rule: the largest
+        ``K <= max_contexts`` before the first whose contexts do not persist:
+        a context lasting fewer than ``min_dwell`` events, or a split lasting
+        under a quarter of the contexts found before it); an int fixes it;
+        None fits no context layer (the paper's model, :meth:`paper`).
     max_contexts : int, default 6
         The most contexts "auto" tries.
     context_level : int, "auto" or None, default "auto"
@@ -213,17 +215,13 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         :data:`~context_discovery.learning.contexts.selection.DEFAULT_CONTEXT_LEVEL`,
         or the level below the top in a schedule of fewer levels (one layer,
         faster).
-    min_dwell : float, default 50.0
-        Events a context must last on average to count as one ("auto"). A
-        layer below level
-        :data:`~context_discovery.learning.contexts.selection.DEFAULT_CONTEXT_LEVEL`
-        (the level below the top in a shorter schedule), whose events are a
-        step or two, must also find contexts that last, in steps, as long as
-        ``min_dwell`` events of that level. On short walks a split of noise
-        can last barely ``min_dwell`` events (the reason line says how long
-        the kept contexts last); 100 fixes those but merges the small rooms
-        of a map (the results page of the documentation, "Short walks can
-        over-split").
+    min_dwell : float, default 30.0
+        Events of its level a context must last on average to count as one
+        ("auto"): the level's own short-range structure, split off by EM,
+        lasts about a dozen (the four-room map's rooms last about 40 events
+        of level 0). Splits beyond the first are held to the contexts' own
+        stays instead
+        (:data:`~context_discovery.learning.contexts.selection.MIN_STAY_RATIO`).
     min_events : int or None, default DEFAULT_MIN_EVENTS
         The depth from the data: a level above the first is fitted only on
         a sequence of at least this many events; the first sequence with
@@ -316,7 +314,7 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         n_contexts: int | str | None = "auto",
         max_contexts: int = 6,
         context_level: int | str | None = "auto",
-        min_dwell: float = 50.0,
+        min_dwell: float = 30.0,
         min_events: int | None = DEFAULT_MIN_EVENTS,
         n_jobs: int | None = None,
     ) -> None:

@@ -65,7 +65,8 @@ def _selection_json(selection: ContextSelection) -> dict[str, Any]:
             "reason": selection.reason,
             "candidates": [{"n_contexts": c.n_contexts, "dwell": list(c.dwell),
                             "share": list(c.share), "log_likelihood": c.log_likelihood,
-                            "accepted": c.accepted, "steps_per_event": c.steps_per_event}
+                            "accepted": c.accepted, "steps_per_event": c.steps_per_event,
+                            "held_out_log_likelihood": c.held_out_log_likelihood}
                            for c in selection.candidates]}
 
 
@@ -101,7 +102,8 @@ def restore_contexts(arrays: Mapping[str, np.ndarray], where: str, levels: Seque
                                    tuple(map(float, c["share"])), float(c["log_likelihood"]),
                                    bool(c["accepted"]),
                                    # not in files written before it was recorded
-                                   float(c.get("steps_per_event", math.nan)))
+                                   float(c.get("steps_per_event", math.nan)),
+                                   float(c.get("held_out_log_likelihood", math.nan)))
                   for c in raw["candidates"]),
             str(raw["reason"]))
     except (KeyError, TypeError, ValueError) as err:

@@ -12,32 +12,28 @@ began:
   context has its own Markov chain over the level's units: the likelihood of
   event ``e`` is ``P(u_e | u_{e-1}, z_e)`` (``emission``);
 * the parameters are fitted by EM (Baum-Welch; the E-step, summed into the
-  M-step's counts, in the Rust core),
-  started from the hierarchy's top level clustered into as many units as
-  contexts, run to convergence (16 to 64 iterations) while its contexts
-  persist (:func:`fit_context_layer`);
+  M-step's counts, in the Rust core) from several starts, the top level's
+  units and random persistent blocks, the start with the highest training
+  likelihood kept (:func:`~.selection.best_start`); EM reads the first 80%
+  of its window of events and the rest are held out;
 * the context reported at a step is the most probable one given the events
   up to that step (forward filtering), so the layer is causal as the levels
   are.
 
-The number of contexts. A context is something that *persists*: when the
-data is explained by ``K + 1`` contexts of which one lasts only a few events
-on average, that split describes the level's own short-range structure, not
-a hidden context. :func:`select_contexts` therefore takes ``K = 1, 2, ...``
-in turn and keeps the largest ``K`` before the first whose least persistent
-context lasts fewer than ``min_dwell`` events on average (mean dwell
-``1 / (1 - transmat[k, k])``), or whose rarest context holds less than
-``min_share`` of the events, or that does not raise the training
-log-likelihood over ``K - 1`` (contexts the events cannot tell apart, such as
-those of a deterministic ``0, 1, 0, 1, ...``, keep the sticky transition
-matrix EM starts from, so they would seem to last). A source without hidden
-context gets ``K = 1``.
-A layer on a level whose events are a step or two apart can also be held to
-a length in steps (``min_dwell_steps``; the hierarchy sets it for levels
-below its reference level, :mod:`~context_discovery.learning.hierarchy`).
+The number of contexts. A context is something that *persists*.
+:func:`select_contexts` takes ``K = 1, 2, ...`` in turn and keeps the
+largest ``K`` before the first that explains the held-out events no better
+than ``K - 1`` (a split of EM's own events, or contexts the events cannot
+tell apart), or has a context lasting fewer than ``min_dwell`` events on
+average (mean dwell ``1 / (1 - transmat[k, k])``) or holding less than
+``min_share`` of them, or whose least lasting context lasts less than
+:data:`~.selection.MIN_STAY_RATIO` of the least lasting of the ``K - 1``
+kept: a split of the level's own short-range structure, at a scale that is
+not the contexts' own. The last rule is relative, so it holds for contexts
+of 40 steps and of 16,000. A source without hidden context gets ``K = 1``.
 The record of every candidate is kept (:class:`ContextCandidate`), with
 each context's mean stay in events and in steps (``dwell_steps``, which can
-be compared between levels).
+be compared between levels) and the held-out log-likelihood.
 
 How many contexts a level's events can tell apart: each context has a table of
 ``(n_units + 1) x n_units`` transition probabilities, and

@@ -12,7 +12,8 @@ import numpy as np
 from ... import _native
 from .layer import ContextLayer, UnitEvents
 
-__all__ = ["ContextCandidate", "fit_context_layer", "persistent", "MIN_ITER", "MAX_ITER", "TOL",
+__all__ = ["ContextCandidate", "fit_context_layer", "held_out_log_likelihood", "persistent",
+           "split_events", "MIN_ITER", "MAX_ITER", "TOL",
            "MAX_EM_EVENTS", "MAX_EM_EVENTS_LOW"]
 
 
@@ -35,6 +36,10 @@ class ContextCandidate:
     steps_per_event : float
         Steps of the walk per event of the level (the events EM was fitted
         on); ``nan`` in model files written before it was recorded.
+    held_out_log_likelihood : float
+        Log-likelihood per event of the held-out events (those after EM's,
+        :func:`held_out_log_likelihood`); ``nan`` when none was scored, and
+        in model files written before it was recorded.
     """
 
     n_contexts: int
@@ -43,6 +48,7 @@ class ContextCandidate:
     log_likelihood: float
     accepted: bool
     steps_per_event: float = math.nan
+    held_out_log_likelihood: float = math.nan
 
     @property
     def dwell_steps(self) -> tuple[float, ...]:
@@ -109,6 +115,28 @@ def _prefix(events: UnitEvents, n: int) -> UnitEvents:
     return UnitEvents(events.units[:n], events.previous[:n], events.starts[:n],
                       events.steps[:n], n_steps,
                       None if events.step_starts is None else events.step_starts[:n_steps])
+
+
+def split_events(events: UnitEvents, n: int) -> tuple[UnitEvents, UnitEvents]:
+    """The first ``n`` events (:func:`_prefix`) and the rest, the rest's
+    first event an episode start (the filter starts afresh there)."""
+    head = _prefix(events, n)
+    a = head.units.shape[0]
+    starts = events.starts[a:].copy()
+    if starts.size:
+        starts[0] = True
+    tail = UnitEvents(events.units[a:], events.previous[a:], starts, events.steps[a:],
+                      events.n_steps, None)
+    return head, tail
+
+
+def held_out_log_likelihood(layer: ContextLayer, events: UnitEvents) -> float:
+    """Log-likelihood per event of ``events`` under ``layer`` (the forward
+    filter's one-step predictions; ``nan`` for no event)."""
+    if events.units.shape[0] == 0:
+        return math.nan
+    *_, total = _native.context_expected_counts(*layer._chain(events))
+    return float(total) / events.units.shape[0]
 
 
 def persistent(candidate: ContextCandidate, min_dwell: float, min_share: float,

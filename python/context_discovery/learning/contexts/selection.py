@@ -5,25 +5,34 @@
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
-from typing import Any
 
 import numpy as np
 
 from ...errors import InvalidParameterError
 from ...validation import check_choice, check_int
 from ..levels import Level
-from .em import MAX_EM_EVENTS, MAX_EM_EVENTS_LOW, ContextCandidate, fit_context_layer, persistent
-from .layer import ContextLayer, unit_events
+from .em import (
+    MAX_EM_EVENTS,
+    MAX_EM_EVENTS_LOW,
+    ContextCandidate,
+    fit_context_layer,
+    held_out_log_likelihood,
+    split_events,
+)
+from .layer import ContextLayer, UnitEvents, unit_events
 
 __all__ = ["ContextSelection", "ContextSettings", "EVENTS_PER_CELL", "DEFAULT_CONTEXT_LEVEL",
-           "AUTO_CONTEXT_LEVELS", "MIN_SHARE", "context_levels", "fit_contexts",
-           "reference_level", "select_contexts", "supported_contexts"]
+           "AUTO_CONTEXT_LEVELS", "HELD_OUT_SHARE", "MIN_SHARE", "MIN_STAY_RATIO",
+           "RANDOM_START_BLOCKS",
+           "best_start", "context_levels", "fit_contexts", "random_blocks", "reference_level",
+           "select_contexts", "supported_contexts"]
 
-#: The level the context layer reads with ``context_level=None`` (one layer),
-#: and the reference level of ``context_level="auto"``: a layer below it is
-#: held to ``min_dwell`` of its events in steps.
+#: The level the context layer reads with ``context_level=None`` (one layer);
+#: ``context_level="auto"`` tries it too, and a level below it reads at most
+#: :data:`~context_discovery.learning.contexts.em.MAX_EM_EVENTS_LOW` events.
 DEFAULT_CONTEXT_LEVEL = 3
 
 #: The levels the default ``context_level="auto"`` tries (those below the top
@@ -34,6 +43,24 @@ AUTO_CONTEXT_LEVELS: tuple[int, ...] = (0, 3, 5)
 #: The least share of the events a context must hold ("auto" contexts).
 MIN_SHARE = 0.02
 
+#: A context split off by ``K`` contexts must last on average at least this
+#: share of the least lasting context of the ``K - 1`` kept before it: the
+#: persistence rule relative to the contexts' own stays (a split of a level's
+#: short-range structure lasts a tenth of the contexts it splits or less,
+#: a context of the world about as long as the others; see
+#: :func:`select_contexts`).
+MIN_STAY_RATIO = 0.25
+
+#: EM is started from the top level clustered into ``K`` units and from
+#: random persistent assignments, one random context per block of this many
+#: events of the level (one start each, seeded by ``K`` and the block); the
+#: start with the highest training log-likelihood is kept.
+RANDOM_START_BLOCKS: tuple[int, ...] = (20, 200)
+
+
+#: The share of the events EM may read that it does not: held out to compare
+#: ``K`` contexts with ``K - 1`` (:func:`best_start`).
+HELD_OUT_SHARE = 0.2
 
 #: The fewest events per cell of the contexts' transition tables for ``K``
 #: contexts to be fitted (:func:`supported_contexts`).
@@ -74,33 +101,61 @@ def supported_contexts(n_events: int, n_units: int) -> int:
 
 def select_contexts(fit_k: Callable[[int], tuple[ContextLayer, ContextCandidate]],
                     max_contexts: int, min_dwell: float, min_share: float,
-                    min_dwell_steps: float = 0.0) -> tuple[ContextLayer, ContextSelection]:
-    """The persistence rule (module docstring): ``fit_k(K)`` for ``K = 1,
-    2, ..., max_contexts`` until a candidate has a context that lasts fewer
-    than ``min_dwell`` events (or ``min_dwell_steps`` steps) or holds less
-    than ``min_share`` of them, or explains the events no better than ``K -
-    1`` contexts (its training log-likelihood is not higher: contexts with
-    the same emissions, whose stays are those of EM's start, not of the
-    data); the last accepted candidate is kept."""
+                    min_ratio: float = MIN_STAY_RATIO) -> tuple[ContextLayer, ContextSelection]:
+    """The persistence rule: ``fit_k(K)`` for ``K = 1, 2, ..., max_contexts``
+    until a candidate fails, the last accepted one kept. A candidate of ``K``
+    contexts fails when
+
+    * it explains the held-out events no better than ``K - 1`` contexts
+      (:func:`best_start`; the training events when none is held out): a
+      split of EM's own events, or contexts with the same emissions whose
+      stays are those of EM's start, not of the data;
+    * a context lasts fewer than ``min_dwell`` events on average, or holds
+      less than ``min_share`` of them;
+    * its least lasting context lasts less than ``min_ratio`` times the least
+      lasting context of the ``K - 1`` kept (for ``K >= 3``): a split of the
+      level's short-range structure, whose scale is not the contexts' own.
+      The rule is relative, so it holds for contexts of 40 steps (a room of
+      the four-room map) and of 16,000 (a room of the paper's world).
+    """
     best, cand = fit_k(1)
     candidates = [replace(cand, accepted=True)]
     reason = f"1 context: {max_contexts} allowed"
     for k in range(2, max_contexts + 1):
         layer, cand = fit_k(k)
-        # contexts the data cannot tell apart (no likelihood gained over one
-        # context fewer) keep EM's sticky start: their "dwell" is the prior's
-        apart = cand.log_likelihood > candidates[-1].log_likelihood
-        ok = apart and persistent(cand, min_dwell, min_share, min_dwell_steps)
-        candidates.append(replace(cand, accepted=ok))
-        if not ok:
-            why = (_why_not(cand, min_dwell, min_share, min_dwell_steps) if apart else
-                   f"{k} contexts explain the events no better than {k - 1} (the data "
-                   f"cannot tell them apart)")
-            reason = f"{k - 1} context(s){_least_lasting(candidates[-2])}: {why}"
+        previous = candidates[-1]
+        why = _why_not(cand, previous, min_dwell, min_share, min_ratio)
+        candidates.append(replace(cand, accepted=why is None))
+        if why is not None:
+            reason = f"{k - 1} context(s){_least_lasting(previous)}: {why}"
             break
         best = layer
-        reason = f"{k} contexts: every one lasts >= {min_dwell:g} events (the most allowed)"
+        reason = (f"{k} contexts: every one lasts >= {min_dwell:g} events and its stays "
+                  f"compare (the most allowed)")
     return best, ContextSelection(best.n_contexts, "persistence", tuple(candidates), reason)
+
+
+def _why_not(cand: ContextCandidate, previous: ContextCandidate, min_dwell: float,
+             min_share: float, min_ratio: float) -> str | None:
+    """Why ``cand`` (K contexts) is not kept after ``previous`` (K - 1), or
+    None when it is."""
+    k, short = cand.n_contexts, min(cand.dwell)
+    held_out = not (math.isnan(cand.held_out_log_likelihood)
+                    or math.isnan(previous.held_out_log_likelihood))
+    gain = (cand.held_out_log_likelihood - previous.held_out_log_likelihood if held_out
+            else cand.log_likelihood - previous.log_likelihood)
+    if not gain > 0:
+        return (f"{k} contexts explain the {'held-out ' if held_out else ''}events no "
+                f"better than {k - 1}")
+    if short < min_dwell:
+        return f"a context of {k} lasts {short:.0f} events (< {min_dwell:g})"
+    if min(cand.share) < min_share:
+        return f"a context of {k} holds {min(cand.share):.1%} of the events (< {min_share:.0%})"
+    before = min(previous.dwell)
+    if k >= 3 and short < min_ratio * before:
+        return (f"a context of {k} lasts {short:.0f} events, under {min_ratio:g} of the "
+                f"{before:.0f} of the least lasting of {k - 1}")
+    return None
 
 
 def _least_lasting(cand: ContextCandidate) -> str:
@@ -111,18 +166,6 @@ def _least_lasting(cand: ContextCandidate) -> str:
     if cand.n_contexts < 2:
         return ""
     return f", the least lasting {min(cand.dwell):.0f} events"
-
-
-def _why_not(cand: ContextCandidate, min_dwell: float, min_share: float,
-             min_dwell_steps: float) -> str:
-    """Why a candidate is not persistent (:func:`_persistent` is False)."""
-    k, short, rare = cand.n_contexts, min(cand.dwell), min(cand.share)
-    if short < min_dwell:
-        return f"a context of {k} lasts {short:.0f} events (< {min_dwell:g})"
-    if min(cand.dwell_steps) < min_dwell_steps:
-        return (f"a context of {k} lasts {min(cand.dwell_steps):.0f} steps "
-                f"(< {min_dwell_steps:.0f})")
-    return f"a context of {k} holds {rare:.1%} of the events (< {min_share:.0%})"
 
 
 # ------------------------------------------------------- across the levels
@@ -169,7 +212,8 @@ class ContextSettings:
     levels : tuple of int
         The levels a layer is fitted on (:func:`context_levels`).
     min_dwell : float
-        Events a context must last on average (the persistence rule).
+        Events of its level a context must last on average (the persistence
+        rule, :func:`select_contexts`).
     """
 
     n_contexts: int | None
@@ -187,12 +231,50 @@ class ContextSettings:
 RowsOf = Callable[[Sequence[Level], list[int]], np.ndarray]
 
 
+def random_blocks(n_events: int, n_contexts: int, block: int) -> np.ndarray:
+    """A random persistent start: one context in ``[0, n_contexts)`` per
+    block of ``block`` events (int64, shape (n_events,)), the same for the
+    same arguments (seeded by ``block`` and ``n_contexts``)."""
+    rng = np.random.default_rng((block, n_contexts))
+    return np.repeat(rng.integers(0, n_contexts, -(-n_events // block)), block)[:n_events]
+
+
+def best_start(events: UnitEvents, n_contexts: int, n_units: int, max_events: int | None,
+               top_start: Callable[[], np.ndarray]) -> tuple[ContextLayer, ContextCandidate]:
+    """EM for ``n_contexts`` contexts from every start (``top_start()``, the
+    top level's units at the events, and :func:`random_blocks` of each of
+    :data:`RANDOM_START_BLOCKS`), the one with the highest training
+    log-likelihood kept (the first on a tie). One context: one start.
+
+    Of the first ``max_events`` events (None: all), EM reads the first
+    ``1 - HELD_OUT_SHARE`` and the rest are held out: the candidate records
+    their log-likelihood, on which :func:`select_contexts` compares ``K``
+    with ``K - 1`` (a split that only fits EM's own events does not
+    generalise)."""
+    n = events.units.shape[0] if max_events is None else min(events.units.shape[0],
+                                                             max_events)
+    n_fit = max(1, n - int(n * HELD_OUT_SHARE))
+    head, tail = split_events(events, n_fit)
+    tail = split_events(tail, n - n_fit)[0]
+    if n_contexts == 1:
+        starts = [np.zeros(n_fit, dtype=np.int64)]
+    else:
+        starts = [top_start()[:n_fit],
+                  *(random_blocks(n_fit, n_contexts, b) for b in RANDOM_START_BLOCKS)]
+    fits = [fit_context_layer(head, init, n_contexts, n_units, max_events=None)
+            for init in starts]
+    layer, candidate = max(fits, key=lambda fit: fit[1].log_likelihood)
+    return layer, replace(candidate,
+                          held_out_log_likelihood=held_out_log_likelihood(layer, tail))
+
+
 def fit_contexts(settings: ContextSettings, levels: Sequence[Level],
                  starts: np.ndarray | None, rows_of: RowsOf,
                  top_level: Callable[[int], Level]) -> tuple[ContextLayer, ContextSelection]:
     """The context layer of a fitted hierarchy: one layer per level of
-    ``settings.levels``, each started from the top level clustered into as
-    many units as contexts, the one with the most contexts kept (on a tie
+    ``settings.levels``, its number of contexts chosen by
+    :func:`select_contexts` and each ``K`` fitted from several starts
+    (:func:`best_start`); the layer with the most contexts is kept (on a tie
     the one whose least lasting context lasts the most steps).
 
     Parameters
@@ -211,24 +293,13 @@ def fit_contexts(settings: ContextSettings, levels: Sequence[Level],
     fixed, tried_levels = settings.n_contexts, settings.levels
     n_levels = len(levels)
     lower, top = list(levels[:-1]), levels[-1]
-    # the events of every level tried, of the reference level and the
-    # fitted top level's units
+    # the events of every level tried and the fitted top level's units
     reference = reference_level(n_levels)
-    extra = [] if reference in tried_levels else [reference]
-    rows = rows_of(levels, [*tried_levels, n_levels - 1, *extra])
+    rows = rows_of(levels, [*tried_levels, n_levels - 1])
     recluster = functools.cache(top_level)
 
     n_units = [levels[level].n_units for level in tried_levels]
     events = [unit_events(rows[j], starts, n_units[j]) for j in range(len(tried_levels))]
-    # a layer below the reference level: its contexts must last, in steps,
-    # as long as min_dwell of the reference level's events (a low level's
-    # events are a step or two: min_dwell of them is short-range structure)
-    min_steps = 0.0
-    if any(level < reference for level in tried_levels):
-        changes = (events[tried_levels.index(reference)].units.size
-                   if reference in tried_levels else
-                   unit_events(rows[-1], starts, levels[reference].n_units).units.size)
-        min_steps = float(settings.min_dwell) * rows.shape[1] / max(changes, 1)
 
     @functools.cache
     def top_inits(k: int) -> list[np.ndarray]:
@@ -243,23 +314,17 @@ def fit_contexts(settings: ContextSettings, levels: Sequence[Level],
 
     def fit_at(j: int) -> tuple[ContextLayer, ContextSelection]:
         level, ev, v = tried_levels[j], events[j], n_units[j]
+        # a level below the reference has an event every step or two: EM
+        # reads fewer of them
+        cap = MAX_EM_EVENTS_LOW if level < reference else MAX_EM_EVENTS
 
-        def fit_k(k: int) -> tuple[ContextLayer, Any]:
-            init = (np.zeros(ev.units.shape[0], dtype=np.int64) if k == 1
-                    else top_inits(k)[j])
-            layer, candidate = fit_context_layer(ev, init, k, v, float(settings.min_dwell),
-                                                 MIN_SHARE, max_events=cap,
-                                                 min_dwell_steps=steps)
+        def fit_k(k: int) -> tuple[ContextLayer, ContextCandidate]:
+            layer, candidate = best_start(ev, k, v, cap, lambda: top_inits(k)[j])
             return replace(layer, level=level), candidate
 
-        # a level below the reference: held to min_steps, and EM on fewer
-        # of its events (they are a step or two each)
-        low = level < reference
-        steps = min_steps if low else 0.0
-        cap = MAX_EM_EVENTS_LOW if low else MAX_EM_EVENTS
         if fixed is None:
             return select_contexts(fit_k, int(settings.max_contexts),
-                                   float(settings.min_dwell), MIN_SHARE, steps)
+                                   float(settings.min_dwell), MIN_SHARE)
         layer, candidate = fit_k(fixed)
         return layer, ContextSelection(fixed, "given", (candidate,),
                                        f"{fixed} context(s): n_contexts={fixed} given")
