@@ -10,13 +10,10 @@ import numpy as np
 import pytest
 
 import context_discovery as cd
-from context_discovery import persistence
 from context_discovery.errors import FileFormatError
-from context_discovery.learning.hierarchy import (
-    MODEL_FORMAT,
-    MODEL_FORMAT_VERSION,
-    HierarchicalTransitionModel,
-)
+from context_discovery.learning import model_file
+from context_discovery.learning.hierarchy import HierarchicalTransitionModel
+from context_discovery.learning.model_file import MODEL_FORMAT, MODEL_FORMAT_VERSION
 
 SCHEDULE = (12, 8, 2)
 
@@ -68,7 +65,7 @@ def test_method_save_and_paper_params(walks, tmp_path):
 
 
 def test_metadata(saved):
-    meta = persistence.read_metadata(saved)
+    meta = model_file.read_metadata(saved)
     assert meta["format"] == MODEL_FORMAT
     assert meta["format_version"] == MODEL_FORMAT_VERSION
     assert meta["package_version"] == cd.__version__
@@ -170,7 +167,7 @@ def test_interrupted_save_keeps_old_file(model, saved, tmp_path, monkeypatch):
         fh.write(b"PK\x03\x04 partial garbage")
         raise KeyboardInterrupt  # the user pressed Ctrl-C in the middle of the write
 
-    monkeypatch.setattr(persistence.np, "savez_compressed", boom)
+    monkeypatch.setattr(model_file.np, "savez_compressed", boom)
     with pytest.raises(KeyboardInterrupt):
         model.save(saved)
     assert saved.read_bytes() == before  # the old model is intact
@@ -181,3 +178,41 @@ def test_interrupted_save_keeps_old_file(model, saved, tmp_path, monkeypatch):
         model.save(tmp_path / "new.npz")
     assert not (tmp_path / "new.npz").exists()  # no half-written new file
     assert sorted(p.name for p in tmp_path.iterdir()) == ["model.npz"]
+
+
+#: A model file written by the code before the model file had one module
+#: (commit 559f6b4), by ``HierarchicalTransitionModel(**OLD_PARAMS).fit(
+#: cd.simulate(cd.RoomsWorld(), 30_000, seed=5).observations).save(path)``.
+#: Write it again so when the format version changes.
+OLD_MODEL = Path(__file__).parent / "data" / "model-format-4.npz"
+OLD_PARAMS = {"n_clusters": (8, 6, 2), "min_count": 5, "n_restarts": 2, "n_init": 2,
+              "min_events": None, "n_contexts": 2}
+
+
+def _arrays(path: Path) -> dict[str, np.ndarray]:
+    with np.load(path, allow_pickle=False) as data:
+        return {name: data[name] for name in data.files}
+
+
+def test_a_file_written_before_loads_and_is_written_back_the_same(tmp_path):
+    loaded = HierarchicalTransitionModel.load(OLD_MODEL)
+    assert loaded.get_params() == HierarchicalTransitionModel(**OLD_PARAMS).get_params()
+    assert loaded.n_levels_ == 3 and loaded.n_contexts_ == 2
+    # the same model as the current code fits on the same walk
+    train = cd.simulate(cd.RoomsWorld(), 30_000, seed=5).observations
+    fresh = HierarchicalTransitionModel(**OLD_PARAMS).fit(train)
+    old, new = model_file.fitted_arrays(loaded), model_file.fitted_arrays(fresh)
+    assert old.keys() == new.keys()
+    for name in old:
+        np.testing.assert_array_equal(old[name], new[name], err_msg=name)
+    test = cd.simulate(cd.RoomsWorld(), 2_000, seed=6).observations
+    np.testing.assert_array_equal(loaded.transform(test), fresh.transform(test))
+    # and written back member for member, metadata included (but the writer's version)
+    before, after = _arrays(OLD_MODEL), _arrays(loaded.save(tmp_path / "again.npz"))
+    assert before.keys() == after.keys()
+    meta_before, meta_after = (json.loads(str(a.pop("__metadata__"))) for a in (before, after))
+    meta_before.pop("package_version")
+    meta_after.pop("package_version")
+    assert meta_before == meta_after
+    for name in before:
+        np.testing.assert_array_equal(before[name], after[name], err_msg=name)

@@ -9,7 +9,7 @@ observation sequences with a hierarchical transition model (Hemion 2016).
 The package has three parts:
 
 * :mod:`context_discovery.learning`: the library (counting, spectral,
-  hierarchy, metrics, persistence);
+  hierarchy, metrics, the model file);
 * :mod:`context_discovery.worlds`: grids, the rooms world, the simulation
   and the Gymnasium environments;
 * :mod:`context_discovery.reproduction`: the paper's experiments, figures and
@@ -18,7 +18,7 @@ The package has three parts:
 plus :mod:`context_discovery.errors` (the exception classes) and
 :mod:`context_discovery.cli` (the command line). The library's modules are
 reachable from here too (``cd.counting``, ``cd.spectral``, ``cd.metrics``,
-``cd.hierarchy``, ``cd.persistence``), as are ``cd.simulation`` and
+``cd.hierarchy``, ``cd.model_file``), as are ``cd.simulation`` and
 ``cd.experiments``; those that pull in scikit-learn or
 matplotlib load on first use, so ``import context_discovery`` stays fast.
 """
@@ -58,7 +58,7 @@ __all__ = [
     "spectral",
     "hierarchy",
     "metrics",
-    "persistence",
+    "model_file",
     "simulation",
     "experiments",
 ]
@@ -70,7 +70,7 @@ _LAZY: dict[str, str] = {
     "spectral": ".learning.spectral",
     "hierarchy": ".learning.hierarchy",
     "metrics": ".learning.metrics",
-    "persistence": ".learning.persistence",
+    "model_file": ".learning.model_file",
     "experiments": ".reproduction.experiments",
     "cli": ".cli",
 }

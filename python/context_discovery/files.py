@@ -6,6 +6,8 @@ through :func:`atomic_write`, so an interrupted write leaves either the old
 file or no file, never a half-written one. Every ``.npz`` file it reads
 (models, trajectories) goes through :func:`read_npz`, which checks the
 archive's members and their declared sizes before reading any array.
+:func:`npz_target` and :func:`resolve_path` are the paths a save writes and
+a load reads.
 """
 
 from __future__ import annotations
@@ -26,8 +28,8 @@ import numpy as np
 
 from .errors import FileFormatError, InvalidParameterError, InvalidTypeError
 
-__all__ = ["TEMP_PREFIX", "atomic_write", "npz_target", "read_npz", "npz_array", "npz_int",
-           "to_jsonable", "write_json"]
+__all__ = ["TEMP_PREFIX", "atomic_write", "npz_target", "resolve_path", "read_npz", "npz_array",
+           "npz_int", "to_jsonable", "write_json"]
 
 #: Temporary files of :func:`atomic_write` are named ``.cd-tmp-<pid>-<hex>``
 #: (short, so that any legal target name can be saved).
@@ -148,6 +150,28 @@ def npz_target(path: str | os.PathLike[str], name: str = "path") -> Path:
             raise InvalidParameterError(
                 f"{name}: {p} is a directory; give a file name, e.g. {p / 'out.npz'}")
     return target
+
+
+def resolve_path(path: str | os.PathLike[str], what: str) -> Path:
+    """The file a load of ``path`` reads: ``path``, or ``path`` + ``.npz``
+    when only that exists (what a save of ``path`` wrote, :func:`npz_target`).
+
+    Raises
+    ------
+    FileNotFoundError
+        When neither exists (``what`` names the file: ``"model file"``).
+    FileFormatError
+        When ``path`` exists but is not a regular file (a directory, a FIFO).
+    """
+    p = Path(path)
+    if p.is_file():
+        return p
+    alt = p.with_suffix(p.suffix + ".npz")
+    if p.suffix != ".npz" and alt.is_file():
+        return alt
+    if p.exists():
+        raise FileFormatError(f"{p} is not a {what}: it is not a regular file")
+    raise FileNotFoundError(f"no {what} at {p}")
 
 
 def _member_header(zf: zipfile.ZipFile, info: zipfile.ZipInfo, where: str) -> None:

@@ -16,7 +16,8 @@ that scikit-learn loads only when it is needed.
 * :mod:`.spectral`: spectral embedding and clustering of a transition graph;
 * :mod:`.tracking`: the units and the context step by step, online;
 * :mod:`.metrics`: context accuracy, purity, ARI/NMI, bits per step;
-* :mod:`.persistence`: model files without pickle;
+* :mod:`.model_file`: the model file (no pickle), each stage's arrays checked;
+* :mod:`.parameters`: the estimator's parameters, declared and checked;
 * :mod:`.chunks`: :class:`Chunks`, one long sequence given in pieces.
 """
 

@@ -1,35 +1,10 @@
-"""The hierarchical transition model (Hemion 2016, Sec. II-E and III).
-
-Each level turns a sequence of symbols into a sequence of *units* (the
-paper's meta-observations); :mod:`context_discovery.learning.levels` fits one level:
-
-1. the level's *nodes* are the unique transitions ``a -> b`` between
-   consecutive symbols of its sequence; an *event* is one occurrence of a
-   node (one per step of the sequence);
-2. the node -> next-node counts form a sparse matrix ``C``;
-3. the nodes are embedded spectrally (:func:`context_discovery.spectral.embed`)
-   and clustered (:func:`context_discovery.spectral.cluster`); a node's
-   cluster is its *unit*;
-4. the next level's sequence is each event's unit, with repeats collapsed
-   into one event when ``collapse_repeats`` is true, so that each level spans
-   a longer stretch of time.
-
-Time. Every element of a level's sequence carries the step at which it became
-known. At level 0 the element is the observation ``x_t`` (time ``t``); the node
-``x_{t-1} -> x_t`` is known at ``t``; a collapsed run keeps the time of its first
-element. The *unit active at step t* at a level is the cluster of that level's
-latest node known at or before ``t`` (-1 before the level's first node of the
-episode), so ``transform`` is causal: the units at ``t`` depend on
-``x_0 .. x_t`` only.
-
-Rare nodes. Nodes seen fewer than ``min_count`` times are left out of the
-embedding (their few counts make their eigenvector entries noise) and get the
-unit of their strongest neighbour: the embedded node they are linked to by
-the most counts in ``C + C^T``, propagated until every node has a unit (a
-node with no path to an embedded one gets the largest unit). The
-top level is embedded without this threshold (``min_count`` applies to all
-levels but the last), because it has few events and its rare nodes are the
-type-specific ones.
+"""The estimator (Hemion 2016, Sec. II-E and III):
+:class:`HierarchicalTransitionModel` holds the parameters (declared and
+checked in :mod:`~context_discovery.learning.parameters`) and runs the
+stages in turn: the levels (:mod:`~context_discovery.learning.stack`, which
+says what a level's nodes, events and units are and when each is known),
+the context layer, and the next-observation model; its file is
+:mod:`~context_discovery.learning.model_file`.
 
 The context layer (``n_contexts`` not None, the default "auto"). On top of
 the levels, a sticky hidden context is filtered over the unit changes of
@@ -72,32 +47,15 @@ from sklearn.exceptions import NotFittedError
 from sklearn.utils import Tags, TransformerTags, check_random_state
 from threadpoolctl import threadpool_limits
 
-from ..errors import (
-    FileFormatError,
-    FitError,
-    InvalidParameterError,
-    InvalidTypeError,
-)
-from ..files import npz_int, to_jsonable
-from ..validation import (
-    check_bool,
-    check_choice,
-    check_float,
-    check_int,
-    check_int_tuple,
-    check_n_jobs,
-    check_per_level,
-    check_random_state_param,
-    is_integer,
-)
-from . import model_file, persistence, spectral
+from ..errors import FitError
+from ..validation import check_int_tuple, is_integer
+from . import model_file, parameters
 from .chunks import Chunks
 from .contexts import ContextLayer, ContextSelection
 from .contexts.selection import (
     AUTO_CONTEXT_LEVELS,
     DEFAULT_CONTEXT_LEVEL,
     ContextSettings,
-    context_levels,
     fit_contexts,
 )
 from .levels import Level, SymbolSequence, checked_symbols, fit_level, level0, normalized_cut
@@ -120,8 +78,6 @@ __all__ = [
     "DEFAULT_CONTEXT_LEVEL",
     "AUTO_CONTEXT_LEVELS",
     "DEFAULT_MIN_EVENTS",
-    "MODEL_FORMAT",
-    "MODEL_FORMAT_VERSION",
     "normalized_cut",
 ]
 
@@ -131,19 +87,6 @@ PAPER_SCHEDULE: tuple[int, ...] = tuple(range(20, 0, -2))
 #: The default schedule: 30 clusters on each of 8 levels, then 2 (9 levels).
 DEFAULT_SCHEDULE: tuple[int, ...] = (30,) * 8 + (2,)
 
-#: The ``format`` of a model file (see :meth:`HierarchicalTransitionModel.save`).
-MODEL_FORMAT = "context-discovery-model"
-
-#: Version 4 adds the ``contexts/`` arrays (the context layer); version 3 added
-#: the ``prediction/`` arrays (the next-observation counts of
-#: :meth:`HierarchicalTransitionModel.score`); version 2 had the level arrays
-#: ``pairs``, ``units``, ``n_units`` (version 1 called them ``nodes``,
-#: ``labels``, ``n_clusters``). Older files are refused: re-fit the model.
-MODEL_FORMAT_VERSION = 4
-
-#: The stable name a model file records for the estimator class.
-_CLASS_NAME = "HierarchicalTransitionModel"
-
 ProgressCallback = Callable[[int, int], None]
 
 class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
@@ -152,7 +95,7 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
     Parameters
     ----------
     n_clusters : sequence of int, default :data:`DEFAULT_SCHEDULE`
-        Clusters per level; its length is the number of levels. The paper:
+        Clusters per level; its length is the most levels. The paper:
         ``(20, 18, ..., 2)``.
     n_components : int, sequence of int/None, or None, default None
         Embedding dimension per level; None = as many as the level's clusters
@@ -163,82 +106,63 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         :func:`context_discovery.spectral.cluster` method.
     weighting : {"duration", "count", "none"}, default "duration"
         Clustering weight of a node: the steps spent while it is the active
-        node (what the time-weighted scores count), how often it occurs, or
-        uniform.
+        node, how often it occurs, or uniform.
     collapse_repeats : bool, default True
         Collapse runs of equal units into one event.
     min_count : int, default 50
         Nodes seen fewer times are left out of the embedding and take their
-        strongest neighbour's unit (not applied at the top level); 0 or 1
-        embeds every node.
+        strongest neighbour's unit (not at the top level); 0 or 1 embeds
+        every node.
     n_init : int, default 10
-        k-means restarts within each level. Fewer fit faster (3: about 0.8x
-        the time) but less reliably: with 3 or 5, some runs on the suite's
-        development worlds found the wrong number of contexts (the results
-        page of the documentation, "Fit time").
+        k-means restarts within each level (fewer fit faster but less
+        reliably).
     n_restarts : int, default 5
-        Whole-hierarchy restarts with different seeds; the one kept is the
-        one whose top-level partition has the smallest normalised cut
-        (:func:`normalized_cut`) of the top level's transition graph, an
-        unsupervised criterion computed on the training data alone.
+        Whole-hierarchy restarts with different seeds; the one kept has the
+        smallest normalised cut (:func:`normalized_cut`) of its top level's
+        transition graph, on the training data alone.
     random_state : int, RandomState or None, default 0
         Seeds k-means and ARPACK, one derived seed per level and restart.
     n_contexts : "auto", int or None, default "auto"
-        The context layer on top of the levels
-        (:mod:`~context_discovery.learning.contexts`): a sticky hidden context
-        filtered over the unit changes of level ``context_level``, fitted by
-        EM from the top level's units. "auto" chooses the number of contexts
-        from the data (the persistence rule: the largest ``K <=
-        max_contexts`` before the first whose least persistent context lasts
-        fewer than ``min_dwell`` events); an int fixes it; None fits no
-        context layer (the paper's model, :meth:`paper`).
+        The context layer (:mod:`~context_discovery.learning.contexts`): a
+        sticky hidden context filtered over the unit changes of level
+        ``context_level``, fitted by EM from the top level's units. "auto"
+        chooses the number from the data (the persistence rule: the largest
+        ``K <= max_contexts`` before the first whose least persistent
+        context lasts fewer than ``min_dwell`` events); an int fixes it;
+        None fits no layer (the paper's model, :meth:`paper`).
     max_contexts : int, default 6
         The most contexts "auto" tries.
     context_level : int, "auto" or None, default "auto"
-        The level whose unit changes the context layer reads. "auto": a
-        layer on each level of
+        The level whose unit changes the layer reads. "auto": a layer on
+        each level of
         :data:`~context_discovery.learning.contexts.selection.AUTO_CONTEXT_LEVELS`
-        below the top (0, 3 and 5; with fewer than 5 levels, 0 and the level
-        below the top), keeping the one that finds the most contexts and, on
-        a tie, the one whose least lasting context lasts the most steps (a
-        split of a level's short-range structure lasts less); a level above
-        :data:`~context_discovery.learning.contexts.selection.DEFAULT_CONTEXT_LEVEL`
-        is tried only when its events support ``max_contexts`` contexts (the
-        ``n_contexts`` given, if one is;
+        below the top (one above the reference level only when its events
+        support ``max_contexts`` contexts, or the ``n_contexts`` given:
         :func:`~context_discovery.learning.contexts.selection.supported_contexts`),
-        so short walks use levels 0 and 3; chosen on the development worlds
-        (``docs/method.md``). An int fixes the level (negative: counted from
-        the top; :class:`~context_discovery.errors.FitError` when the depth
-        rule, ``min_events``, makes too few levels for it); None: level
+        keeping the one with the most contexts, on a tie the longest lasting
+        in steps. An int fixes the level (negative: from the top;
+        :class:`~context_discovery.errors.FitError` when the depth rule makes
+        too few levels for it); None: level
         :data:`~context_discovery.learning.contexts.selection.DEFAULT_CONTEXT_LEVEL`,
-        or the level below the top in a schedule of fewer levels (one layer,
-        faster).
+        or the level below the top of a shorter schedule.
     min_dwell : float, default 50.0
-        Events a context must last on average to count as one ("auto"). A
+        Events a context must last on average to count as one ("auto"); a
         layer below level
         :data:`~context_discovery.learning.contexts.selection.DEFAULT_CONTEXT_LEVEL`
-        (the level below the top in a shorter schedule), whose events are a
-        step or two, must also find contexts that last, in steps, as long as
-        ``min_dwell`` events of that level. On short walks a split of noise
-        can last barely ``min_dwell`` events (the reason line says how long
-        the kept contexts last); 100 fixes those but merges the small rooms
-        of a map (the results page of the documentation, "Short walks can
-        over-split").
+        must also find contexts that last, in steps, ``min_dwell`` events of
+        that level.
     min_events : int or None, default DEFAULT_MIN_EVENTS
-        The depth from the data: a level above the first is fitted only on
-        a sequence of at least this many events; the first sequence with
-        fewer becomes the top level (the schedule's last entry) and no level
-        is added above it. The schedule is then the most levels. None:
-        always the whole schedule (the paper's model, :meth:`paper`).
+        The depth rule: a level above the first is fitted only on a sequence
+        of at least this many events; the first shorter one becomes the top
+        level (the schedule's last entry). None: always the whole schedule
+        (the paper's model, :meth:`paper`).
     n_jobs : int or None, default None
         Threads for the restarts (None or 1: one after the other; -1: as many
-        as cores). The fitted model is the same whatever ``n_jobs``; the
-        native passes run in parallel, but scikit-learn's k-means mostly
-        holds the interpreter: on 2 cores ``n_jobs=2`` is slower (1.2x the
-        serial fit, ``docs/benchmarks.md``). With :class:`~context_discovery.learning.chunks.Chunks`
-        the restarts read the chunks from ``n_jobs`` threads at once (one
-        pass each): a callable source must be safe to call from several
-        threads.
+        as cores); the fitted model is the same whatever ``n_jobs`` (on 2
+        cores 2 threads are slower: ``docs/benchmarks.md``). With
+        :class:`~context_discovery.learning.chunks.Chunks` the restarts read
+        the chunks from ``n_jobs`` threads at once: a callable source must be
+        safe to call from several threads.
 
     Attributes
     ----------
@@ -277,28 +201,14 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
 
     Notes
     -----
-    How the numbers are chosen. The number of *contexts* comes from the data
-    (``n_contexts="auto"``, the persistence rule of
-    :func:`~context_discovery.learning.contexts.selection.select_contexts`), and so
-    does the level the context layer reads
-    (``context_level="auto"``: levels 0, 3 and 5, the one with the more
-    contexts, the longest lasting on a tie); fix them with ``n_contexts=K``
-    and ``context_level=L``, or drop the layer with ``n_contexts=None`` (the paper's model). The
-    *levels* follow the schedule ``n_clusters`` (30 clusters on each of 8
-    levels, then 2, by default) as far as the data supports them:
-    a level above the first is added only while its sequence has at least
-    ``min_events`` events (5,000 by default: about five per cell of a
-    30 x 30 transition table); the first shorter sequence becomes the top level
-    (``depth_reason_`` says which). On the suite's development worlds every
-    walk of 10M steps supports the whole schedule (9 levels); 1M steps of
-    the sparse world get 7-8 and 100k steps of the paper's world 4-5. Fix
-    the depth with ``min_events=None`` (the whole schedule, or
-    :class:`~context_discovery.errors.FitError` naming
-    the level the data cannot support) and a schedule of that length. The
-    number of *clusters* of each level is the schedule's entry, not chosen
-    from the data (30 keeps type-specific transitions apart from shared
-    ones on every world of the suite; the top level's 2 matter little when
-    the context layer, not the top level, reports the contexts).
+    The number of contexts and the level the layer reads come from the data
+    (``n_contexts="auto"``, ``context_level="auto"``); the depth follows the
+    schedule as far as the data supports it (``min_events``,
+    ``depth_reason_``); the clusters per level are the schedule's. Every
+    parameter's allowed values are declared in
+    :data:`~context_discovery.learning.parameters.PARAMETER_CONSTRAINTS`; how
+    each default was chosen is on the method page of the documentation
+    ("Every constant of the defaults").
     """
 
     def __init__(
@@ -361,7 +271,9 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
 
     # ------------------------------------------------------------------ fit
     def check_params(self) -> None:
-        """Check every parameter; raise the error :meth:`fit` would raise.
+        """Check every parameter
+        (:data:`~context_discovery.learning.parameters.PARAMETER_CONSTRAINTS`);
+        raise the error :meth:`fit` would raise.
 
         Raises
         ------
@@ -372,56 +284,21 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
             For a value out of range, e.g. a level before the last with fewer
             than 2 clusters.
         """
-        self._schedule()
+        parameters.check_parameters(self.get_params(deep=False))
 
     def _schedule(self) -> tuple[tuple[int, ...], list[int | None]]:
         """The checked schedule and per-level embedding dimensions."""
-        sched = check_int_tuple("n_clusters", self.n_clusters, low=1)
-        for i, k in enumerate(sched[:-1]):
-            if k < 2:
-                raise InvalidParameterError(
-                    f"n_clusters[{i}] must be >= 2 (only the last level may have 1 cluster: a "
-                    f"1-cluster level collapses everything above it into one event), got {k}"
-                )
-        comps = check_per_level("n_components", self.n_components, len(sched))
-        check_choice("embedding", self.embedding, ("njw", "paper"))
-        check_choice("clustering", self.clustering, ("kmeans", "agglomerative"))
-        check_choice("weighting", self.weighting, ("duration", "count", "none"))
-        check_bool("collapse_repeats", self.collapse_repeats)
-        check_int("min_count", self.min_count, 0)
-        check_int("n_init", self.n_init, 1)
-        check_int("n_restarts", self.n_restarts, 1)
-        check_random_state_param("random_state", self.random_state)
-        if self.min_events is not None:
-            check_int("min_events", self.min_events, 1)
-        if self.n_jobs is not None:
-            check_n_jobs(self.n_jobs)
-        self._context_params(len(sched))
-        return sched, comps
+        settings = self._stack_settings()
+        return settings.schedule, settings.components
 
     def _context_params(self, n_levels: int) -> tuple[int | None, tuple[int, ...]]:
         """The checked ``(n_contexts or None for "auto", the context levels
-        to try)``; only called when ``n_contexts`` is not None for the level."""
-        check_int("max_contexts", self.max_contexts, 1, 127)
-        check_float("min_dwell", self.min_dwell, 1.0)
-        levels = context_levels(self.context_level, n_levels)
-        if self.n_contexts is None or self.n_contexts == "auto":
-            return None, levels
-        return check_int("n_contexts", self.n_contexts, 1, 127), levels
+        to try)`` on ``n_levels`` fitted levels."""
+        return parameters.context_choice(self.get_params(deep=False), n_levels)
 
     def _stack_settings(self) -> StackSettings:
         """The levels stage's parameters (checked)."""
-        sched, comps = self._schedule()
-        n_jobs = 1 if self.n_jobs is None else check_n_jobs(self.n_jobs)
-        return StackSettings(
-            schedule=sched, components=comps,
-            # embedding and clustering were checked by _schedule
-            embedding=cast(spectral.Variant, self.embedding),
-            clustering=cast(spectral.Method, self.clustering), weighting=self.weighting,
-            collapse=bool(self.collapse_repeats), min_count=int(self.min_count),
-            n_init=int(self.n_init), n_restarts=int(self.n_restarts),
-            min_events=None if self.min_events is None else int(self.min_events),
-            n_jobs=n_jobs)
+        return parameters.stack_settings(self.get_params(deep=False))
 
     def fit(
         self,
@@ -709,14 +586,10 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         return tags
 
     def save(self, path: str | os.PathLike[str]) -> Path:
-        """Write the fitted model to ``path`` (an ``.npz`` archive, see
-        :mod:`context_discovery.persistence`), atomically; no pickle.
-
-        The file records the format :data:`MODEL_FORMAT` version
-        :data:`MODEL_FORMAT_VERSION`, the class, ``get_params()`` (tuples as
-        lists; a ``RandomState`` as None: it only seeds ``fit``) and the
-        fitted arrays. ``.npz`` is appended to another suffix; the directory
-        must exist. Returns the path written.
+        """Write the fitted model to ``path`` (an ``.npz`` archive,
+        :mod:`~context_discovery.learning.model_file`), atomically; no pickle.
+        ``.npz`` is appended to another suffix; the directory must exist.
+        Returns the path written.
 
         Raises
         ------
@@ -724,64 +597,20 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
             When the model is not fitted.
         """
         self._check_fitted()
-        arrays = model_file.fitted_arrays(self)
-        params = self.get_params(deep=False)
-        if isinstance(params["random_state"], np.random.RandomState):
-            params["random_state"] = None
-        meta = {"class": _CLASS_NAME, "params": to_jsonable(params)}
-        return persistence.write_archive(path, MODEL_FORMAT, MODEL_FORMAT_VERSION, meta, arrays)
+        return model_file.save_model(self, path)
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> HierarchicalTransitionModel:
-        """Read a model written by :meth:`save` (``.npz`` may be left off).
-
-        Every parameter and fitted array is checked, so the model returned
-        transforms exactly as the saved one did.
+        """Read a model written by :meth:`save` (``.npz`` may be left off),
+        every parameter and array checked
+        (:func:`~context_discovery.learning.model_file.load_model`).
 
         Raises
         ------
         FileNotFoundError
             When there is no file.
         FileFormatError
-            When the file is not a model of format version
-            :data:`MODEL_FORMAT_VERSION`, or is truncated, corrupt or
-            inconsistent.
+            When the file is not a model file of this version, or is
+            truncated, corrupt or inconsistent.
         """
-        meta, arrays = persistence.read_archive(path, MODEL_FORMAT, MODEL_FORMAT_VERSION,
-                                                "model file")
-        where = os.fspath(path)
-        if meta.get("class") != _CLASS_NAME:
-            raise FileFormatError(f"{where} holds a {meta.get('class')!r}, not a {_CLASS_NAME}")
-        params = meta.get("params")
-        if not isinstance(params, dict) or set(params) != set(cls._get_param_names()):
-            raise FileFormatError(f"{where}: the model parameters are missing or unknown")
-        kwargs: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v
-                                  for k, v in params.items()}
-        model = cls(**kwargs)
-        try:
-            model.check_params()
-        except (InvalidParameterError, InvalidTypeError) as err:
-            raise FileFormatError(f"{where} holds an invalid parameter: {err}") from None
-        n_scheduled = len(model._schedule()[0])
-        # min_events can stop the hierarchy at level 1 (2 levels) at the earliest
-        fewest = n_scheduled if model.min_events is None else min(2, n_scheduled)
-        n_levels = npz_int(arrays, "n_levels", where, fewest, n_scheduled)
-        layered = model_file.has_contexts(arrays)
-        if layered != (model.n_contexts is not None):
-            raise FileFormatError(f"{where}: n_contexts={model.n_contexts!r} but the file "
-                                  f"{'has a' if layered else 'has no'} context layer")
-        levels, _, scores, prediction = model_file.restore_fitted(
-            arrays, where, n_levels=n_levels, n_restarts=model.n_restarts,
-            n_outputs=n_levels + layered)
-        contexts = None
-        if layered:
-            # the layer as fit would have made it on these levels
-            fixed, context_levels = model._context_params(n_levels)
-            allowed = range(1, int(model.max_contexts) + 1) if fixed is None else (fixed,)
-            contexts = model_file.restore_contexts(arrays, where, levels, context_levels,
-                                                   allowed)
-        model._set_fitted(levels, scores)
-        if contexts is not None:
-            model._set_contexts(*contexts)
-        model._set_prediction(prediction)
-        return model
+        return model_file.load_model(cls, path)

@@ -1,42 +1,115 @@
-"""The fitted state of a :class:`~context_discovery.learning.hierarchy.HierarchicalTransitionModel`
-as named arrays, and back, every array checked.
+"""The model file: a fitted
+:class:`~context_discovery.learning.hierarchy.HierarchicalTransitionModel`
+on disk, without pickle (its ``save`` and ``load`` call :func:`save_model`
+and :func:`load_model`).
 
-The estimator's ``save`` / ``load`` put these arrays in a pickle-free archive
-(:mod:`context_discovery.learning.persistence`) beside its parameters:
+A model file is one ``.npz`` archive (a zip of ``.npy`` arrays, written by
+:func:`numpy.savez_compressed`) holding
 
-* ``n_levels``, ``n_events`` (per level), ``n_observations``,
-  ``restart_scores`` (per restart), ``best_restart``;
-* ``level<i>/...``: each level's arrays (:meth:`Level.to_arrays
-  <context_discovery.learning.levels.Level.to_arrays>`);
-* ``contexts/...``: the context layer's arrays, when the model has one
-  (:meth:`ContextLayer.to_arrays
-  <context_discovery.learning.contexts.layer.ContextLayer.to_arrays>`), and
-  ``contexts/selection``: why it has that many contexts (JSON text);
-* ``prediction/...``: the next-observation counts
-  (:meth:`NextObservationModel.to_arrays
-  <context_discovery.learning.prediction.NextObservationModel.to_arrays>`).
+* ``__metadata__``: a JSON object (a 0-d unicode array): the ``format``
+  (:data:`MODEL_FORMAT`), its ``format_version``
+  (:data:`MODEL_FORMAT_VERSION`), the ``package_version`` of
+  context-discovery that wrote it, the estimator's ``class`` and ``params``
+  (``get_params()``), and the names of the ``arrays``;
+* ``arrays/<name>``: the fitted state, each stage writing and checking its
+  own arrays:
+
+  * ``n_levels``, ``n_events`` (per level), ``n_observations``,
+    ``restart_scores`` (per restart), ``best_restart``;
+  * ``level<i>/...``: each level's arrays (:meth:`Level.to_arrays
+    <context_discovery.learning.levels.Level.to_arrays>`);
+  * ``contexts/...``: the context layer's arrays, when the model has one
+    (:meth:`ContextLayer.to_arrays
+    <context_discovery.learning.contexts.layer.ContextLayer.to_arrays>`),
+    and ``contexts/selection``: why it has that many contexts (JSON text);
+  * ``prediction/...``: the next-observation counts
+    (:meth:`NextObservationModel.to_arrays
+    <context_discovery.learning.prediction.NextObservationModel.to_arrays>`).
+
+Nothing in a file is executed on load, and nothing large is read before the
+file's members and their declared sizes are checked
+(:func:`context_discovery.files.read_npz`); every array used is checked
+(:func:`~context_discovery.files.npz_array`,
+:func:`~context_discovery.files.npz_int`). Saving is atomic
+(:func:`context_discovery.files.atomic_write`). Every problem with a file
+raises :class:`~context_discovery.errors.FileFormatError` with a one-line
+reason naming the file; a missing file raises :class:`FileNotFoundError`.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import os
 from collections.abc import Collection, Mapping, Sequence
-from typing import Any
+from pathlib import Path
+from typing import Any, TypeVar
 
 import numpy as np
 
-from ..errors import FileFormatError
-from ..files import npz_array, npz_int
+from .._native import __version__
+from ..errors import FileFormatError, InvalidParameterError, InvalidTypeError
+from ..files import (
+    atomic_write,
+    npz_array,
+    npz_int,
+    npz_target,
+    read_npz,
+    resolve_path,
+    to_jsonable,
+)
 from .contexts import ContextCandidate, ContextLayer, ContextSelection
 from .levels import Level
+from .parameters import check_parameters, context_choice, n_levels_allowed
 from .prediction import NextObservationModel
 
-__all__ = ["fitted_arrays", "has_contexts", "restore_contexts", "restore_fitted"]
+__all__ = ["MODEL_FORMAT", "MODEL_FORMAT_VERSION", "save_model", "load_model", "read_metadata",
+           "fitted_arrays", "has_contexts", "restore_contexts", "restore_fitted"]
+
+#: The ``format`` of a model file.
+MODEL_FORMAT = "context-discovery-model"
+
+#: Version 4 adds the ``contexts/`` arrays (the context layer); version 3 added
+#: the ``prediction/`` arrays (the next-observation counts of the estimator's
+#: ``score``); version 2 had the level arrays ``pairs``, ``units``,
+#: ``n_units`` (version 1 called them ``nodes``, ``labels``, ``n_clusters``).
+#: Older files are refused: re-fit the model.
+MODEL_FORMAT_VERSION = 4
+
+#: The stable name a model file records for the estimator class.
+CLASS_NAME = "HierarchicalTransitionModel"
+
+#: What these files are called in messages.
+_WHAT = "model file"
+
+_META_KEY = "__metadata__"
+_ARRAY_PREFIX = "arrays/"
+
+#: What a file with these members probably is.
+_HINTS = {"observations": "it looks like a trajectory: load it with Trajectory.load"}
+
+Model = TypeVar("Model")
 
 
-def _prefixed(arrays: Mapping[str, np.ndarray], prefix: str) -> dict[str, np.ndarray]:
-    return {k[len(prefix):]: v for k, v in arrays.items() if k.startswith(prefix)}
+# ------------------------------------------------------------------ saving
+def save_model(model: Any, path: str | os.PathLike[str]) -> Path:
+    """Write the fitted ``model`` to ``path`` (``.npz`` appended to another
+    suffix; the directory must exist), atomically: the format, the class,
+    ``get_params()`` (tuples as lists; a ``RandomState`` as None: it only
+    seeds ``fit``) and :func:`fitted_arrays`. Returns the path written."""
+    arrays = fitted_arrays(model)
+    params = model.get_params(deep=False)
+    if isinstance(params["random_state"], np.random.RandomState):
+        params["random_state"] = None
+    meta = {"class": CLASS_NAME, "params": to_jsonable(params), "format": MODEL_FORMAT,
+            "format_version": MODEL_FORMAT_VERSION, "package_version": str(__version__),
+            "arrays": sorted(arrays)}
+    payload = {_META_KEY: np.array(json.dumps(meta, sort_keys=True))}
+    for name, arr in arrays.items():
+        payload[_ARRAY_PREFIX + name] = np.asarray(arr)
+    target = npz_target(path)
+    atomic_write(target, lambda fh: np.savez_compressed(fh, **payload))  # type: ignore[arg-type]
+    return target
 
 
 def fitted_arrays(model: Any) -> dict[str, np.ndarray]:
@@ -67,6 +140,122 @@ def _selection_json(selection: ContextSelection) -> dict[str, Any]:
                             "share": list(c.share), "log_likelihood": c.log_likelihood,
                             "accepted": c.accepted, "steps_per_event": c.steps_per_event}
                            for c in selection.candidates]}
+
+
+# ----------------------------------------------------------------- loading
+def load_model(cls: type[Model], path: str | os.PathLike[str]) -> Model:
+    """The model of class ``cls`` written by :func:`save_model` to ``path``
+    (``.npz`` may be left off), every parameter and array checked, so that it
+    transforms exactly as the saved one did.
+
+    Raises
+    ------
+    FileNotFoundError
+        When there is no file.
+    FileFormatError
+        When the file is not a model of format version
+        :data:`MODEL_FORMAT_VERSION`, or is truncated, corrupt or
+        inconsistent.
+    """
+    meta, arrays = _read_checked(path)
+    where = os.fspath(path)
+    if meta.get("class") != CLASS_NAME:
+        raise FileFormatError(f"{where} holds a {meta.get('class')!r}, not a {CLASS_NAME}")
+    params = meta.get("params")
+    names = set(cls._get_param_names())  # type: ignore[attr-defined]
+    if not isinstance(params, dict) or set(params) != names:
+        raise FileFormatError(f"{where}: the model parameters are missing or unknown")
+    kwargs: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v
+                              for k, v in params.items()}
+    model: Any = cls(**kwargs)
+    try:
+        check_parameters(model.get_params(deep=False))
+    except (InvalidParameterError, InvalidTypeError) as err:
+        raise FileFormatError(f"{where} holds an invalid parameter: {err}") from None
+    depths = n_levels_allowed(kwargs)
+    n_levels = npz_int(arrays, "n_levels", where, depths.start, depths.stop - 1)
+    layered = has_contexts(arrays)
+    if layered != (model.n_contexts is not None):
+        raise FileFormatError(f"{where}: n_contexts={model.n_contexts!r} but the file "
+                              f"{'has a' if layered else 'has no'} context layer")
+    levels, _, scores, prediction = restore_fitted(
+        arrays, where, n_levels=n_levels, n_restarts=model.n_restarts,
+        n_outputs=n_levels + layered)
+    contexts = None
+    if layered:
+        # the layer as fit would have made it on these levels
+        fixed, context_levels = context_choice(kwargs, n_levels)
+        allowed = range(1, int(model.max_contexts) + 1) if fixed is None else (fixed,)
+        contexts = restore_contexts(arrays, where, levels, context_levels, allowed)
+    model._set_fitted(levels, scores)
+    if contexts is not None:
+        model._set_contexts(*contexts)
+    model._set_prediction(prediction)
+    return model
+
+
+def read_metadata(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """The JSON metadata of a model file (format, versions, class,
+    parameters), of any format version.
+
+    Raises
+    ------
+    FileNotFoundError, FileFormatError
+        As :func:`load_model`, except that the format is not checked.
+    """
+    return _read(path)[1]
+
+
+def _read(path: str | os.PathLike[str]) -> tuple[Path, dict[str, Any], dict[str, np.ndarray]]:
+    """The file, its metadata and its arrays (by name, without the prefix)."""
+    p = resolve_path(path, _WHAT)
+    members = read_npz(p, _allowed, _WHAT, _HINTS)
+    meta = _parse_metadata(p, members.pop(_META_KEY, None))
+    return p, meta, {name[len(_ARRAY_PREFIX):]: arr for name, arr in members.items()}
+
+
+def _read_checked(path: str | os.PathLike[str]) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """:func:`_read`, with the format and version checked and exactly the
+    arrays the metadata lists."""
+    p, meta, arrays = _read(path)
+    if meta.get("format") != MODEL_FORMAT:
+        raise FileFormatError(f"{p} is not a {_WHAT}: its format is "
+                              f"{meta.get('format')!r}, not {MODEL_FORMAT!r}")
+    version = meta.get("format_version")
+    if not isinstance(version, int) or isinstance(version, bool):
+        raise FileFormatError(f"{p} is corrupt: format_version must be an integer, got "
+                              f"{version!r}")
+    if version != MODEL_FORMAT_VERSION:
+        raise FileFormatError(
+            f"{p} is a {_WHAT} of format version {version} (written by context-discovery "
+            f"{meta.get('package_version', '?')}); context-discovery {__version__} reads "
+            f"format version {MODEL_FORMAT_VERSION} only"
+        )
+    listed = meta.get("arrays")
+    if not isinstance(listed, list) or sorted(arrays) != sorted(map(str, listed)):
+        missing = sorted(set(map(str, listed or [])) - set(arrays))
+        raise FileFormatError(f"{p} is incomplete: missing arrays {missing[:5]}")
+    return meta, arrays
+
+
+def _allowed(name: str) -> bool:
+    return name == _META_KEY or name.startswith(_ARRAY_PREFIX)
+
+
+def _parse_metadata(path: Path, raw: np.ndarray | None) -> dict[str, Any]:
+    if raw is None or raw.dtype.kind != "U" or raw.ndim != 0:
+        raise FileFormatError(f"{path} is not a {_WHAT}: it has no context-discovery metadata")
+    try:
+        meta = json.loads(str(raw))
+    except json.JSONDecodeError:
+        raise FileFormatError(f"{path} is not a {_WHAT}: its metadata is not valid JSON") from None
+    if not isinstance(meta, dict):
+        raise FileFormatError(f"{path} is not a {_WHAT}: its metadata is not a JSON object")
+    return meta
+
+
+def _prefixed(arrays: Mapping[str, np.ndarray], prefix: str) -> dict[str, np.ndarray]:
+    return {k[len(prefix):]: v for k, v in arrays.items() if k.startswith(prefix)}
 
 
 def has_contexts(arrays: Mapping[str, np.ndarray]) -> bool:
@@ -117,8 +306,9 @@ def restore_fitted(
 ) -> tuple[list[Level], int, np.ndarray, NextObservationModel]:
     """Inverse of :func:`fitted_arrays` (but the context layer:
     :func:`restore_contexts`), for a model of ``n_levels`` levels fitted with
-    ``n_restarts`` restarts and ``n_outputs`` rows of ``transform`` (default
-    ``n_levels``): ``(levels, n_observations, restart_scores, prediction)``.
+    ``n_restarts`` restarts and ``n_outputs`` rows of prediction counts
+    (default ``n_levels``): ``(levels, n_observations, restart_scores,
+    prediction)``.
 
     Raises
     ------

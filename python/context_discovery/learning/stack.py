@@ -1,8 +1,39 @@
 """The levels stage: a stack of levels fitted from level 0 up, restarted
 several times, the restart with the cleanest top-level cut kept.
 
-:mod:`~context_discovery.learning.levels` fits one level; this module
-stacks them: each level's units become the next level's symbols, up to the
+Each level turns a sequence of symbols into a sequence of *units* (the
+paper's meta-observations); :mod:`context_discovery.learning.levels` fits one
+level:
+
+1. the level's *nodes* are the unique transitions ``a -> b`` between
+   consecutive symbols of its sequence; an *event* is one occurrence of a
+   node (one per step of the sequence);
+2. the node -> next-node counts form a sparse matrix ``C``;
+3. the nodes are embedded spectrally (:func:`context_discovery.spectral.embed`)
+   and clustered (:func:`context_discovery.spectral.cluster`); a node's
+   cluster is its *unit*;
+4. the next level's sequence is each event's unit, with repeats collapsed
+   into one event when ``collapse_repeats`` is true, so that each level spans
+   a longer stretch of time.
+
+Time. Every element of a level's sequence carries the step at which it became
+known. At level 0 the element is the observation ``x_t`` (time ``t``); the node
+``x_{t-1} -> x_t`` is known at ``t``; a collapsed run keeps the time of its first
+element. The *unit active at step t* at a level is the cluster of that level's
+latest node known at or before ``t`` (-1 before the level's first node of the
+episode), so the stack's transform (:func:`stack_units`, the estimator's
+``transform``) is causal: the units at ``t`` depend on ``x_0 .. x_t`` only.
+
+Rare nodes. Nodes seen fewer than ``min_count`` times are left out of the
+embedding (their few counts make their eigenvector entries noise) and get the
+unit of their strongest neighbour: the embedded node they are linked to by
+the most counts in ``C + C^T``, propagated until every node has a unit (a
+node with no path to an embedded one gets the largest unit). The
+top level is embedded without this threshold (``min_count`` applies to all
+levels but the last), because it has few events and its rare nodes are the
+type-specific ones.
+
+This module stacks the levels: each level's units become the next level's symbols, up to the
 schedule's length or until the *depth rule* stops (a level above the first is
 fitted only on a sequence of at least ``min_events`` events; the first
 shorter one becomes the top level). Each restart runs the whole stack with
@@ -12,7 +43,8 @@ on the training data (no labels used). :func:`stack_units` is the stack's
 transform: every chosen level's unit at every step, in one native pass.
 
 The estimator (:class:`~context_discovery.learning.hierarchy.HierarchicalTransitionModel`)
-checks its parameters and hands them over as one :class:`StackSettings`.
+hands its checked parameters over as one :class:`StackSettings`
+(:func:`~context_discovery.learning.parameters.stack_settings`).
 """
 
 from __future__ import annotations

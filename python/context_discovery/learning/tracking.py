@@ -36,11 +36,10 @@ import numpy as np
 
 from .. import _native
 from ..errors import FileFormatError, InvalidTypeError
-from ..files import atomic_write
+from ..files import atomic_write, resolve_path
 from ..validation import as_int_array, is_integer
 from .contexts import ContextLayer
 from .levels import Level, units_dtype
-from .persistence import resolve_path
 
 __all__ = ["ContextTracker"]
 
