@@ -15,7 +15,7 @@ import pytest
 from sigint import default_sigint
 
 import context_discovery as cd
-from context_discovery.reproduction import experiments, reproduce
+from context_discovery.reproduction import experiments, reproduce, runners
 
 # the subprocesses import the package the tests run against (installed or
 # on the caller's path), never the source tree by itself
@@ -42,9 +42,9 @@ def test_report_layout_and_command(tmp_path: Path) -> None:
 
 
 def test_world_title_names_the_shapes() -> None:
-    assert reproduce.world_title(cd.RoomsWorld()) == "rooms world"
+    assert runners.world_title(cd.RoomsWorld()) == "rooms world"
     alt = cd.RoomsWorld(object_sets=experiments.ALTERNATIVE_OBJECT_SETS)
-    assert reproduce.world_title(alt) == "rooms world (t vs l shapes)"
+    assert runners.world_title(alt) == "rooms world (t vs l shapes)"
 
 
 @pytest.mark.slow
@@ -56,8 +56,8 @@ def test_rooms_alt_figures_are_titled_with_the_shapes(tmp_path: Path,
         titles.append(title)
         return tmp_path / "figure.png"
 
-    monkeypatch.setattr(reproduce.plots, "test_room_heatmaps", record)
-    monkeypatch.setattr(reproduce.plots, "level_metrics_figure", record)
+    monkeypatch.setattr(runners.plots, "test_room_heatmaps", record)
+    monkeypatch.setattr(runners.plots, "level_metrics_figure", record)
     reproduce.run("rooms-alt", tmp_path, quick=True)
     assert len(titles) == 5  # heat maps and top level of both configurations, levels
     assert all(t.startswith("rooms world (t vs l shapes)") for t in titles), titles
@@ -67,7 +67,8 @@ def test_rooms_alt_figures_are_titled_with_the_shapes(tmp_path: Path,
 DRAW_LOOP = """
 import os, random, signal, sys, threading
 import context_discovery as cd
-from context_discovery.reproduction import figures, reproduce
+from context_discovery.reproduction import figures
+from context_discovery.reproduction.console import draw
 unraisable = []
 sys.unraisablehook = lambda u: unraisable.append(u.exc_type.__name__)
 traj = cd.simulate(cd.FourRooms(), 20_000, seed=1, observation="position")
@@ -78,7 +79,7 @@ for i in range(int(sys.argv[1])):
     timer.start()
     try:
         for k in range(3):
-            reproduce.draw(figures.fourrooms_figure, traj, f"{sys.argv[2]}/f{k}.png", title="x")
+            draw(figures.fourrooms_figure, traj, f"{sys.argv[2]}/f{k}.png", title="x")
         timer.join()
         outcomes.append("finished")
     except KeyboardInterrupt:
@@ -94,7 +95,7 @@ print(" ".join(outcomes), "unraisable:", " ".join(unraisable))
 @pytest.mark.slow
 def test_sigint_while_drawing_always_arrives_as_keyboard_interrupt(tmp_path: Path) -> None:
     """Matplotlib turned a Ctrl-C into a ValueError or dropped it in a
-    finalizer ("Exception ignored"); reproduce.draw holds it instead."""
+    finalizer ("Exception ignored"); console.draw holds it instead."""
     proc = subprocess.run([sys.executable, "-c", DRAW_LOOP, "12", str(tmp_path)], env=ENV,
                           capture_output=True, text=True, timeout=180, preexec_fn=default_sigint)
     assert proc.returncode == 0, proc.stderr
@@ -106,12 +107,12 @@ def test_sigint_while_drawing_always_arrives_as_keyboard_interrupt(tmp_path: Pat
 FIGURE_STAGE = """
 import sys
 from context_discovery import cli
-from context_discovery.reproduction import reproduce
-real = reproduce.draw
+from context_discovery.reproduction import runners
+real = runners.draw
 def announce(*args, **kwargs):
     print("drawing", flush=True)
     return real(*args, **kwargs)
-reproduce.draw = announce
+runners.draw = announce
 sys.exit(cli.main(["reproduce", "fourrooms-partial", "--quick", "--quiet", "--out", sys.argv[1]]))
 """
 
