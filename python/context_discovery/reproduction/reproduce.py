@@ -16,10 +16,10 @@ from ..files import write_json
 from . import runners, suite
 from .baselines import check_dependencies
 
-# draw, fmt, PROG, versions, HEATMAP_STEPS and test_room_walks: for the command
-# line, which takes them from here (they are documented where they are defined)
+# the names the command line (cli/) and the report page of the docs take from
+# here; they are documented where they are defined
 from .console import Console, draw, fmt  # noqa: F401
-from .report import PROG, Report, versions  # noqa: F401
+from .report import PROG, Report, ReportSeconds, environment, versions  # noqa: F401
 from .runners import HEATMAP_STEPS, test_room_walks  # noqa: F401
 
 __all__ = ["EXPERIMENTS", "SUITE_EXPERIMENTS", "run", "reproduce", "check_selection"]
