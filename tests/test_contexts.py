@@ -12,6 +12,7 @@ import pytest
 import context_discovery as cd
 from context_discovery.learning.contexts import (
     MAX_EM_EVENTS,
+    MIN_ITER,
     ContextCandidate,
     ContextLayer,
     ContextSelection,
@@ -236,7 +237,7 @@ def test_a_split_must_last_as_long_as_the_contexts_it_splits() -> None:
     # under MIN_STAY_RATIO of the least lasting of four (43) is refused too
     short = [*rooms[:4], _candidate((10, 43, 47, 50, 55), -1.45)]
     assert _select(short, min_dwell=5.0).n_contexts == 4
-    assert (f"a context of 5 lasts 10 events, under {MIN_STAY_RATIO:g} of the 43"
+    assert (f"a context of 5 lasts 10 events, under {MIN_STAY_RATIO:.2f} of the 43"
             in _select(short, min_dwell=5.0).reason)
     # a split as long as those before it is kept: its stays compare
     even = [*rooms[:4], _candidate((40, 43, 47, 50, 55), -1.45)]
@@ -271,15 +272,19 @@ def test_em_is_started_several_ways_and_keeps_the_most_likely() -> None:
         layer, cand = sel.best_start(events, 2, 6, None, lambda: top)
     finally:
         sel.fit_context_layer = real  # type: ignore[assignment]
-    assert len(calls) == 1 + len(RANDOM_START_BLOCKS)
+    # each start runs MIN_ITER iterations, then the most likely one goes on
+    # (from its parameters: no labels)
+    assert len(calls) == 1 + len(RANDOM_START_BLOCKS) + 1 and calls[-1] is None
+    calls.pop()
     n_fit = len(calls[0])
     assert n_fit == len(regime) - int(len(regime) * HELD_OUT_SHARE)
     for init, block in zip(calls[1:], RANDOM_START_BLOCKS, strict=True):
         np.testing.assert_array_equal(init, random_blocks(n_fit, 2, block))
         assert np.all(init[:block] == init[0])  # one context a block
     # the kept start is the most likely one, and its held-out events scored
-    fits = [real(_prefix(events, n_fit), init, 2, 6, max_events=None)[1] for init in calls]
-    assert cand.log_likelihood == max(c.log_likelihood for c in fits)
+    fits = [real(_prefix(events, n_fit), init, 2, 6, max_events=None, max_iter=MIN_ITER)[1]
+            for init in calls]
+    assert cand.log_likelihood >= max(c.log_likelihood for c in fits) - 1e-12
     assert np.isfinite(cand.held_out_log_likelihood)
     assert min(cand.dwell) > 100  # the regimes last 400 events
 

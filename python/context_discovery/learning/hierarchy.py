@@ -192,7 +192,7 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         number of contexts from the data (the persistence rule: the largest
         ``K <= max_contexts`` before the first whose contexts do not persist:
         a context lasting fewer than ``min_dwell`` events, or a split lasting
-        under a quarter of the contexts found before it); an int fixes it;
+        under a third of the contexts found before it); an int fixes it;
         None fits no context layer (the paper's model, :meth:`paper`).
     max_contexts : int, default 6
         The most contexts "auto" tries.

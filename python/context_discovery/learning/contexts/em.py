@@ -94,6 +94,22 @@ def _m_step(counts: np.ndarray, transitions: np.ndarray, firsts: np.ndarray,
     return ContextLayer(-1, emission, transmat, start)
 
 
+def _first_layer(events: UnitEvents, init: np.ndarray, k: int, n_units: int,
+                 pseudocount: float) -> ContextLayer:
+    """The M-step of the labels ``init`` (nearly hard, -1 none) with a sticky
+    prior (a stay of 0.99): EM's first parameters."""
+    e = events.units.shape[0]
+    gamma = np.full((e, k), 1e-3)
+    known = (init >= 0) & (init < k)
+    gamma[np.flatnonzero(known), init[known]] = 1.0
+    gamma /= gamma.sum(axis=1, keepdims=True)
+    stay = 0.99 if k > 1 else 1.0
+    transitions = np.full((k, k), (1.0 - stay) / max(k - 1, 1) * e)
+    np.fill_diagonal(transitions, stay * e)
+    firsts = gamma[events.starts].sum(axis=0)
+    return _m_step(_initial_counts(events, gamma, n_units), transitions, firsts, pseudocount)
+
+
 def _candidate(layer: ContextLayer, occupancy: np.ndarray, log_likelihood: float,
                events: UnitEvents) -> ContextCandidate:
     """The record of one EM iterate on ``events`` (``accepted`` False: the
@@ -147,13 +163,15 @@ def persistent(candidate: ContextCandidate, min_dwell: float, min_share: float,
             and min(candidate.dwell_steps) >= min_dwell_steps)
 
 
-def fit_context_layer(events: UnitEvents, init: np.ndarray, n_contexts: int, n_units: int,
-                      min_dwell: float = 0.0, min_share: float = 0.0,
+def fit_context_layer(events: UnitEvents, init: np.ndarray | None, n_contexts: int,
+                      n_units: int, min_dwell: float = 0.0, min_share: float = 0.0,
                       min_iter: int = MIN_ITER, max_iter: int = MAX_ITER, tol: float = TOL,
                       pseudocount: float = 0.5, max_events: int | None = MAX_EM_EVENTS,
-                      min_dwell_steps: float = 0.0) -> tuple[ContextLayer, ContextCandidate]:
+                      min_dwell_steps: float = 0.0, start: ContextLayer | None = None
+                      ) -> tuple[ContextLayer, ContextCandidate]:
     """EM for ``n_contexts`` contexts, started from the labels ``init`` of the
-    events (int, shape (e,), values in ``[0, n_contexts)``, -1 for none).
+    events (int, shape (e,), values in ``[0, n_contexts)``, -1 for none), or
+    continued from the parameters ``start`` (then ``init`` is not read).
 
     EM reads the first ``max_events`` events (None: all of them): a low
     level has an event every step or two, millions of them, and the
@@ -177,18 +195,13 @@ def fit_context_layer(events: UnitEvents, init: np.ndarray, n_contexts: int, n_u
     """
     if max_events is not None:
         events = _prefix(events, max_events)
-        init = init[: events.units.shape[0]]
     e, k = events.units.shape[0], n_contexts
-    gamma = np.full((e, k), 1e-3)
-    known = (init >= 0) & (init < k)
-    gamma[np.flatnonzero(known), init[known]] = 1.0
-    gamma /= gamma.sum(axis=1, keepdims=True)
-    stay = 0.99 if k > 1 else 1.0
-    transitions = np.full((k, k), (1.0 - stay) / max(k - 1, 1) * e)
-    np.fill_diagonal(transitions, stay * e)
-    firsts = gamma[events.starts].sum(axis=0)
-    layer = _m_step(_initial_counts(events, gamma, n_units), transitions, firsts, pseudocount)
-    del gamma  # the native E-step keeps no per-event posterior
+    if start is not None:
+        layer = start
+    else:
+        if init is None:
+            raise ValueError("fit_context_layer needs init or start")
+        layer = _first_layer(events, init[:e], k, n_units, pseudocount)
     kept: tuple[ContextLayer, ContextCandidate] | None = None
     previous = -np.inf
     for iteration in range(1, (max(max_iter, min_iter) if k > 1 else 1) + 1):

@@ -17,6 +17,8 @@ from ..levels import Level
 from .em import (
     MAX_EM_EVENTS,
     MAX_EM_EVENTS_LOW,
+    MAX_ITER,
+    MIN_ITER,
     ContextCandidate,
     fit_context_layer,
     held_out_log_likelihood,
@@ -49,13 +51,13 @@ MIN_SHARE = 0.02
 #: short-range structure lasts a tenth of the contexts it splits or less,
 #: a context of the world about as long as the others; see
 #: :func:`select_contexts`).
-MIN_STAY_RATIO = 0.25
+MIN_STAY_RATIO = 1 / 3
 
 #: EM is started from the top level clustered into ``K`` units and from
 #: random persistent assignments, one random context per block of this many
 #: events of the level (one start each, seeded by ``K`` and the block); the
 #: start with the highest training log-likelihood is kept.
-RANDOM_START_BLOCKS: tuple[int, ...] = (20, 200)
+RANDOM_START_BLOCKS: tuple[int, ...] = (200,)
 
 
 #: The share of the events EM may read that it does not: held out to compare
@@ -153,7 +155,7 @@ def _why_not(cand: ContextCandidate, previous: ContextCandidate, min_dwell: floa
         return f"a context of {k} holds {min(cand.share):.1%} of the events (< {min_share:.0%})"
     before = min(previous.dwell)
     if k >= 3 and short < min_ratio * before:
-        return (f"a context of {k} lasts {short:.0f} events, under {min_ratio:g} of the "
+        return (f"a context of {k} lasts {short:.0f} events, under {min_ratio:.2f} of the "
                 f"{before:.0f} of the least lasting of {k - 1}")
     return None
 
@@ -243,8 +245,10 @@ def best_start(events: UnitEvents, n_contexts: int, n_units: int, max_events: in
                top_start: Callable[[], np.ndarray]) -> tuple[ContextLayer, ContextCandidate]:
     """EM for ``n_contexts`` contexts from every start (``top_start()``, the
     top level's units at the events, and :func:`random_blocks` of each of
-    :data:`RANDOM_START_BLOCKS`), the one with the highest training
-    log-likelihood kept (the first on a tie). One context: one start.
+    :data:`RANDOM_START_BLOCKS`): each start runs ``MIN_ITER`` iterations of
+    EM, and the one with the highest training log-likelihood (the first on a
+    tie) runs on to convergence (at most ``MAX_ITER`` in all). One context:
+    one start.
 
     Of the first ``max_events`` events (None: all), EM reads the first
     ``1 - HELD_OUT_SHARE`` and the rest are held out: the candidate records
@@ -257,13 +261,19 @@ def best_start(events: UnitEvents, n_contexts: int, n_units: int, max_events: in
     head, tail = split_events(events, n_fit)
     tail = split_events(tail, n - n_fit)[0]
     if n_contexts == 1:
-        starts = [np.zeros(n_fit, dtype=np.int64)]
+        layer, candidate = fit_context_layer(head, np.zeros(n_fit, dtype=np.int64), 1, n_units,
+                                             max_events=None)
     else:
+        # every start runs MIN_ITER iterations; the most likely goes on to
+        # convergence (the starts part early or meet in the same optimum)
         starts = [top_start()[:n_fit],
                   *(random_blocks(n_fit, n_contexts, b) for b in RANDOM_START_BLOCKS)]
-    fits = [fit_context_layer(head, init, n_contexts, n_units, max_events=None)
-            for init in starts]
-    layer, candidate = max(fits, key=lambda fit: fit[1].log_likelihood)
+        fits = [fit_context_layer(head, init, n_contexts, n_units, max_events=None,
+                                  max_iter=MIN_ITER) for init in starts]
+        first, _ = max(fits, key=lambda fit: fit[1].log_likelihood)
+        layer, candidate = fit_context_layer(head, None, n_contexts, n_units, max_events=None,
+                                             min_iter=1, max_iter=MAX_ITER - MIN_ITER,
+                                             start=first)
     return layer, replace(candidate,
                           held_out_log_likelihood=held_out_log_likelihood(layer, tail))
 
