@@ -234,6 +234,17 @@ impl Tracker {
         self.chain.n_rows() + usize::from(self.contexts.is_some())
     }
 
+    /// The number of levels.
+    pub fn n_levels(&self) -> usize {
+        self.chain.n_rows()
+    }
+
+    /// The context after the last step fed (-1 before the first event of
+    /// the episode), None without a context layer.
+    pub fn context(&self) -> Option<i64> {
+        self.contexts.as_ref().map(|c| c.now.label)
+    }
+
     /// The units of every level (and the context) after the step `x`, into
     /// `out` ([`Tracker::n_outputs`] values).
     #[inline]

@@ -108,6 +108,29 @@ pub(super) fn context_filter<'py>(
         .map(|q| array::<f64, Ix1>(q, "prior", "a 1-D float64 array"))
         .transpose()?;
     let q = prior.as_ref().map(|q| seq_slice(q, "prior")).transpose()?;
-    let out = detached(py, || sticky::filter(events, chain, q))?;
+    let out = detached(py, || sticky::filter(events, chain, q, false))?;
     Ok((out.labels.into_pyarray(py), out.last.into_pyarray(py)))
+}
+
+/// The filtered (causal) posterior of the contexts after every event,
+/// float64 (n, k): row `t` is `P(context | events 0..t)` (the chain
+/// restarting at each episode start), the distribution whose first most
+/// probable context is `context_filter`'s label of event `t`.
+#[pyfunction]
+pub(super) fn context_posteriors<'py>(
+    py: Python<'py>,
+    previous: &Bound<'py, PyAny>,
+    units: &Bound<'py, PyAny>,
+    starts: &Bound<'py, PyAny>,
+    emission: &Bound<'py, PyAny>,
+    transmat: &Bound<'py, PyAny>,
+    start: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let a = ChainArrays::new([previous, units, starts, emission, transmat, start])?;
+    let (events, chain) = a.slices()?;
+    let (n, k) = (events.starts.len(), chain.start.len());
+    let out = detached(py, || sticky::filter(events, chain, None, true))?;
+    Ok(Array2::from_shape_vec((n, k), out.posteriors)
+        .map_err(|e| InternalError::new_err(e.to_string()))?
+        .into_pyarray(py))
 }

@@ -9,9 +9,9 @@ use std::borrow::Cow;
 
 use numpy::ndarray::{Array2, Array3, Dimension, Ix1, Ix2, Ix3, ShapeError};
 use numpy::{
-    Element, IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray,
-    PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3, PyReadwriteArray, PyReadwriteArray1,
-    PyReadwriteArray2, PyUntypedArray, PyUntypedArrayMethods,
+    Element, IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray, PyReadonlyArray1,
+    PyReadonlyArray2, PyReadonlyArray3, PyReadwriteArray, PyReadwriteArray1, PyReadwriteArray2,
+    PyUntypedArray, PyUntypedArrayMethods,
 };
 use pyo3::prelude::*;
 use pyo3::types::PyAnyMethods;
@@ -196,6 +196,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(worlds::fill_many, m)?)?;
     m.add_function(wrap_pyfunction!(contexts::context_expected_counts, m)?)?;
     m.add_function(wrap_pyfunction!(contexts::context_filter, m)?)?;
+    m.add_function(wrap_pyfunction!(contexts::context_posteriors, m)?)?;
     m.add("MAX_SIDE", MAX_SIDE)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

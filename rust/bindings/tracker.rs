@@ -50,6 +50,8 @@ macro_rules! with_unit_type {
 pub(super) struct PyTracker {
     inner: Tracker,
     unit: UnitType,
+    /// One step's units and context, before the levels' are copied out.
+    step: Vec<i64>,
 }
 
 /// The error of a tracker used while another thread's call holds it.
@@ -140,23 +142,34 @@ impl PyTracker {
             })
             .transpose()?;
         let inner = with_unit_type!(unit, U => Tracker::new::<U>(&ps, &us, collapse, layer)?);
-        Ok(Self { inner, unit })
+        let step = vec![-1; inner.n_outputs()];
+        Ok(Self { inner, unit, step })
     }
 
-    /// The length of one step's units: the levels, and the context when
-    /// there is a context layer.
+    /// The number of levels: the length of one step's units.
     #[getter]
-    fn n_outputs(slf: &Bound<'_, Self>) -> PyResult<usize> {
+    fn n_levels(slf: &Bound<'_, Self>) -> PyResult<usize> {
         Ok(slf
             .try_borrow()
             .map_err(|_| tracker_in_use())?
             .inner
-            .n_outputs())
+            .n_levels())
     }
 
-    /// The units of every level (and the context) after the step
-    /// `observation` (a non-negative integer): a new array of shape
-    /// (n_outputs,).
+    /// The context after the last step (-1 before the first event of the
+    /// context layer's level in the episode); None without a context layer.
+    #[getter]
+    fn context(slf: &Bound<'_, Self>) -> PyResult<Option<i64>> {
+        Ok(slf
+            .try_borrow()
+            .map_err(|_| tracker_in_use())?
+            .inner
+            .context())
+    }
+
+    /// The units of every level after the step `observation` (a
+    /// non-negative integer): a new array of shape (n_levels,); the context
+    /// is `context`.
     fn update<'py>(
         slf: &Bound<'py, Self>,
         observation: &Bound<'py, PyAny>,
@@ -176,27 +189,26 @@ impl PyTracker {
             }
         })?;
         let mut this = Self::busy(slf)?;
-        let n = this.inner.n_outputs();
+        let this = &mut *this;
+        let n = this.inner.n_levels();
+        this.inner.update(x, &mut this.step)?;
         with_unit_type!(this.unit, U => {
-            // SAFETY: `update` writes every element before the array is read.
-            let out = unsafe { PyArray1::<U>::new(py, n, false) };
-            // SAFETY: the array was just created here, so nothing else holds it.
-            let slice = unsafe { out.as_slice_mut() }
-                .map_err(|e| InternalError::new_err(e.to_string()))?;
-            this.inner.update(x, slice)?;
-            Ok(out.into_any())
+            // the units fit in U: the tracker checked its tables for U
+            let levels: Vec<U> = this.step[..n].iter().map(|&v| U::from_unit(v)).collect();
+            Ok(levels.into_pyarray(py).into_any())
         })
     }
 
-    /// The units of every level (and the context) at each step of
-    /// `observations` (a 1-D integer array), shape (n_outputs,
-    /// len(observations)), with the interpreter released (Ctrl-C works
-    /// between chunks). On any error, Ctrl-C included, the tracker is left
-    /// as it was before the call.
+    /// The units of every level at each step of `observations` (a 1-D
+    /// integer array), shape (n_levels, len(observations)), and the context
+    /// of each step, shape (len(observations),) (None without a context
+    /// layer), with the interpreter released (Ctrl-C works between chunks).
+    /// On any error, Ctrl-C included, the tracker is left as it was before
+    /// the call.
     fn update_many<'py>(
         slf: &Bound<'py, Self>,
         observations: &Bound<'py, PyAny>,
-    ) -> PyResult<Bound<'py, PyAny>> {
+    ) -> PyResult<(Bound<'py, PyAny>, Option<Bound<'py, PyAny>>)> {
         let py = slf.py();
         let mut this = Self::busy(slf)?;
         let unit = this.unit;
@@ -246,7 +258,7 @@ fn feed_tracker<'py, T: Symbol + Sync, U: Unit + Element + Into<i64>>(
     py: Python<'py>,
     tracker: &mut Tracker,
     seq: &[T],
-) -> PyResult<Bound<'py, PyAny>> {
+) -> PyResult<(Bound<'py, PyAny>, Option<Bound<'py, PyAny>>)> {
     let n = seq.len();
     let mut out = tracker.output::<U>(n)?;
     if n <= CHUNK_STEPS {
@@ -266,7 +278,12 @@ fn feed_tracker<'py, T: Symbol + Sync, U: Unit + Element + Into<i64>>(
             return Err(err);
         }
     }
-    let out = Array2::from_shape_vec((tracker.n_outputs(), n), out)
+    // the context row is the buffer's last: split off, the levels' stay
+    let levels = tracker.n_levels();
+    let contexts = tracker
+        .context()
+        .map(|_| out.split_off(levels * n).into_pyarray(py).into_any());
+    let out = Array2::from_shape_vec((levels, n), out)
         .map_err(|e| InternalError::new_err(e.to_string()))?;
-    Ok(out.into_pyarray(py).into_any())
+    Ok((out.into_pyarray(py).into_any(), contexts))
 }

@@ -35,7 +35,10 @@ The context layer (``n_contexts`` not None, the default "auto"). On top of
 the levels, a sticky hidden context is filtered over the unit changes of
 level ``context_level`` (:mod:`context_discovery.learning.contexts`), fitted by
 EM from the top level's units, with the number of contexts chosen by how
-long they last; ``transform``'s last row is the context (causal too).
+long they last; ``predict`` gives the context of every step (causal too)
+and ``predict_proba`` the filtered posteriors of the contexts
+(:mod:`context_discovery.learning.outputs`). ``transform`` gives the
+levels' units only.
 
 Unseen data. ``transform`` maps transitions to the fitted node tables. A
 transition never seen in ``fit`` (including any transition into or out of an
@@ -44,12 +47,13 @@ so the active unit stays the last known one, and the levels above treat the
 drop as a break (no transition is formed across it, as across an episode
 boundary), so a novel stretch never produces a wrong node id.
 
-Prediction. ``predict_proba``, ``log_likelihood`` and ``score`` predict the
-next observation from the current one and the unit active at a chosen level
-(the method's ``level`` argument, so ``get_params()`` is unchanged), with the
-smoothed counts of :class:`~context_discovery.learning.prediction.NextObservationModel`.
-``fit`` takes those counts once, from the ``transform`` of the training walk
-one level at a time, and keeps only the sparse counts (about 1 MB for a
+Prediction. ``predict_next_proba``, ``log_likelihood`` and ``score`` predict
+the next observation from the current one and what their ``given`` argument
+names (the output of ``predict`` by default, a level's units, or nothing; an
+argument of the method, so ``get_params()`` is unchanged), with the smoothed
+counts of :class:`~context_discovery.learning.prediction.NextObservationModel`.
+``fit`` takes those counts once, from the units of every level and the
+contexts over the training walk, and keeps only the sparse counts (about 1 MB for a
 default fit on 10M rooms-world steps; about 1.4 s more fitting time there); the
 training walk itself is not kept. They are saved with the model.
 
@@ -101,7 +105,8 @@ from .contexts.selection import (
     fit_contexts,
 )
 from .levels import Level, SymbolSequence, checked_symbols, fit_level, level0, normalized_cut
-from .prediction import NextObservationMixin, NextObservationModel
+from .outputs import OutputsMixin
+from .prediction import NextObservationModel
 from .stack import (
     DEFAULT_MIN_EVENTS,
     FittedStack,
@@ -146,7 +151,7 @@ _CLASS_NAME = "HierarchicalTransitionModel"
 
 ProgressCallback = Callable[[int, int], None]
 
-class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
+class HierarchicalTransitionModel(OutputsMixin, BaseEstimator):
     """Hierarchy of spectrally clustered transitions (Hemion 2016).
 
     Parameters
@@ -255,11 +260,12 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         The restart kept.
     vocabulary_ : ndarray of int64, shape (``n_observations_``,)
         The distinct training observations, sorted: column ``j`` of
-        :meth:`predict_proba` is ``vocabulary_[j]`` (the last column: any
-        other observation).
+        :meth:`predict_next_proba` is ``vocabulary_[j]`` (the last column:
+        any other observation).
     next_observation_model_ : :class:`~context_discovery.learning.prediction.NextObservationModel`
-        The training walk's next-observation counts, flat and per row of
-        :meth:`transform`.
+        The training walk's next-observation counts: flat, per level
+        (``level=l``) and, with a context layer, per context
+        (``level=n_levels_``).
     context_layer_ : :class:`~context_discovery.learning.contexts.layer.ContextLayer` or None
         The context layer (None when ``n_contexts`` is None).
     n_contexts_ : int or None
@@ -268,9 +274,6 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         (:class:`~context_discovery.learning.contexts.selection.ContextSelection`)
         Why: every number of contexts tried, its persistence, and one line
         (``reason``) that ``context-discovery evaluate`` prints.
-    n_outputs_ : int
-        Rows of :meth:`transform`: ``n_levels_``, plus 1 for the context
-        layer (its row is the last).
     depth_reason_ : str
         Why the model has ``n_levels_`` levels (``min_events``), the line
         ``context-discovery evaluate`` prints under its table.
@@ -503,7 +506,7 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         if seq0 is None:  # chunks: their units, one chunk at a time
             chunks = cast(Chunks, observations)
             prediction = NextObservationModel().fit_chunks(
-                zip(chunks, self._chunk_rows(chunks, list(range(self.n_outputs_))),
+                zip(chunks, self._chunk_rows(chunks, list(range(self._n_rows))),
                     strict=True))
         else:
             assert rows is not None
@@ -526,7 +529,6 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         self.context_layer_: ContextLayer | None = None
         self.context_selection_: ContextSelection | None = None
         self.n_contexts_: int | None = None
-        self.n_outputs_ = self.n_levels_
 
     def _check_context_level(self) -> None:
         """An int ``context_level`` names one of the fitted levels:
@@ -544,7 +546,6 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         self.context_layer_ = layer
         self.context_selection_ = selection
         self.n_contexts_ = layer.n_contexts
-        self.n_outputs_ = self.n_levels_ + 1
 
     def _fit_contexts(self, observations: object, seq0: SymbolSequence | None,
                       level_rows: np.ndarray | None, settings: StackSettings,
@@ -620,7 +621,8 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         levels : sequence of int, optional
             The levels to return, in this order (negative values count from
             the top: ``[-1]`` is the top level only); default all. Only the
-            levels up to the highest one asked for are computed.
+            levels up to the highest one asked for are computed. The
+            contexts are :meth:`predict`'s.
 
         Returns
         -------
@@ -630,10 +632,7 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
             the level's first node in the step's episode. The dtype is the
             smallest signed integer type that holds every unit of the model
             and -1: ``int8`` for at most 128 units per level (the defaults),
-            so a 10M-step walk of 9 levels takes 90 MB. With a context layer
-            the last row (``levels`` index ``n_levels_``, or -1) is the
-            context active at ``t``: the most probable one given the layer's
-            events up to ``t`` (-1 before its first event in the episode).
+            so a 10M-step walk of 9 levels takes 90 MB.
         units : list of ndarray of shape (len(levels), n_i), for Chunks
             One array per chunk (empty chunks included), in order, in the same
             dtype: ``np.concatenate(units, axis=1)`` is bit for bit the
@@ -648,36 +647,13 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
         with the interpreter released (Ctrl-C works between chunks).
         """
         self._check_fitted()
-        n = self.n_outputs_
+        n = self.n_levels_
         chosen = [c % n for c in (range(n) if levels is None
                                   else check_int_tuple("levels", levels, low=-n, high=n - 1))]
         if isinstance(observations, Chunks):
             return self._chunk_rows(observations, chosen)
         symbols, starts = checked_symbols(observations)
         return self._rows(symbols, starts, chosen)
-
-    def _rows(self, symbols: np.ndarray, starts: np.ndarray | None,
-              chosen: list[int]) -> np.ndarray:
-        """:meth:`transform` of checked symbols, for the given output rows
-        (``n_levels_``: the context layer's)."""
-        layer = self.context_layer_
-        if layer is None or self.n_levels_ not in chosen:
-            return self._units(symbols, starts, chosen)
-        below = [c for c in chosen if c != self.n_levels_]
-        units = self._units(symbols, starts, [*below, layer.level])
-        out = np.empty((len(chosen), symbols.shape[0]), dtype=units.dtype)
-        contexts = layer.labels(units[-1], starts, dtype=units.dtype)
-        rows = iter(units[:-1])
-        for i, c in enumerate(chosen):
-            out[i] = contexts if c == self.n_levels_ else next(rows)
-        return out
-
-    def _chunk_rows(self, chunks: Chunks, chosen: list[int]) -> list[np.ndarray]:
-        """:meth:`transform` of chunks: one array of the chosen rows per chunk,
-        by a tracker (with the context layer only when its row is asked for)."""
-        layer = self.context_layer_ if self.n_levels_ in chosen else None
-        tracker = ContextTracker(self.levels_, bool(self.collapse_repeats), layer)
-        return [tracker.update_many(chunk)[chosen] for chunk in chunks]
 
     def _units(self, symbols: np.ndarray, starts: np.ndarray | None, chosen: list[int],
                levels: Sequence[Level] | None = None) -> np.ndarray:
@@ -688,7 +664,8 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
 
     def tracker(self) -> ContextTracker:
         """A :class:`~context_discovery.learning.tracking.ContextTracker`: the
-        units of :meth:`transform`, one observation or chunk at a time."""
+        units of :meth:`transform` and the contexts of :meth:`predict`, one
+        observation or chunk at a time."""
         self._check_fitted()
         return ContextTracker(self.levels_, bool(self.collapse_repeats), self.context_layer_)
 
@@ -697,6 +674,13 @@ class HierarchicalTransitionModel(NextObservationMixin, BaseEstimator):
     ) -> np.ndarray:
         """``fit(observations).transform(observations)``."""
         return self.fit(observations, **fit_params).transform(observations)
+
+    def fit_predict(
+        self, observations: np.ndarray | Sequence[np.ndarray], y: None = None, **fit_params: Any
+    ) -> np.ndarray:
+        """``fit(observations).predict(observations)``: the context of every
+        training step."""
+        return self.fit(observations, **fit_params).predict(observations)
 
     def __sklearn_tags__(self) -> Tags:
         tags = super().__sklearn_tags__()

@@ -23,7 +23,7 @@ Transitions across an episode boundary are neither counted nor predicted.
 from __future__ import annotations
 
 import itertools
-from collections.abc import Iterable, Iterator, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping
 
 import numpy as np
 import scipy.sparse as sp
@@ -31,31 +31,16 @@ import scipy.sparse as sp
 from ..errors import FileFormatError, InvalidParameterError
 from ..files import npz_array, npz_int
 from ..memory import check_memory
-from ..validation import as_bool_array, as_int_array, check_int
+from ..validation import as_bool_array, as_int_array
 from . import chunks, counting
-from .levels import SymbolSequence, level0_sequence
 
-__all__ = ["NextObservationMixin", "NextObservationModel", "PREDICTION_BYTES_PER_STEP"]
+__all__ = ["NextObservationModel"]
 
 #: Code spaces up to this size are counted and looked up with dense tables.
 _DENSE_LIMIT = 50_000_000
 
 #: Rows of a full distribution built at once (bounds the temporaries).
 _CHUNK = 65_536
-
-#: Steps :meth:`NextObservationMixin.log_likelihood` predicts at once.
-_PIECE_STEPS = 1 << 20
-
-#: Bytes of the look-ups per step of a piece (about 90 measured, so a
-#: piece takes about 100 MB).
-_PIECE_BYTES_PER_STEP = 96
-
-#: Bytes a step of :meth:`NextObservationMixin.log_likelihood` (and
-#: ``score``) keeps besides its pieces: the int64 symbols and the episode
-#: starts (a copy unless given as int64), the units of the level asked for,
-#: the context filter's run and the float64 result (19 measured on 8M steps
-#: of uint16 symbols, context row).
-PREDICTION_BYTES_PER_STEP = 24
 
 
 def _distinct(values: np.ndarray) -> np.ndarray:
@@ -481,151 +466,3 @@ def _checked_counts(arrays: Mapping[str, np.ndarray], keys_name: str, counts_nam
     if counts.size and counts.min() < 1:
         raise FileFormatError(f"{where}: {counts_name} must be >= 1")
     return keys, counts
-
-
-class NextObservationMixin:
-    """``predict_proba``, ``log_likelihood`` and ``score`` for an estimator
-    that keeps a fitted :class:`NextObservationModel` of its training walk in
-    ``next_observation_model_`` and gives the units of a level with
-    ``_rows(symbols, starts, levels)`` (its levels and, as row ``n_levels_``,
-    its context layer; ``n_outputs_`` rows in all)
-    (:class:`~context_discovery.learning.hierarchy.HierarchicalTransitionModel`)."""
-
-    n_outputs_: int
-    next_observation_model_: NextObservationModel
-
-    def _check_fitted(self) -> None:  # the host estimator's
-        raise NotImplementedError
-
-    def _rows(self, symbols: np.ndarray, starts: np.ndarray | None,
-              chosen: list[int]) -> np.ndarray:  # the host estimator's
-        raise NotImplementedError
-
-    def _level_index(self, level: int | None) -> int | None:
-        """``level`` checked and made non-negative (None: the flat model)."""
-        if level is None:
-            return None
-        li = check_int("level", level, -self.n_outputs_, self.n_outputs_ - 1)
-        return li % self.n_outputs_
-
-    def _prediction_input(
-        self, observations: np.ndarray | Sequence[np.ndarray], level: int | None
-    ) -> tuple[SymbolSequence, np.ndarray | None, int | None]:
-        """The checked sequence, its units at ``level`` (None for the flat
-        model) and the level's index."""
-        self._check_fitted()
-        li = self._level_index(level)
-        seq = level0_sequence(observations)
-        n = seq.symbols.shape[0]
-        # before the units and the predictions are made (as transform's
-        # native tables are checked before they are allocated)
-        check_memory("observations", n, n * PREDICTION_BYTES_PER_STEP
-                     + min(n, _PIECE_STEPS) * _PIECE_BYTES_PER_STEP,
-                     f"{PREDICTION_BYTES_PER_STEP} bytes per step to predict, plus "
-                     f"{_PIECE_BYTES_PER_STEP} per step of the first {_PIECE_STEPS:,}")
-        if li is None:
-            return seq, None, None
-        return seq, self._rows(seq.symbols, seq.starts, [li])[0], li
-
-    def predict_proba(
-        self, observations: np.ndarray | Sequence[np.ndarray], level: int | None = -1
-    ) -> np.ndarray:
-        """The next observation's distribution at each step.
-
-        Row ``i`` predicts ``x_{t+1}`` from ``x_0 .. x_t`` (causal): from
-        ``x_t`` and the unit active at step ``t`` at ``level`` (see
-        :meth:`~context_discovery.learning.hierarchy.HierarchicalTransitionModel.transform`),
-        with the smoothing and back-off of
-        :mod:`context_discovery.learning.prediction`: a unit never seen with
-        ``x_t`` in training, or no unit yet (-1), backs off to the flat
-        ``P(x_{t+1} | x_t)``, an observation ``x_t`` never seen in training to
-        the add-one base distribution. The counts are those of the training
-        walk, taken at fit time.
-
-        Parameters
-        ----------
-        observations : array_like of int, shape (n,), or list of episodes
-            Non-negative integers; observations never seen in ``fit`` are fine.
-        level : int or None, default -1
-            The level whose units condition the prediction (negative counts
-            from the top, -1 = the top level); None: the flat model.
-
-        Returns
-        -------
-        ndarray of float64, shape (n - n_episodes, ``len(vocabulary_)`` + 1)
-            One row per step ``t`` whose successor is in the same episode
-            (``n - 1`` rows for one array; no prediction across an episode
-            boundary), in order. Column ``j < len(vocabulary_)`` is the
-            observation ``vocabulary_[j]``; the last column is every
-            observation not seen in training. Rows sum to one. Memory:
-            ``8 (len(vocabulary_) + 1)`` bytes per step (800 MB for 1M steps
-            and 100 observations): :meth:`score` and :meth:`log_likelihood`
-            never build this matrix.
-
-        Raises
-        ------
-        InvalidParameterError
-            For a level out of range, or negative observations.
-        CapacityError
-            When the matrix does not fit in the available memory.
-        """
-        seq, units, li = self._prediction_input(observations, level)
-        return self.next_observation_model_.proba(seq.symbols, units, level=li,
-                                                  starts=seq.starts)
-
-    def log_likelihood(
-        self, observations: np.ndarray | Sequence[np.ndarray], level: int | None = -1
-    ) -> np.ndarray:
-        """The natural log of the probability :meth:`predict_proba` gives the
-        observation that came next, per predicted step: float64 of shape
-        ``(n - n_episodes,)``, without building the full matrix.
-
-        Memory: :data:`PREDICTION_BYTES_PER_STEP` bytes a step, plus about
-        100 MB for the steps predicted at once (pieces of ``2**20``),
-        checked before anything is computed.
-
-        Raises
-        ------
-        CapacityError
-            When the steps do not fit in the available memory.
-        """
-        seq, units, li = self._prediction_input(observations, level)
-        model, n = self.next_observation_model_, seq.symbols.shape[0]
-        # predicted in pieces of steps (each read with the step after it), so
-        # the look-ups' temporaries stay small; elementwise: the same numbers
-        out = np.empty(int(n - np.count_nonzero(seq.starts)), dtype=np.float64)
-        done = 0
-        for lo in range(0, max(n - 1, 0), _PIECE_STEPS):
-            piece = slice(lo, min(lo + _PIECE_STEPS, n - 1) + 1)
-            p = model.proba_of(seq.symbols[piece], None if units is None else units[piece],
-                               level=li, starts=seq.starts[piece])
-            out[done:done + p.shape[0]] = p
-            done += p.shape[0]
-        assert done == out.shape[0]
-        return np.log(out, out=out)
-
-    def score(
-        self, observations: np.ndarray | Sequence[np.ndarray], y: None = None,
-        level: int | None = -1,
-    ) -> float:
-        """Mean log-likelihood per predicted step, in nats (higher is better,
-        scikit-learn's convention): the mean of :meth:`log_likelihood`.
-
-        ``-score / ln 2`` is the bits per step of
-        :func:`context_discovery.metrics.bits_per_step` (``"conditioned"``, or
-        ``"flat"`` with ``level=None``) for the training walk's units and
-        these observations' units (``transform``).
-
-        Raises
-        ------
-        InvalidParameterError
-            When no step can be predicted (no episode has two steps), or as
-            :meth:`predict_proba`.
-        CapacityError
-            As :meth:`log_likelihood`.
-        """
-        log_p = self.log_likelihood(observations, level)
-        if log_p.size == 0:
-            raise InvalidParameterError("observations have no step to predict: score needs an "
-                                        "episode of at least two steps")
-        return float(np.mean(log_p))

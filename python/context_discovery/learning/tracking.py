@@ -1,16 +1,19 @@
-"""Online tracking: the units of every level, one observation (or one chunk)
-at a time, as an agent sees its stream.
+"""Online tracking: the units of every level and the context, one
+observation (or one chunk) at a time, as an agent sees its stream.
 
 :meth:`HierarchicalTransitionModel.tracker
 <context_discovery.learning.hierarchy.HierarchicalTransitionModel.tracker>`
 returns a :class:`ContextTracker`. It runs the same native level chain as
 ``transform`` and keeps its state (a few words per level) between calls, so
 fed a stream in any split into chunks, with :meth:`ContextTracker.reset` at
-each episode start, it gives exactly ``transform`` of the whole stream::
+each episode start, it gives exactly ``transform`` (and ``predict``) of the
+whole stream::
 
     tracker = model.tracker()
     units = tracker.update(observation)        # (n_levels,): this step's units
+    context = tracker.context                  # this step's context (predict)
     block = tracker.update_many(observations)  # (n_levels, n): like transform
+    block, contexts = tracker.update_many(observations, contexts=True)
     tracker.reset()                            # an episode boundary
     saved = tracker.state()                    # bytes; later:
     model.tracker().set_state(saved)           # continues exactly
@@ -30,12 +33,12 @@ from __future__ import annotations
 import os
 from collections.abc import Sequence
 from pathlib import Path
-from typing import IO
+from typing import IO, Literal, overload
 
 import numpy as np
 
 from .. import _native
-from ..errors import FileFormatError, InvalidTypeError
+from ..errors import FileFormatError, InvalidParameterError, InvalidTypeError
 from ..files import atomic_write
 from ..validation import as_int_array, is_integer
 from .contexts import ContextLayer
@@ -46,12 +49,14 @@ __all__ = ["ContextTracker"]
 
 
 class ContextTracker:
-    """The units of every level of a fitted model, updated step by step.
+    """The units of every level of a fitted model, and its context, updated
+    step by step.
 
     Create it with ``model.tracker()``. A new tracker (and one just
     :meth:`reset`) is at the start of an episode: every unit is -1 until its
-    level's first event, as in ``transform``. An observation never seen in
-    ``fit`` emits no event (the units stay the last known ones).
+    level's first event, as in ``transform``, and the context -1 until the
+    context layer's first event, as in ``predict``. An observation never
+    seen in ``fit`` emits no event (the units stay the last known ones).
 
     A tracker is not shared between threads: a call while another thread's
     call is running on the same tracker raises
@@ -65,16 +70,14 @@ class ContextTracker:
     collapse : bool
         The model's ``collapse_repeats``.
     context_layer : ContextLayer, optional
-        The model's context layer: its context is the last entry of each
-        step's units, as in ``transform``.
+        The model's context layer, filtered in the same calls (:attr:`context`).
 
     Attributes
     ----------
     n_levels : int
-        The length of one step's units: the levels, and the context layer
-        when there is one (``model.n_outputs_``).
+        The length of one step's units: the model's levels (``n_levels_``).
     dtype : numpy.dtype
-        The dtype of the units: that of ``transform``'s output.
+        The dtype of the units and the contexts: that of ``transform``'s output.
     """
 
     def __init__(self, levels: Sequence[Level], collapse: bool,
@@ -87,7 +90,8 @@ class ContextTracker:
             np.ascontiguousarray(layer.start, dtype=np.float64))
         self._native = _native.Tracker([lv.pairs for lv in levels], [lv.units for lv in levels],
                                        bool(collapse), self.dtype.name, context)
-        self.n_levels: int = self._native.n_outputs
+        self.n_levels: int = self._native.n_levels
+        self._layered = layer is not None
 
     def update(self, observation: int | np.integer) -> np.ndarray:
         """Feed one observation.
@@ -100,8 +104,8 @@ class ContextTracker:
         Returns
         -------
         units : ndarray of shape (n_levels,), dtype ``self.dtype``
-            The unit active at every level after this step, and the context
-            last when there is a context layer (a new array).
+            The unit active at every level after this step (a new array);
+            the context is :attr:`context`.
         """
         # a plain int, the common case, skips the slower general check
         if type(observation) is not int and not is_integer(observation):
@@ -109,7 +113,33 @@ class ContextTracker:
                                    f"{type(observation).__name__} {observation!r}")
         return self._native.update(observation)
 
-    def update_many(self, observations: object) -> np.ndarray:
+    @property
+    def context(self) -> int:
+        """The context after the last step fed: ``predict``'s value at that
+        step (-1 before the context layer's first event in the episode).
+
+        Raises
+        ------
+        InvalidParameterError
+            When the model has no context layer (``n_contexts=None``).
+        """
+        context = self._native.context
+        if context is None:
+            raise InvalidParameterError(
+                "the tracker has no context: the model has no context layer (n_contexts=None); "
+                "its top level's unit is update(observation)[-1]")
+        return context
+
+    @overload
+    def update_many(self, observations: object,
+                    contexts: Literal[False] = False) -> np.ndarray: ...
+
+    @overload
+    def update_many(self, observations: object,
+                    contexts: Literal[True]) -> tuple[np.ndarray, np.ndarray]: ...
+
+    def update_many(self, observations: object,
+                    contexts: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
         """Feed a chunk of observations of the current episode.
 
         Parameters
@@ -117,13 +147,19 @@ class ContextTracker:
         observations : array_like of int, shape (n,)
             Non-negative integer symbols; a 1-D C-contiguous integer array is
             read in place.
+        contexts : bool, default False
+            Also return the context of each step (an
+            :class:`~context_discovery.errors.InvalidParameterError` without a
+            context layer). The context layer is filtered either way.
 
         Returns
         -------
         units : ndarray of shape (n_levels, n), dtype ``self.dtype``
             ``units[l, t]``: the unit of level ``l`` after step ``t`` of the
-            chunk (the context in the last row when there is a context
-            layer), shaped like ``transform``'s output.
+            chunk, shaped like ``transform``'s output.
+        contexts : ndarray of shape (n,), dtype ``self.dtype``
+            With ``contexts=True``: the context after each step, as
+            ``predict`` gives it.
 
         Raises
         ------
@@ -132,8 +168,15 @@ class ContextTracker:
             its index in ``observations``. The tracker is then unchanged (no
             step of the chunk is consumed), as after any other error.
         """
+        if contexts and not self._layered:
+            raise InvalidParameterError(
+                "contexts=True needs a context layer, and the model has none (n_contexts=None)")
         seq = np.ascontiguousarray(as_int_array(observations, "observations"))
-        return self._native.update_many(seq)
+        units, labels = self._native.update_many(seq)
+        if not contexts:
+            return units
+        assert labels is not None
+        return units, labels
 
     def reset(self) -> None:
         """An episode boundary: the next observation starts a new episode."""

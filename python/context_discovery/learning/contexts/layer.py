@@ -15,7 +15,11 @@ from ... import _native
 from ...errors import FileFormatError
 from ...files import npz_array, npz_int
 
-__all__ = ["ContextLayer", "UnitEvents", "unit_events"]
+__all__ = ["ContextLayer", "UnitEvents", "unit_events", "POSTERIOR_BYTES_PER_STEP_AND_CONTEXT"]
+
+#: Bytes per step and context of :meth:`ContextLayer.posteriors`: the
+#: float64 result and, at most one an event, the events' posteriors.
+POSTERIOR_BYTES_PER_STEP_AND_CONTEXT = 16
 
 
 @dataclass(frozen=True, eq=False)
@@ -128,6 +132,25 @@ class ContextLayer:
             return np.full(events.n_steps, -1, dtype=dtype)
         at_events, _ = _native.context_filter(*self._chain(events))
         return _fill_steps(at_events, events, dtype=dtype)
+
+    def posteriors(self, units: np.ndarray, starts: np.ndarray | None) -> np.ndarray:
+        """The filtered posterior of the contexts at every step (causal),
+        float64 of shape (n, ``n_contexts``): after the level's latest event
+        of the episode at or before the step, the one whose most probable
+        context (the first on a tie) is :meth:`labels`' label; before the
+        episode's first event, ``start`` (no evidence yet).
+
+        Memory: :data:`POSTERIOR_BYTES_PER_STEP_AND_CONTEXT` bytes per step
+        and context at most (the caller checks them, with the units').
+        """
+        events = unit_events(units, starts, self.n_units)
+        if events.steps.size == 0:
+            return np.tile(self.start, (events.n_steps, 1))
+        at_events = _native.context_posteriors(*self._chain(events))
+        # each step's latest event; -1 (before an episode's first event)
+        # reads the start row appended after the events'
+        latest = _fill_steps(np.arange(events.steps.size), events)
+        return np.concatenate([at_events, self.start[None]])[latest]
 
     def to_arrays(self) -> dict[str, np.ndarray]:
         """The layer as plain arrays (the inverse of :meth:`from_arrays`)."""
