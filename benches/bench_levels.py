@@ -106,8 +106,9 @@ def main(n: int, tracker_only: bool = False) -> None:
           f"(n_contexts=None): {levels_only:.2f} s; restarts on 2 threads (n_jobs=2): "
           f"{threaded:.2f} s, {threaded / fit:.2f}x the serial fit")
     transform = median_time(lambda: model.transform(test))
-    print(f"transform, {n:,} steps, {model.n_levels_} levels and the contexts: {transform:.3f} s "
-          f"({model.transform(test[:10]).dtype} output)")
+    predict = median_time(lambda: model.predict(test))
+    print(f"transform, {n:,} steps, {model.n_levels_} levels: {transform:.3f} s "
+          f"({model.transform(test[:10]).dtype} output); predict (the contexts): {predict:.3f} s")
     tracker_lines(model, test)
     print(f"next_level over all levels of the training walk: {level_steps(model, train):.3f} s")
     serial, parallel = walker_ratio(world, n)

@@ -3,7 +3,7 @@
 Two hidden Markov sources over the same eight symbols take turns, switching
 rarely (every few thousand steps); the data comes as several episodes, as a
 list of 1-D integer arrays. The model never sees which source produced a
-step; its top level's two units should tell the sources apart.
+step; its contexts (``predict``) should tell the sources apart.
 """
 
 import numpy as np
@@ -50,5 +50,7 @@ print(f"levels: {model.n_levels_}, units per level: {[lv.n_units for lv in model
 for level, row in enumerate(units):
     accuracy = cd.metrics.context_accuracy(row, test_ctx)
     print(f"level {level}: accuracy {accuracy:.3f}, coverage {cd.metrics.coverage(row):.3f}")
-top = cd.metrics.context_accuracy(units[-1], test_ctx)
-print(f"top-level accuracy on the held-out episode: {top:.3f} (chance: about 0.5)")
+contexts = model.predict(test_obs)  # (n_steps,): the context layer's; -1: no event yet
+accuracy = cd.metrics.context_accuracy(contexts, test_ctx)
+print(f"context accuracy on the held-out episode: {accuracy:.3f} with {model.n_contexts_} "
+      f"context(s) found (chance: about 0.5)")

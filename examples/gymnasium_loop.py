@@ -32,9 +32,9 @@ print(f"{len(train)} training episodes, {sum(map(len, train))} observations; "
 model = cd.HierarchicalTransitionModel(n_clusters=(20, 12, 4), n_restarts=1, min_count=10)
 model.fit(train)  # no transition is counted across an episode boundary
 
-units = np.concatenate([model.transform(episode)[-1] for episode in test])
+contexts = np.concatenate([model.predict(episode) for episode in test])
 rooms = np.concatenate([info["context"] for info in infos])
-print(f"top level: {model.levels_[-1].n_units} units; "
-      f"accuracy against the four rooms {cd.metrics.context_accuracy(units, rooms):.3f}, "
-      f"coverage {cd.metrics.coverage(units):.3f}")
+print(f"contexts found: {model.n_contexts_}; "
+      f"accuracy against the four rooms {cd.metrics.context_accuracy(contexts, rooms):.3f}, "
+      f"coverage {cd.metrics.coverage(contexts):.3f}")
 env.close()

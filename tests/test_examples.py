@@ -15,11 +15,11 @@ EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
 #: script -> a regex one line of its output must match.
 EXPECTED = {
-    "fit_your_own_sequences.py": r"^top-level accuracy on the held-out episode: \d\.\d{3}",
+    "fit_your_own_sequences.py": r"^context accuracy on the held-out episode: \d\.\d{3}",
     "custom_map_with_rooms.py": r"^level 2: 2 units, purity \d\.\d{3}",
-    "gymnasium_loop.py": r"^top level: 4 units; accuracy against the four rooms \d\.\d{3}",
+    "gymnasium_loop.py": r"^contexts found: \d+; accuracy against the four rooms \d\.\d{3}",
     "read_a_report.py": r"^ARI of the 4 spectral clusters against the rooms: \d\.\d{3}",
-    "context_aware_policy.py": r"^context in the policy's input: top unit vs the true room, "
+    "context_aware_policy.py": r"^context in the policy's input: predict vs the true room, "
                                r"accuracy \d\.\d{3}; [\d,]+ wrapped steps/s$",
 }
 

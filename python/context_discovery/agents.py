@@ -17,9 +17,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from .errors import InvalidTypeError
+from .errors import InvalidParameterError, InvalidTypeError
 from .learning.hierarchy import HierarchicalTransitionModel
-from .validation import check_int_tuple
+from .validation import check_bool, check_int_tuple
 from .worlds.envs.experience import Policy, collect_observations, encoder
 
 __all__ = ["ContextObservation", "fit_on_env"]
@@ -56,16 +56,18 @@ def fit_on_env(
 class ContextObservation(gym.Wrapper):
     """Add the context the model tracks to each observation of ``env``.
 
-    The observation becomes ``{"observation": obs, "context": units}``, a
-    ``Dict`` space whose ``"context"`` is ``MultiDiscrete([n + 1, ...])``
-    over the chosen rows of ``transform``: the row's active unit (or
-    context) plus one, 0 while it has none yet in the episode (a -1 in
-    ``transform``); ``n`` is the level's number of units, or the model's
-    ``n_contexts_`` for the context layer.
+    The observation becomes ``{"observation": obs, "context": values}``, a
+    ``Dict`` space whose ``"context"`` is ``MultiDiscrete([n + 1, ...])``:
+    the units of the chosen ``levels`` (as ``transform`` gives them), then,
+    with ``predict``, the model's ``predict`` (the context; the top level's
+    unit for a model without a context layer), each plus one, 0 while it has
+    none yet in the episode (a -1 in ``transform`` or ``predict``); ``n`` is
+    the level's number of units, or the model's ``n_contexts_``.
     Observations are encoded into the model's symbols as
     :func:`collect_observations` encodes them, each ``reset`` starts a new
-    episode of the tracker, so the context at each step is exactly
-    ``model.transform(episodes)`` of the episodes seen so far.
+    episode of the tracker, so the values at each step are exactly
+    ``model.transform(episodes)`` and ``model.predict(episodes)`` of the
+    episodes seen so far.
 
     Parameters
     ----------
@@ -74,28 +76,41 @@ class ContextObservation(gym.Wrapper):
         ``MultiDiscrete`` observation space (that the model was fitted on).
     model : HierarchicalTransitionModel
         A fitted model.
-    levels : sequence of int, default (-1,)
-        The rows of ``model.transform`` to add, in this order: ``0 ..
-        n_levels_ - 1`` the levels and, when the model has a context layer
-        (``n_contexts`` not None), ``n_levels_`` the contexts. Negative
-        values count from the last row: ``(-1,)`` is the context layer
-        alone, or the top level for a model without one.
+    levels : sequence of int, default ()
+        The levels whose units to add, in this order (``0 .. n_levels_ -
+        1``; negative values count from the top: -1 is the top level).
+    predict : bool, default True
+        Add the model's ``predict`` last.
+
+    Raises
+    ------
+    InvalidParameterError
+        For a level out of range, or nothing to add (no level and
+        ``predict=False``).
     """
 
     def __init__(self, env: gym.Env, model: HierarchicalTransitionModel,
-                 levels: Sequence[int] = (-1,)) -> None:
+                 levels: Sequence[int] = (), predict: bool = True) -> None:
         if not isinstance(model, HierarchicalTransitionModel):
             raise InvalidTypeError(f"model must be a HierarchicalTransitionModel, got "
                                    f"{type(model).__name__}")
+        n = model.n_levels_
+        rows = [row % n for row in check_int_tuple("levels", levels, low=-n, high=n - 1)]
+        predict = check_bool("predict", predict)
+        if not rows and not predict:
+            raise InvalidParameterError("ContextObservation has nothing to add: give levels or "
+                                        "predict=True")
         super().__init__(env)
         self._encode = encoder(env.observation_space)
         self._tracker = model.tracker()
-        # the tracker's rows are transform's: the levels, then the context layer
-        n = model.n_outputs_
-        rows = [row % n for row in check_int_tuple("levels", levels, low=-n, high=n - 1)]
         self._levels = np.array(rows, dtype=np.intp)
-        n_units = [(model.levels_[row].n_units if row < model.n_levels_
-                    else int(model.n_contexts_ or 0)) + 1 for row in rows]
+        # predict: the context layer's context, or the top level's unit
+        self._predict = predict
+        self._context = model.context_layer_ is not None
+        n_units = [model.levels_[row].n_units + 1 for row in rows]
+        if self._predict:
+            n_units.append((int(model.n_contexts_) if self._context    # type: ignore[arg-type]
+                            else model.levels_[-1].n_units) + 1)
         self.observation_space = spaces.Dict({
             "observation": env.observation_space,
             "context": spaces.MultiDiscrete(n_units, dtype=np.int64),
@@ -103,7 +118,11 @@ class ContextObservation(gym.Wrapper):
 
     def _with_context(self, obs: Any) -> dict[str, Any]:
         units = self._tracker.update(self._encode(obs))
-        return {"observation": obs, "context": units[self._levels].astype(np.int64) + 1}
+        values = units[self._levels].astype(np.int64)
+        if self._predict:
+            last = self._tracker.context if self._context else int(units[-1])
+            values = np.append(values, last)
+        return {"observation": obs, "context": values + 1}
 
     def reset(self, *, seed: int | None = None,
               options: dict[str, Any] | None = None) -> tuple[dict[str, Any], dict[str, Any]]:

@@ -29,7 +29,7 @@ import numpy as np
 
 from ..errors import FileFormatError, InvalidParameterError
 from ..files import npz_target, to_jsonable, write_json
-from ..learning.evaluation import evaluate_levels
+from ..learning.evaluation import evaluate_levels, n_rows
 from ..learning.hierarchy import HierarchicalTransitionModel
 from ..memory import check_memory
 from ..reproduction import figures as plots
@@ -377,8 +377,8 @@ def evaluate(args: argparse.Namespace) -> int:
 
 def _levels_arg(text: str | None, n_levels: int, has_contexts: bool = False) -> list[int] | None:
     """The ``--levels`` rows: integers in ``[-n_levels, n_levels)``, made
-    non-negative (``n_levels``: rows of ``transform``, the context layer's
-    included when ``has_contexts``)."""
+    non-negative (``n_levels``: the rows drawn, the levels' and the context
+    layer's, last, when ``has_contexts``)."""
     if text is None:
         return None
     out = []
@@ -400,7 +400,7 @@ def _levels_arg(text: str | None, n_levels: int, has_contexts: bool = False) -> 
 def plot(args: argparse.Namespace) -> int:
     console = repro.Console(args.quiet)
     model, traj = _load_model_and_trajectory(args)
-    levels = _levels_arg(args.levels, model.n_outputs_, model.context_layer_ is not None)
+    levels = _levels_arg(args.levels, n_rows(model), model.context_layer_ is not None)
     out = output_dir(args.out)
     _warn_unseen(model, traj, args.trajectory)
     world = world_of(traj)
@@ -426,7 +426,7 @@ def plot(args: argparse.Namespace) -> int:
         ))
         written.append(repro.draw(
             plots.test_room_heatmaps, model, walks, rooms, out / "heatmaps_top.png",
-            levels=[model.n_outputs_ - 1],
+            levels=[n_rows(model) - 1],
             title="top level: the contexts" if model.n_contexts_ else "top level: its units",
         ))
     for p in written:

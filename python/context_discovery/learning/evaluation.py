@@ -18,9 +18,28 @@ import numpy as np
 
 from . import metrics
 from .hierarchy import HierarchicalTransitionModel
+from .levels import checked_symbols
 
 __all__ = ["LevelScores", "LevelSize", "Evaluation", "level_sizes", "score_level",
-           "evaluate_levels"]
+           "evaluate_levels", "unit_rows", "n_rows"]
+
+
+def unit_rows(model: HierarchicalTransitionModel, observations: object) -> np.ndarray:
+    """The rows the reports score and draw: every level's units
+    (``model.transform``) and, when the model has a context layer, the
+    contexts (``model.predict``) as the last row, in one pass over the
+    levels; shape (:func:`n_rows`, n), in ``transform``'s dtype."""
+    model._check_fitted()
+    symbols, starts = checked_symbols(observations)
+    # the estimator's one-pass rows (levels and contexts), as transform and predict use them
+    return model._rows(symbols, starts, list(range(n_rows(model))))
+
+
+def n_rows(model: HierarchicalTransitionModel) -> int:
+    """The rows of :func:`unit_rows` (and of :func:`level_sizes`): the
+    levels, plus one for the context layer; the last is what
+    ``model.predict`` gives."""
+    return len(model.levels_) + (model.context_layer_ is not None)
 
 
 @dataclass(frozen=True)
@@ -190,13 +209,13 @@ def evaluate_levels(
         ``train_observations`` is given).
     """
     t0 = time.perf_counter()
-    units = model.transform(observations)
+    units = unit_rows(model, observations)
     t_transform = time.perf_counter() - t0
     context = np.asarray(context, dtype=np.int64)
     level_bits: list[dict[str, float]] | None = None
     if train_observations is not None:
         level_bits = metrics.score_or_none(
-            metrics.bits_per_level, train_observations, model.transform(train_observations),
+            metrics.bits_per_level, train_observations, unit_rows(model, train_observations),
             observations, units,
         )
     elif bits:

@@ -125,9 +125,10 @@ class ContinuousResult:
 
 def score_top_level(model: HierarchicalTransitionModel, codes: list[np.ndarray],
                     test: SensorEpisodes) -> tuple[float | None, float]:
-    """Top-level accuracy (None when it never fires) and coverage over every
-    test step but each episode's first."""
-    units = model.transform(codes)[-1]
+    """Accuracy of ``model.predict`` (the contexts, or the top level's units
+    without a context layer; None when it never fires) and coverage over
+    every test step but each episode's first."""
+    units = model.predict(codes)
     scored = ~test.first_steps()
     accuracy = metrics.score_or_none(metrics.context_accuracy, units,
                                      test.step_contexts(), scored)

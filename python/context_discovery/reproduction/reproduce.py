@@ -27,6 +27,7 @@ import numpy as np
 
 from ..errors import InvalidParameterError
 from ..files import write_json
+from ..learning.evaluation import n_rows
 from ..learning.hierarchy import HierarchicalTransitionModel
 from ..worlds.grids import FourRooms, GridWorld
 from ..worlds.rooms import DEFAULT_OBJECT_SETS, RoomsWorld
@@ -254,7 +255,7 @@ def _run_fourrooms_partial(out: Path, quick: bool, seed: int, console: Console,
         ).name,
         "hierarchy_top_units": draw(
             plots.trajectory_heatmaps, model, result.test, out / "hierarchy_top_units.png",
-            layout=world.layout, levels=[model.n_outputs_ - 1],
+            layout=world.layout, levels=[n_rows(model) - 1],
             units_per_level=result.n_clusters[-1],
             title=f"four rooms, 3x3 observations: the hierarchy's top-level units on a "
                   f"held-out walk (ARI {fmt(top.ari)})",
@@ -321,7 +322,7 @@ def _rooms_figures(result: experiments.RoomsResult, models: dict[str, Hierarchic
         ).name
         figures[f"top_level_{name}"] = draw(
             plots.test_room_heatmaps, model, walks, rooms, out / f"top_level_{name}.png",
-            levels=[model.n_outputs_ - 1],
+            levels=[n_rows(model) - 1],
             title=f"{title}, {label}: the top level's two units in the two test rooms "
                   f"(held-out accuracy {fmt(accuracy)}, median of {n_runs} seeds)",
         ).name

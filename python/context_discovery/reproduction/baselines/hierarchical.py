@@ -1,5 +1,6 @@
-"""The hierarchical transition model as a peer: its top level's units are
-the contexts (-1 before the top level's first node in an episode)."""
+"""The hierarchical transition model as a peer: its ``predict`` (the context
+layer's contexts, or the top level's units without one) gives the contexts
+(-1 before the first event in an episode)."""
 
 from __future__ import annotations
 
@@ -50,18 +51,18 @@ class HierarchicalPeer:
         return self
 
     def transform(self, episodes: object) -> np.ndarray:
-        """The top row of ``transform`` (the context layer, or the top level
-        without one) at every step: int64 of shape (n), in
+        """The model's ``predict`` (the context layer's contexts, or the top
+        level's units without one) at every step: int64 of shape (n), in
         ``[-1, n_contexts_)``; causal."""
         check_fitted(self, "n_contexts_")
         check_episodes(episodes)
-        top = self.model.transform(episodes, levels=[-1])  # type: ignore[call-overload]
-        return np.asarray(top[0], dtype=np.int64)
+        return np.asarray(self.model.predict(episodes), dtype=np.int64)  # type: ignore[call-overload]
 
     def log_likelihood(self, episodes: object) -> float:
         """Sum of ``log P(x_t | x_0 .. x_{t-1})`` (natural log, the model's
-        prediction from ``x_{t-1}`` and the top unit) over every step but the
-        first of each episode."""
+        prediction from ``x_{t-1}`` and its ``predict`` at ``t - 1``: the
+        context, or the top unit) over every step but the first of each
+        episode."""
         check_fitted(self, "n_contexts_")
         check_episodes(episodes)
         return float(self.model.log_likelihood(episodes).sum())  # type: ignore[arg-type]

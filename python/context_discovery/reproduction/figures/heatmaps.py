@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from ...learning.evaluation import level_sizes
+from ...learning.evaluation import level_sizes, unit_rows
 from .canvas import DOOR_COLOUR, cell_patch, context_colour, draw_map, new_figure, save_png
 
 __all__ = [
@@ -88,13 +88,15 @@ def occupancy(
     Parameters
     ----------
     units : sequence of ndarray of int, shape (n_levels, n_k)
-        Per panel (walk), the output of ``model.transform``.
+        Per panel (walk), the rows of
+        :func:`~context_discovery.learning.evaluation.unit_rows` (the levels'
+        units, and the contexts last).
     positions : sequence of ndarray of int, shape (n_k, 2)
         Per panel, the robot's (row, column) at each step.
     shape : (H, W)
         Map shape (all panels share it).
     n_units : sequence of int, optional
-        Units per row of ``transform`` (e.g. ``[s.n_units for s in
+        Units per row (e.g. ``[s.n_units for s in
         level_sizes(model)]``);
         default: the largest unit seen + 1.
 
@@ -253,7 +255,8 @@ def unit_heatmaps(
     Parameters
     ----------
     units : sequence of ndarray of int, shape (n_levels, n_k)
-        Per walk, ``model.transform(walk.observations)``.
+        Per walk, ``unit_rows(model, walk.observations)``
+        (:func:`~context_discovery.learning.evaluation.unit_rows`).
     positions : sequence of ndarray, shape (n_k, 2)
         Per walk, the robot's (row, column).
     layouts : sequence of ndarray of bool, shape (H, W)
@@ -353,7 +356,7 @@ def test_room_heatmaps(
     rooms : sequence of GridWorld
         The test rooms (``RoomsWorld.sample_room``).
     """
-    units = [model.transform(w.observations) for w in walks]
+    units = [unit_rows(model, w.observations) for w in walks]
     names = [getattr(r, "name", f"room {k}") for k, r in enumerate(rooms)]
     ctx = [int(np.max(r.contexts)) for r in rooms]
     return unit_heatmaps(
@@ -384,7 +387,7 @@ def trajectory_heatmaps(
     """
     pos = np.asarray(trajectory.positions, dtype=np.int64)
     ctx = np.asarray(trajectory.context, dtype=np.int64)
-    units = model.transform(trajectory.observations)
+    units = unit_rows(model, trajectory.observations)
     n_units = [size.n_units for size in level_sizes(model)]
     if layout is None:
         h, w = int(pos[:, 0].max()) + 2, int(pos[:, 1].max()) + 2

@@ -52,6 +52,7 @@ Fitting the model on any environment with discrete observations
     episodes = collect_observations(env, 1_000_000, seed=0)   # list of arrays
     model = cd.HierarchicalTransitionModel().fit(episodes)      # one per episode
     units = model.transform(episodes)                           # (n_levels, n_steps)
+    contexts = model.predict(episodes)                          # (n_steps,)
 
 No transition is counted across episode boundaries. The default policy picks
 uniformly among the valid moves when the environment reports an
@@ -59,14 +60,14 @@ uniformly among the valid moves when the environment reports an
 
 Giving a policy the discovered context:
 :class:`context_discovery.agents.ContextObservation` wraps the
-environment so that each observation also carries the units the fitted model
-tracks online (:meth:`HierarchicalTransitionModel.tracker`)::
+environment so that each observation also carries the context the fitted
+model tracks online (:meth:`HierarchicalTransitionModel.tracker`)::
 
     env = ContextObservation(gym.make("context_discovery/Rooms-v0"), model)
     obs, info = env.reset(seed=0)      # {"observation": ..., "context": [context + 1]}
 
-(the last row of ``transform``: the context layer, or the top level's unit
-for a model without one).
+(``predict``: the context layer's context, or the top level's unit for a
+model without one).
 """
 
 from .environments import ACTIONS, ENV_IDS, FourRoomsEnv, GridWorldEnv, RoomsEnv
