@@ -1,5 +1,6 @@
-"""Bad inputs to next-observation prediction: the estimator's
-``predict_proba`` / ``log_likelihood`` / ``score``, ``NextObservationModel``,
+"""Bad inputs to prediction: the estimator's ``predict`` / ``predict_proba``
+(the contexts) and ``predict_next_proba`` / ``log_likelihood`` / ``score``
+(the next observation), ``NextObservationModel``,
 ``metrics.bits_per_step`` and the prediction arrays of a model file."""
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ DIR = Path(tempfile.mkdtemp(prefix="cd-bad-prediction-"))
 WALK = np.random.default_rng(0).integers(0, 4, 2_000)
 MODEL = H(n_clusters=(4, 2), min_count=0, n_restarts=1).fit(WALK)
 MODEL_PATH = MODEL.save(DIR / "model.npz")
+PAPER = H(n_clusters=(4, 2), min_count=0, n_restarts=1, n_contexts=None).fit(WALK)
 COUNTS = N().fit([0, 1, 0, 2, 0, 1], [[0, 0, 1, 1, 0, 0]])
 
 
@@ -58,7 +60,12 @@ BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
      r"observations: episode 1 must be a 1-D array of integers, got a ragged list"),
     ("log_likelihood of a ragged episode", lambda: MODEL.log_likelihood([[0, [1]], [2, 3]]),
      SequenceError, r"observations: episode 0 must be a 1-D array of integers"),
+    ("predict_next_proba of ragged observations",
+     lambda: MODEL.predict_next_proba([0, [1, 2]]),
+     SequenceError, r"observations must be a 1-D array of integers, got a ragged list"),
     ("predict_proba of ragged observations", lambda: MODEL.predict_proba([0, [1, 2]]),
+     SequenceError, r"observations must be a 1-D array of integers, got a ragged list"),
+    ("predict of ragged observations", lambda: MODEL.predict([0, [1, 2]]),
      SequenceError, r"observations must be a 1-D array of integers, got a ragged list"),
     ("fit_chunks units of the wrong length",
      lambda: N().fit_chunks([(np.arange(4), np.zeros((1, 3), int))]), InvalidParameterError,
@@ -74,24 +81,37 @@ BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
     ("fit_chunks negative symbols", lambda: N().fit_chunks([([0, -1], [[0, 0]])]),
      InvalidParameterError, r"observations of piece 0 must be non-negative integers, got -1"),
     # the estimator
+    ("predict_next_proba before fit", lambda: H().predict_next_proba(WALK), NotFittedError,
+     "not fitted"),
     ("predict_proba before fit", lambda: H().predict_proba(WALK), NotFittedError, "not fitted"),
+    ("predict before fit", lambda: H().predict(WALK), NotFittedError, "not fitted"),
+    ("predict_proba without a context layer", lambda: PAPER.predict_proba(WALK),
+     InvalidParameterError, r"predict_proba needs a context layer, and this model has none "
+                            r"\(n_contexts=None"),
+    ("given='context' without a context layer", lambda: PAPER.score(WALK, given="context"),
+     InvalidParameterError, r"given='context' needs a context layer"),
     ("score before fit", lambda: H().score(WALK), NotFittedError, "not fitted"),
-    ("negative observation", lambda: MODEL.predict_proba(np.array([0, -1, 2])),
+    ("negative observation", lambda: MODEL.predict_next_proba(np.array([0, -1, 2])),
      SequenceError, r"non-negative integers, got -1"),
     ("negative observation, score", lambda: MODEL.score([np.array([0, 1]), np.array([-3, 1])]),
      SequenceError, r"non-negative integers, got -3"),
     ("float observations", lambda: MODEL.score(np.array([0.5, 1.0])), InvalidTypeError,
      r"observations"),
-    ("2-D observations", lambda: MODEL.predict_proba(np.zeros((3, 2), dtype=int)),
+    ("2-D observations", lambda: MODEL.predict_next_proba(np.zeros((3, 2), dtype=int)),
      InvalidParameterError, r"observations"),
-    ("level above the top", lambda: MODEL.predict_proba(WALK, level=3),
-     InvalidParameterError, r"level must be an integer in \[-3, 2\], got 3"),
-    ("level below -n_outputs", lambda: MODEL.score(WALK, level=-4),
-     InvalidParameterError, r"level must be an integer in \[-3, 2\], got -4"),
-    ("level a float", lambda: MODEL.log_likelihood(WALK, level=1.0),  # type: ignore[arg-type]
-     InvalidTypeError, r"level must be .*got float 1.0"),
-    ("level a string", lambda: MODEL.score(WALK, level="top"),  # type: ignore[arg-type]
-     InvalidTypeError, r"level must be .*got str 'top'"),
+    ("2-D observations, predict_proba", lambda: MODEL.predict_proba(np.zeros((3, 2), dtype=int)),
+     InvalidParameterError, r"observations"),
+    # given names a level (the contexts are "context", no longer level n_levels_)
+    ("given above the top", lambda: MODEL.predict_next_proba(WALK, given=2),
+     InvalidParameterError, r"given must be a level in \[-2, 1\] .*got 2"),
+    ("given below the bottom", lambda: MODEL.score(WALK, given=-3),
+     InvalidParameterError, r"given must be a level in \[-2, 1\] .*got -3"),
+    ("given a float", lambda: MODEL.log_likelihood(WALK, given=1.0),  # type: ignore[arg-type]
+     InvalidTypeError, r"given must be 'predict', 'context', a level or None, got float 1.0"),
+    ("given a bool", lambda: MODEL.log_likelihood(WALK, given=True),
+     InvalidTypeError, r"given must be .*got bool True"),
+    ("given an unknown word", lambda: MODEL.score(WALK, given="top"),  # type: ignore[arg-type]
+     InvalidParameterError, r"given must be 'predict', 'context', a level or None, got 'top'"),
     ("score of one step", lambda: MODEL.score(np.array([1])), InvalidParameterError,
      r"no step to predict"),
     ("score of one-step episodes", lambda: MODEL.score([np.array([1]), np.array([2])]),
@@ -175,24 +195,35 @@ def test_bad_input(call: Callable[[], object], error: type[BaseException], match
         call()
 
 
-@pytest.mark.parametrize("method", ["score", "log_likelihood", "predict_proba"])
-@pytest.mark.parametrize("level", [-1, None, 0])
-def test_prediction_checks_its_memory_first(monkeypatch, method: str, level: int | None) -> None:
+@pytest.mark.parametrize("method", ["score", "log_likelihood", "predict_next_proba"])
+@pytest.mark.parametrize("given", ["predict", -1, None, 0])
+def test_prediction_checks_its_memory_first(monkeypatch, method: str, given: object) -> None:
     # issue #26 row 12: 40M steps under a 1 GB limit gave numpy's MemoryError
     # at 2.4 GB; the working memory is checked before the units are made
     monkeypatch.setenv("CONTEXT_DISCOVERY_MEMORY_LIMIT", "5000000")
     walk = np.tile(WALK, 50)  # 100,000 steps: 12 MB
     with pytest.raises(CapacityError, match=r"observations=100000 needs 12\.0 MB \(24 bytes "
                                             r"per step to predict"):
-        getattr(MODEL, method)(walk, level=level)
+        getattr(MODEL, method)(walk, given=given)
+
+
+def test_predict_proba_checks_its_memory_first(monkeypatch) -> None:
+    # the posteriors (n, n_contexts) and their per-event rows, before the units
+    monkeypatch.setenv("CONTEXT_DISCOVERY_MEMORY_LIMIT", "2000000")
+    walk = np.tile(WALK, 50)
+    k = MODEL.n_contexts_
+    per_step = 16 * k + 24
+    with pytest.raises(CapacityError, match=rf"observations=100000 needs .* \({per_step} bytes "
+                                            rf"per step for {k} contexts\)"):
+        MODEL.predict_proba(walk)
 
 
 def test_log_likelihood_in_pieces_is_the_whole(monkeypatch) -> None:
-    from context_discovery.learning import prediction
+    from context_discovery.learning import outputs
 
     episodes = [WALK[:700], WALK[700:701], WALK[701:1500], WALK[1500:]]
-    whole = {lv: MODEL.log_likelihood(episodes, level=lv) for lv in (-1, None, 0)}
-    monkeypatch.setattr(prediction, "_PIECE_STEPS", 7)
-    for lv, expected in whole.items():
-        np.testing.assert_array_equal(MODEL.log_likelihood(episodes, level=lv), expected)
+    whole = {g: MODEL.log_likelihood(episodes, given=g) for g in ("predict", -1, None, 0)}
+    monkeypatch.setattr(outputs, "_PIECE_STEPS", 7)
+    for g, expected in whole.items():
+        np.testing.assert_array_equal(MODEL.log_likelihood(episodes, given=g), expected)
         assert expected.shape == (2_000 - 4,)

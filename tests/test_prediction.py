@@ -1,5 +1,5 @@
 """Next-observation prediction: ``NextObservationModel`` and the estimator's
-``predict_proba`` / ``log_likelihood`` / ``score``."""
+``predict_next_proba`` / ``log_likelihood`` / ``score``."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ import pytest
 
 import context_discovery as cd
 from context_discovery import metrics
+from context_discovery.learning.evaluation import n_rows, unit_rows
 from context_discovery.learning.hierarchy import HierarchicalTransitionModel
 from context_discovery.learning.prediction import NextObservationModel
 
@@ -51,38 +52,41 @@ def test_hand_computed_distribution() -> None:
 def test_rows_sum_to_one_and_match_the_observed_probabilities(rooms: Rooms) -> None:
     model, _, test = rooms
     obs = test.observations[:20_000]
-    for level in (None, 0, -1):
-        rows = model.predict_proba(obs, level=level)
+    for given in (None, 0, -1, "context", "predict"):
+        rows = model.predict_next_proba(obs, given=given)
         assert rows.dtype == np.float64 and rows.shape == (len(obs) - 1, len(model.vocabulary_) + 1)
         np.testing.assert_allclose(rows.sum(axis=1), 1.0, rtol=0, atol=1e-12)
         cols = np.searchsorted(model.vocabulary_, obs[1:])
         # the per-step likelihood is the matrix's entry, bit for bit
         np.testing.assert_array_equal(np.log(rows[np.arange(len(cols)), cols]),
-                                      model.log_likelihood(obs, level=level))
+                                      model.log_likelihood(obs, given=given))
 
 
 def test_score_agrees_with_bits_per_step(rooms: Rooms) -> None:
     model, train, test = rooms
-    train_units, test_units = model.transform(train.observations), model.transform(
-        test.observations)
-    for level in range(model.n_outputs_):
-        bits = metrics.bits_per_step(train.observations, train_units[level],
-                                     test.observations, test_units[level])
-        assert -model.score(test.observations, level=level) / LN2 == pytest.approx(
+    train_units, test_units = unit_rows(model, train.observations), unit_rows(
+        model, test.observations)
+    # the levels' rows, then the contexts'
+    givens: list[int | str] = [*range(model.n_levels_), "context"]
+    assert len(givens) == n_rows(model)
+    for row, given in enumerate(givens):
+        bits = metrics.bits_per_step(train.observations, train_units[row],
+                                     test.observations, test_units[row])
+        assert -model.score(test.observations, given=given) / LN2 == pytest.approx(
             bits["conditioned"], rel=1e-12)
-        assert -model.score(test.observations, level=None) / LN2 == pytest.approx(
+        assert -model.score(test.observations, given=None) / LN2 == pytest.approx(
             bits["flat"], rel=1e-12)
-    assert model.score(test.observations) == model.score(test.observations,
-                                                         level=model.n_outputs_ - 1)
+    # by default: given what predict gives, the contexts
+    assert model.score(test.observations) == model.score(test.observations, given="context")
 
 
 def test_conditioned_beats_flat_on_the_rooms_world(rooms: Rooms) -> None:
     model, _, test = rooms
-    flat = -model.score(test.observations, level=None) / LN2
+    flat = -model.score(test.observations, given=None) / LN2
     top = -model.score(test.observations) / LN2
     # measured: 0.853 -> 0.836 bits (top), ~0.75 at level 0
     assert top < flat - 0.01
-    assert -model.score(test.observations, level=0) / LN2 < flat - 0.05
+    assert -model.score(test.observations, given=0) / LN2 < flat - 0.05
 
 
 def test_no_gain_without_hidden_context() -> None:
@@ -95,19 +99,19 @@ def test_no_gain_without_hidden_context() -> None:
     train, test = _markov_chain(transition, 200_000, 1), _markov_chain(transition, 100_000, 2)
     model = HierarchicalTransitionModel(n_clusters=(10, 10, 2), min_count=0,
                                         n_restarts=1).fit(train)
-    flat = -model.score(test, level=None) / LN2
+    flat = -model.score(test, given=None) / LN2
     for level in range(model.n_levels_):
-        cost = -model.score(test, level=level) / LN2 - flat
+        cost = -model.score(test, given=level) / LN2 - flat
         assert -0.0005 < cost < 0.002
 
 
 def test_episodes_are_predicted_separately(rooms: Rooms) -> None:
     model, _, test = rooms
     a, b = test.observations[:3000], test.observations[3000:5000]
-    both = model.predict_proba([a, b])
+    both = model.predict_next_proba([a, b])
     assert both.shape[0] == len(a) - 1 + len(b) - 1  # nothing across the boundary
-    np.testing.assert_array_equal(both, np.vstack([model.predict_proba(a),
-                                                   model.predict_proba(b)]))
+    np.testing.assert_array_equal(both, np.vstack([model.predict_next_proba(a),
+                                                   model.predict_next_proba(b)]))
     assert model.score([a, b]) == pytest.approx(np.mean(np.r_[model.log_likelihood(a),
                                                               model.log_likelihood(b)]))
 
@@ -122,14 +126,15 @@ def test_training_episodes_count_no_transition_across_the_boundary() -> None:
     n_from_1 = np.count_nonzero(first[:-1] == 1)
     n_to_2 = np.count_nonzero(second[1:] == 2)
     p0_of_2 = (n_to_2 + 1) / (598 + 5)  # V = 4 plus the unseen slot
-    rows = model.predict_proba(np.array([1, 2]), level=None)
+    rows = model.predict_next_proba(np.array([1, 2]), given=None)
     assert rows[0, 2] == pytest.approx(p0_of_2 / (n_from_1 + 1))
 
 
 def test_fit_is_unchanged_by_the_prediction_counts(rooms: Rooms) -> None:
-    """The counts are those of ``transform`` on the training walk."""
+    """The counts are those of the levels' units and the contexts on the
+    training walk."""
     model, train, _ = rooms
-    units = model.transform(train.observations)
+    units = unit_rows(model, train.observations)
     again = NextObservationModel().fit(train.observations, units)
     for name, arr in again.to_arrays().items():
         np.testing.assert_array_equal(model.next_observation_model_.to_arrays()[name], arr)
@@ -140,9 +145,9 @@ def test_save_load_round_trip(rooms: Rooms, tmp_path: Path) -> None:
     loaded = HierarchicalTransitionModel.load(model.save(tmp_path / "m.npz"))
     np.testing.assert_array_equal(loaded.vocabulary_, model.vocabulary_)
     obs = test.observations[:5000]
-    for level in (None, 1, -1):
-        np.testing.assert_array_equal(loaded.predict_proba(obs, level=level),
-                                      model.predict_proba(obs, level=level))
+    for given in (None, 1, -1, "context"):
+        np.testing.assert_array_equal(loaded.predict_next_proba(obs, given=given),
+                                      model.predict_next_proba(obs, given=given))
     assert loaded.score(test.observations) == model.score(test.observations)
 
 
