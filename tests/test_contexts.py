@@ -38,7 +38,7 @@ def fitted(name: str, n_steps: int) -> tuple[cd.HierarchicalTransitionModel, obj
 def test_contexts_found_and_separated(name: str, n_steps: int, threshold: float) -> None:
     model, test = fitted(name, n_steps)
     assert model.n_contexts_ == SUITE[name].n_contexts
-    labels = model.transform(test.episodes, levels=[-1])[0]  # type: ignore[attr-defined]
+    labels = model.predict(test.episodes)  # type: ignore[attr-defined]
     accuracy = context_accuracy(labels, test.context, test.informed)  # type: ignore[attr-defined]
     assert accuracy >= threshold
 
@@ -50,7 +50,7 @@ def test_a_single_markov_source_gets_one_context() -> None:
     assert selection is not None and selection.rule == "persistence"
     assert selection.candidates[0].accepted and not selection.candidates[1].accepted
     assert "1 context(s)" in selection.reason
-    labels = model.transform(test.episodes, levels=[-1])[0]  # type: ignore[attr-defined]
+    labels = model.predict(test.episodes)  # type: ignore[attr-defined]
     assert set(np.unique(labels)) <= {-1, 0}
 
 
@@ -61,29 +61,36 @@ def small() -> tuple[cd.HierarchicalTransitionModel, np.ndarray]:
                                           n_contexts=2).fit(walk), walk
 
 
-def test_the_context_row_is_causal_and_last(small: tuple[cd.HierarchicalTransitionModel,
-                                                         np.ndarray]) -> None:
+def test_the_contexts_are_causal_and_apart_from_the_levels(
+        small: tuple[cd.HierarchicalTransitionModel, np.ndarray]) -> None:
     model, walk = small
-    every = model.transform(walk)
-    assert every.shape == (model.n_levels_ + 1, len(walk)) == (model.n_outputs_, len(walk))
+    levels, contexts = model.transform(walk), model.predict(walk)
+    assert levels.shape == (model.n_levels_, len(walk)) and contexts.shape == (len(walk),)
+    assert contexts.dtype == levels.dtype
     assert model.n_contexts_ == 2 and model.context_selection_.rule == "given"
-    assert set(np.unique(every[-1])) <= {-1, 0, 1}
+    assert set(np.unique(contexts)) <= {-1, 0, 1}
     for k in (1, 1000, 54_321):
-        np.testing.assert_array_equal(model.transform(walk[:k], levels=[-1])[0], every[-1, :k])
-    np.testing.assert_array_equal(model.transform(walk, levels=[-1, 0]), every[[-1, 0]])
+        np.testing.assert_array_equal(model.predict(walk[:k]), contexts[:k])
+    np.testing.assert_array_equal(model.transform(walk, levels=[-1, 0]), levels[[-1, 0]])
+    # the filter of the layer's level's units, as the layer gives it
+    layer = model.context_layer_
+    np.testing.assert_array_equal(contexts, layer.labels(levels[layer.level], None,
+                                                         dtype=levels.dtype))
 
 
-def test_chunks_and_episodes_of_the_context_row(small: tuple[cd.HierarchicalTransitionModel,
-                                                             np.ndarray]) -> None:
+def test_chunks_and_episodes_of_the_contexts(small: tuple[cd.HierarchicalTransitionModel,
+                                                          np.ndarray]) -> None:
     model, walk = small
-    every = model.transform(walk)
+    levels, contexts = model.transform(walk), model.predict(walk)
     parts = [walk[:1], walk[1:70_000], walk[70_000:]]
     np.testing.assert_array_equal(np.concatenate(model.transform(cd.Chunks(parts)), axis=1),
-                                  every)
+                                  levels)
+    np.testing.assert_array_equal(np.concatenate(model.predict(cd.Chunks(parts))), contexts)
+    assert [c.shape for c in model.predict(cd.Chunks(parts))] == [(len(p),) for p in parts]
     # an episode starts afresh: its first steps have no context yet
-    episodes = model.transform([walk[:100_000], walk[100_000:]])
-    assert episodes[-1, 100_000] == -1
-    np.testing.assert_array_equal(episodes[-1, :100_000], every[-1, :100_000])
+    episodes = model.predict([walk[:100_000], walk[100_000:]])
+    assert episodes[100_000] == -1
+    np.testing.assert_array_equal(episodes[:100_000], contexts[:100_000])
 
 
 def test_save_and_load_keep_the_context_layer(small: tuple[cd.HierarchicalTransitionModel,
@@ -91,6 +98,8 @@ def test_save_and_load_keep_the_context_layer(small: tuple[cd.HierarchicalTransi
     model, walk = small
     again = cd.HierarchicalTransitionModel.load(model.save(tmp_path / "m.npz"))
     np.testing.assert_array_equal(again.transform(walk), model.transform(walk))
+    np.testing.assert_array_equal(again.predict(walk), model.predict(walk))
+    np.testing.assert_array_equal(again.predict_proba(walk), model.predict_proba(walk))
     assert again.context_selection_ == model.context_selection_
 
 
@@ -99,6 +108,8 @@ def test_the_paper_model_has_no_context_layer() -> None:
     model = cd.HierarchicalTransitionModel.paper().fit(walk)
     assert model.context_layer_ is None and model.n_contexts_ is None
     assert model.transform(walk).shape == (10, len(walk))
+    # predict gives the top level's units
+    np.testing.assert_array_equal(model.predict(walk), model.transform(walk, levels=[-1])[0])
 
 
 def test_unit_events_mark_changes_and_episode_starts() -> None:
@@ -233,8 +244,8 @@ def test_an_auto_context_level_keeps_the_layer_with_the_most_contexts() -> None:
     assert ("level 0: 2 context(s), level 3: 2 context(s), level 5: 2 context(s)"
             in auto.context_selection_.reason)
     # the layer kept is the one a model fixed at that level fits
-    np.testing.assert_array_equal(auto.transform(test.episodes, levels=[-1]),
-                                  models[kept].transform(test.episodes, levels=[-1]))
+    np.testing.assert_array_equal(auto.predict(test.episodes),
+                                  models[kept].predict(test.episodes))
 
 
 def test_em_reads_fewer_events_of_a_level_below_the_reference(monkeypatch) -> None:
@@ -285,8 +296,8 @@ def test_an_auto_level_with_too_few_events_is_not_tried() -> None:
     # the layer kept is the one a model fixed on level 3 fits
     fixed = cd.HierarchicalTransitionModel(n_restarts=1, context_level=3).fit(walk)
     assert model.n_contexts_ == fixed.n_contexts_ == 2
-    np.testing.assert_array_equal(model.transform(walk[:50_000], levels=[-1]),
-                                  fixed.transform(walk[:50_000], levels=[-1]))
+    np.testing.assert_array_equal(model.predict(walk[:50_000]),
+                                  fixed.predict(walk[:50_000]))
 
 
 def test_contexts_the_events_cannot_tell_apart_are_not_found() -> None:
@@ -301,4 +312,4 @@ def test_contexts_the_events_cannot_tell_apart_are_not_found() -> None:
     assert "2 contexts explain the events no better than 1" in selection.reason
     two = selection.candidates[1]
     assert not two.accepted and two.log_likelihood <= selection.candidates[0].log_likelihood
-    assert set(np.unique(model.transform(x, levels=[-1])[0])) <= {-1, 0}
+    assert set(np.unique(model.predict(x))) <= {-1, 0}
