@@ -24,6 +24,7 @@ from context_discovery.errors import (
     InvalidTypeError,
     SequenceError,
 )
+from context_discovery.learning.evaluation import unit_rows
 
 _WALK = cd.simulate(cd.FourRooms(), 4_000, seed=0).observations
 #: The levels' state (the native tracker's), and a model with a context layer.
@@ -102,7 +103,8 @@ def _context(level: int = 0, v: int = 2) -> tuple[int, np.ndarray, np.ndarray, n
     return level, np.full((2, v + 1, v), 1 / v), np.eye(2), np.full(2, 0.5)
 
 
-def _wrap(model: object = _MODEL, levels: object = (-1,), space: object = None) -> object:
+def _wrap(model: object = _MODEL, levels: object = (-1,), space: object = None,
+          predict: object = True) -> object:
     """A :class:`ContextObservation` of a FourRooms env (another observation
     space when ``space`` is given)."""
     from context_discovery.agents import ContextObservation
@@ -110,7 +112,7 @@ def _wrap(model: object = _MODEL, levels: object = (-1,), space: object = None) 
     env = FourRoomsEnv()
     if space is not None:
         env.observation_space = space
-    return ContextObservation(env, model, levels=levels)
+    return ContextObservation(env, model, levels=levels, predict=predict)  # type: ignore[arg-type]
 
 
 def _box() -> object:
@@ -202,8 +204,10 @@ BAD_INPUTS: list[tuple[str, Callable[[], object], type[BaseException], str]] = [
      r"^levels\[0\] must be an integer in \[-2, 1\], got float 0\.5$"),
     ("env-level-int", lambda: _wrap(levels=1), InvalidTypeError,
      r"^levels must be a sequence of integers \(one per level\), got int 1$"),
-    ("env-no-levels", lambda: _wrap(levels=()), InvalidParameterError,
-     r"^levels must hold at least 1 integer\(s\), got \(\)$"),
+    ("env-nothing-to-add", lambda: _wrap(levels=(), predict=False), InvalidParameterError,
+     r"^ContextObservation has nothing to add: give levels or predict=True$"),
+    ("env-predict-a-string", lambda: _wrap(predict="yes"), InvalidTypeError,
+     r"^predict must be True or False, got str 'yes'$"),
     ("env-continuous", lambda: _wrap(space=_box()), InvalidTypeError,
      r"^observations must be discrete \(Discrete, MultiBinary or MultiDiscrete\), got Box"),
     ("native-dtype", lambda: _native.Tracker([], [], True, "uint8"), InvalidParameterError,
@@ -284,7 +288,8 @@ def test_a_failed_update_many_leaves_the_tracker_unchanged(
     the tracker's creation."""
     walk = cd.simulate(cd.FourRooms(), 3_000, seed=6).observations.astype(np.int64)
     tracker = model.tracker()
-    head = tracker.update_many(walk[:1_000])
+    layered = model.context_layer_ is not None
+    head = _rows(tracker, walk[:1_000], layered)
     before = tracker.state()
     chunk = walk[1_000:2_000].copy()
     chunk[500] = -1
@@ -294,9 +299,17 @@ def test_a_failed_update_many_leaves_the_tracker_unchanged(
     with pytest.raises(SequenceError, match=r"element 0 \(-1\) is out of range"):
         tracker.update(-1)
     assert tracker.state() == before
-    # the corrected chunk is fed once: the units are transform's
-    rest = tracker.update_many(walk[1_000:])
-    np.testing.assert_array_equal(np.concatenate([head, rest], axis=1), model.transform(walk))
+    # the corrected chunk is fed once: the units are transform's, the contexts predict's
+    rest = _rows(tracker, walk[1_000:], layered)
+    np.testing.assert_array_equal(np.concatenate([head, rest], axis=1), unit_rows(model, walk))
+
+
+def _rows(tracker: object, observations: np.ndarray, layered: bool) -> np.ndarray:
+    """The tracker's units of a chunk, and with a context layer its contexts last."""
+    if not layered:
+        return tracker.update_many(observations)  # type: ignore[attr-defined]
+    units, contexts = tracker.update_many(observations, contexts=True)  # type: ignore[attr-defined]
+    return np.concatenate([units, contexts[None]])
 
 
 def test_a_failed_long_update_many_leaves_the_tracker_unchanged() -> None:

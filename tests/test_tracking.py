@@ -1,7 +1,7 @@
 """Online tracking: a :class:`ContextTracker` fed any split of a stream into
 chunks and single steps, reset at each episode start, gives exactly
-``transform`` of the whole stream; its state saved and restored continues
-exactly."""
+``transform`` (its units) and ``predict`` (its context) of the whole stream;
+its state saved and restored continues exactly."""
 
 from __future__ import annotations
 
@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 from sklearn.exceptions import NotFittedError
 
 import context_discovery as cd
+from context_discovery.learning.evaluation import unit_rows
 from context_discovery.learning.tracking import ContextTracker
 
 N_STEPS = 3_000
@@ -40,8 +41,25 @@ def stream() -> np.ndarray:
     return walk
 
 
+def step(tracker: ContextTracker, x: int, layered: bool) -> np.ndarray:
+    """One step's units and, with a context layer, its context last: a column."""
+    units = tracker.update(x)
+    if layered:
+        units = np.append(units, np.array([tracker.context], dtype=units.dtype))
+    return units[:, None]
+
+
+def chunk(tracker: ContextTracker, observations: np.ndarray, layered: bool) -> np.ndarray:
+    """A chunk's units and, with a context layer, its contexts as a last row
+    (the rows of ``unit_rows``)."""
+    if not layered:
+        return tracker.update_many(observations)
+    units, contexts = tracker.update_many(observations, contexts=True)
+    return np.concatenate([units, contexts[None]])
+
+
 def feed(tracker: ContextTracker, episodes: list[np.ndarray], cuts: list[int],
-         singles: int) -> np.ndarray:
+         singles: int, layered: bool) -> np.ndarray:
     """Each episode after a reset, in chunks ending at ``cuts`` (positions in
     the episode); the first ``singles`` steps of each chunk one at a time."""
     out = []
@@ -50,9 +68,10 @@ def feed(tracker: ContextTracker, episodes: list[np.ndarray], cuts: list[int],
         bounds = sorted({0, len(episode), *(c for c in cuts if c < len(episode))})
         for a, b in zip(bounds[:-1], bounds[1:], strict=True):
             k = min(singles, b - a)
-            out += [tracker.update(x)[:, None] for x in episode[a:a + k]]
-            out.append(tracker.update_many(episode[a + k:b]))
-    return np.concatenate(out, axis=1) if out else np.zeros((tracker.n_levels, 0), np.int8)
+            out += [step(tracker, x, layered) for x in episode[a:a + k]]
+            out.append(chunk(tracker, episode[a + k:b], layered))
+    return (np.concatenate(out, axis=1) if out
+            else np.zeros((tracker.n_levels + layered, 0), np.int8))
 
 
 @settings(max_examples=60, deadline=None)
@@ -62,8 +81,9 @@ def test_any_chunking_equals_transform(model: cd.HierarchicalTransitionModel, st
                                        lengths: list[int], cuts: list[int], singles: int) -> None:
     ends = np.minimum(np.cumsum(lengths), N_STEPS)
     episodes = np.split(stream[:ends[-1]], ends[:-1])
-    got = feed(model.tracker(), episodes, cuts, singles)
-    want = model.transform(episodes)
+    layered = model.context_layer_ is not None
+    got = feed(model.tracker(), episodes, cuts, singles, layered)
+    want = unit_rows(model, episodes)
     assert got.dtype == want.dtype
     np.testing.assert_array_equal(got, want)
 
@@ -71,31 +91,31 @@ def test_any_chunking_equals_transform(model: cd.HierarchicalTransitionModel, st
 def test_no_reset_is_one_episode(model: cd.HierarchicalTransitionModel,
                                  stream: np.ndarray) -> None:
     tracker = model.tracker()
-    got = np.concatenate([tracker.update_many(part) for part in np.array_split(stream, 7)],
+    layered = model.context_layer_ is not None
+    got = np.concatenate([chunk(tracker, part, layered) for part in np.array_split(stream, 7)],
                          axis=1)
-    np.testing.assert_array_equal(got, model.transform(stream))
-    layers = model.context_layer_ is not None
-    assert tracker.update(int(stream[0])).shape == (model.n_outputs_,) == (model.n_levels_
-                                                                         + layers,)
+    np.testing.assert_array_equal(got, unit_rows(model, stream))
+    assert tracker.update(int(stream[0])).shape == (model.n_levels_,)
     # a uint16 walk (as simulate writes it) is read in its own dtype
     small = model.tracker()
-    np.testing.assert_array_equal(small.update_many(stream.astype(np.uint16)), got)
+    np.testing.assert_array_equal(chunk(small, stream.astype(np.uint16), layered), got)
 
 
 def test_state_continues_exactly(model: cd.HierarchicalTransitionModel, stream: np.ndarray,
                                  tmp_path: Path) -> None:
     tracker = model.tracker()
-    head = tracker.update_many(stream[:1_234])
+    layered = model.context_layer_ is not None
+    head = chunk(tracker, stream[:1_234], layered)
     saved = tracker.state()
     path = tracker.save_state(tmp_path / "tracker.state")
-    rest = tracker.update_many(stream[1_234:])
+    rest = chunk(tracker, stream[1_234:], layered)
     restored = model.tracker()
     restored.set_state(saved)
     from_file = model.tracker()
     from_file.load_state(path)
-    np.testing.assert_array_equal(restored.update_many(stream[1_234:]), rest)
-    np.testing.assert_array_equal(from_file.update_many(stream[1_234:]), rest)
-    np.testing.assert_array_equal(np.concatenate([head, rest], axis=1), model.transform(stream))
+    np.testing.assert_array_equal(chunk(restored, stream[1_234:], layered), rest)
+    np.testing.assert_array_equal(chunk(from_file, stream[1_234:], layered), rest)
+    np.testing.assert_array_equal(np.concatenate([head, rest], axis=1), unit_rows(model, stream))
 
 
 def test_a_state_of_another_model_is_refused(model: cd.HierarchicalTransitionModel) -> None:

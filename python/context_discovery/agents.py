@@ -94,15 +94,17 @@ class ContextObservation(gym.Wrapper):
         if not isinstance(model, HierarchicalTransitionModel):
             raise InvalidTypeError(f"model must be a HierarchicalTransitionModel, got "
                                    f"{type(model).__name__}")
+        tracker = model.tracker()  # NotFittedError for a model not fitted
         n = model.n_levels_
-        rows = [row % n for row in check_int_tuple("levels", levels, low=-n, high=n - 1)]
+        rows = [row % n for row in check_int_tuple("levels", levels, low=-n, high=n - 1,
+                                                   min_len=0)]
         predict = check_bool("predict", predict)
         if not rows and not predict:
             raise InvalidParameterError("ContextObservation has nothing to add: give levels or "
                                         "predict=True")
         super().__init__(env)
         self._encode = encoder(env.observation_space)
-        self._tracker = model.tracker()
+        self._tracker = tracker
         self._levels = np.array(rows, dtype=np.intp)
         # predict: the context layer's context, or the top level's unit
         self._predict = predict
