@@ -82,7 +82,7 @@ def test_transform_of_chunks_is_bit_identical(walk: np.ndarray, fitted: tuple[
     model = fitted[0]
     parts = pieces(walk)
     got = model.transform(cd.Chunks(parts))
-    assert [u.shape for u in got] == [(model.n_outputs_, len(p)) for p in parts]
+    assert [u.shape for u in got] == [(model.n_levels_, len(p)) for p in parts]
     want = model.transform(walk)
     joined = np.concatenate(got, axis=1)
     assert joined.dtype == want.dtype == np.int8

@@ -140,7 +140,7 @@ def test_round_trip_simulate_fit_evaluate_plot(tmp_path, capsys):
     assert out.splitlines()[0].split()[:3] == ["level", "units", "changes"]
     metrics = json.loads((ev / "metrics.json").read_text())
     # four levels, then the context layer (and the line saying why it has that many)
-    assert metrics["n_steps"] == 50_000 and len(metrics["levels"]) == fitted.n_outputs_ == 5
+    assert metrics["n_steps"] == 50_000 and len(metrics["levels"]) == fitted.n_levels_ + 1 == 5
     assert metrics["contexts_found"] == fitted.n_contexts_ == metrics["levels"][-1]["n_units"]
     assert f"contexts (last row): {fitted.context_selection_.reason}" in out
     assert f"levels: {fitted.depth_reason_}" in out and "whole schedule" in out
@@ -322,9 +322,9 @@ def test_evaluate_informed_steps_use_the_worlds_type_specific_observations(tmp_p
     report = json.loads((tmp_path / "metrics.json").read_text())
     in_room = np.count_nonzero(walk.context >= 0)
     assert report["informed_fraction"] == float(mask.sum() / in_room)
-    units = cd.HierarchicalTransitionModel.load(model).transform(walk.observations)
+    contexts = cd.HierarchicalTransitionModel.load(model).predict(walk.observations)
     assert report["levels"][-1]["accuracy_informed"] == cd.metrics.context_accuracy(
-        units[-1], walk.context.astype(np.int64), mask)
+        contexts, walk.context.astype(np.int64), mask)
 
 
 def test_single_context_warns_in_simulate_and_evaluate(tmp_path, capsys):

@@ -30,7 +30,7 @@ def test_depth_stops_at_the_first_short_sequence(walk: np.ndarray) -> None:
     assert f"{m.n_levels_} of 7 levels" in m.depth_reason_
     assert f"{m.n_events_[-1]:,} events (< min_events=2,000)" in m.depth_reason_
     rows = m.transform(walk)
-    assert rows.shape == (m.n_outputs_, walk.shape[0])
+    assert rows.shape == (m.n_levels_, walk.shape[0])
 
 
 def test_without_min_events_the_whole_schedule(walk: np.ndarray) -> None:

@@ -147,7 +147,8 @@ def test_collect_observations_episodes_and_fit():
     assert all((a == b).all() for a, b in zip(episodes, again, strict=True))
     model = cd.HierarchicalTransitionModel(n_clusters=(6, 2), min_count=1).fit(episodes)
     units = model.transform(episodes)
-    assert units.shape == (model.n_outputs_, 2_400) == (3, 2_400)
+    assert units.shape == (model.n_levels_, 2_400) == (2, 2_400)
+    assert model.predict(episodes).shape == (2_400,)
 
 
 def test_collect_observations_other_discrete_spaces():

@@ -12,7 +12,9 @@ from context_discovery.learning.evaluation import (
     LevelSize,
     evaluate_levels,
     level_sizes,
+    n_rows,
     score_level,
+    unit_rows,
 )
 
 SIZE = LevelSize(n_units=2, n_nodes=5, n_events=7)
@@ -59,12 +61,16 @@ def test_evaluate_levels_on_a_fitted_model() -> None:
     result = evaluate_levels(model, test.observations, test.context, informed,
                              train.observations)
     # two levels and the context layer
-    assert len(result.levels) == model.n_outputs_ == model.n_levels_ + 1 == 3
+    assert len(result.levels) == n_rows(model) == model.n_levels_ + 1 == 3
     assert result.units.shape == (3, len(test))
+    # the levels' units, then the contexts
+    np.testing.assert_array_equal(result.units, unit_rows(model, test.observations))
+    np.testing.assert_array_equal(result.units[:-1], model.transform(test.observations))
+    np.testing.assert_array_equal(result.units[-1], model.predict(test.observations))
     assert [lv.size for lv in result.levels] == level_sizes(model)
     assert result.levels[0].size.n_events == int(model.n_events_[0])
     expected_bits = metrics.bits_per_level(train.observations,
-                                           model.transform(train.observations),
+                                           unit_rows(model, train.observations),
                                            test.observations, result.units)
     for lv, bits in zip(result.levels, expected_bits, strict=True):
         assert lv.bits == bits
@@ -78,7 +84,7 @@ def test_bits_from_the_models_own_counts_equal_a_refit_on_its_training_walk():
     train = cd.simulate(world, 40_000, seed=5).observations
     test = cd.simulate(world, 10_000, seed=6).observations
     model = cd.HierarchicalTransitionModel(n_clusters=(12, 2), n_restarts=1).fit(train)
-    units = model.transform(test)
-    refit = cd.metrics.bits_per_level(train, model.transform(train), test, units)
+    units = unit_rows(model, test)  # the levels' units and the contexts
+    refit = cd.metrics.bits_per_level(train, unit_rows(model, train), test, units)
     own = cd.metrics.bits_of(model.next_observation_model_, test, units)
     assert own == refit

@@ -168,7 +168,7 @@ def test_fitted_arrays_round_trip(walk: np.ndarray) -> None:
     assert "level2/pairs" in arrays and "level0/counts/indptr" in arrays
     levels, n_observations, scores, prediction = model_file.restore_fitted(
         {k: v.copy() for k, v in arrays.items()}, "test", n_levels=m.n_levels_,
-        n_restarts=m.n_restarts, n_outputs=m.n_outputs_)
+        n_restarts=m.n_restarts, n_outputs=m.n_levels_ + (m.context_layer_ is not None))
     for got, want in zip(levels, m.levels_, strict=True):
         np.testing.assert_array_equal(got.pairs, want.pairs)
         np.testing.assert_array_equal(got.units, want.units)
@@ -222,12 +222,12 @@ def test_top_level_separates_room_types_on_a_small_world(
     m = HierarchicalTransitionModel(
         n_clusters=(30,) * 6 + (2,), weighting="duration", min_count=20
     ).fit(train.observations)
-    u = m.transform(test.observations)
+    contexts = m.predict(test.observations)
     informed = cd.worlds.informed_mask(test, specific)
-    acc = metrics.context_accuracy(u[-1], test.context.astype(np.int64), informed)
+    acc = metrics.context_accuracy(contexts, test.context.astype(np.int64), informed)
     assert acc > 0.75
-    bits = metrics.bits_per_step(train.observations, m.transform(train.observations)[-1],
-                                 test.observations, u[-1])
+    bits = metrics.bits_per_step(train.observations, m.predict(train.observations),
+                                 test.observations, contexts)
     assert bits["conditioned"] < bits["flat"]
 
 

@@ -35,7 +35,7 @@ from .levels import Level, checked_symbols, level0_sequence
 from .prediction import NextObservationModel
 from .tracking import ContextTracker
 
-__all__ = ["OutputsMixin", "Given", "PREDICTION_BYTES_PER_STEP"]
+__all__ = ["OutputsMixin", "PREDICTION_BYTES_PER_STEP"]
 
 #: What the next-observation methods condition on: ``"predict"`` (the
 #: output of ``predict``: the context, or the top level's unit without a
