@@ -1,5 +1,6 @@
 //! Tests of the context chain (`rust/sticky.rs`).
 
+use super::filter::filter_of;
 use super::*;
 
 /// Two sticky contexts over two units, each moving to its own unit
