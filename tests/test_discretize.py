@@ -90,13 +90,16 @@ def test_pipeline_with_the_hierarchy_end_to_end() -> None:
     pipe = Pipeline([("codes", ObservationCodebook(n_codes=4)),
                      ("hierarchy", HierarchicalTransitionModel(**SMALL_HIERARCHY))])
     units = pipe.fit(episodes).transform(episodes)
-    assert units.shape == (3, 3000) and units.dtype == np.int8  # 2 levels and contexts
+    assert units.shape == (2, 3000) and units.dtype == np.int8  # the 2 levels' units
+    contexts = pipe.predict(episodes)  # the pipeline's last step predicts: the contexts
+    assert contexts.shape == (3000,) and contexts.dtype == np.int8
     codes = pipe.named_steps["codes"].transform(episodes)
-    direct = HierarchicalTransitionModel(**SMALL_HIERARCHY).fit(codes).transform(codes)
-    np.testing.assert_array_equal(units, direct)
+    direct = HierarchicalTransitionModel(**SMALL_HIERARCHY).fit(codes)
+    np.testing.assert_array_equal(units, direct.transform(codes))
+    np.testing.assert_array_equal(contexts, direct.predict(codes))
     # the episode boundary is kept: the second episode starts without a unit
-    assert units[0, 1500] == -1
-    assert pipe.fit_transform(x).shape == (3, 3000)
+    assert units[0, 1500] == -1 and contexts[1500] == -1
+    assert pipe.fit_transform(x).shape == (2, 3000)
 
 
 def test_not_fitted_and_clone() -> None:
