@@ -64,7 +64,7 @@ class OutputsMixin:
     ``log_likelihood`` and ``score`` of the module docstring, for an
     estimator with fitted levels (``n_levels_``), an optional context layer
     (``context_layer_``), the next-observation counts of its training walk
-    per row of :meth:`_rows` (``next_observation_model_``) and
+    per row of ``_rows`` (``next_observation_model_``) and
     ``_units(symbols, starts, chosen)``: the units of the chosen levels in
     one native pass."""
 
