@@ -3,6 +3,7 @@
 
 use super::levels::level_tables;
 use super::*;
+use numpy::PyArrayMethods;
 
 /// The unit types of a tracker's output.
 #[derive(Clone, Copy, Debug)]
@@ -193,9 +194,16 @@ impl PyTracker {
         let n = this.inner.n_levels();
         this.inner.update(x, &mut this.step)?;
         with_unit_type!(this.unit, U => {
+            // SAFETY: every element is written below before the array is read.
+            let out = unsafe { PyArray1::<U>::new(py, n, false) };
+            // SAFETY: the array was just created here, so nothing else holds it.
+            let slice = unsafe { out.as_slice_mut() }
+                .map_err(|e| InternalError::new_err(e.to_string()))?;
             // the units fit in U: the tracker checked its tables for U
-            let levels: Vec<U> = this.step[..n].iter().map(|&v| U::from_unit(v)).collect();
-            Ok(levels.into_pyarray(py).into_any())
+            for (o, &v) in slice.iter_mut().zip(&this.step[..n]) {
+                *o = U::from_unit(v);
+            }
+            Ok(out.into_any())
         })
     }
 
