@@ -134,7 +134,7 @@ def score_level(
     level : int
     size : LevelSize
     units : ndarray of int64, shape (n,)
-        The active unit per step (-1: none yet), a row of ``model.transform``.
+        The active unit per step (-1: none yet), a row of :func:`unit_rows`.
     context : ndarray of int, shape (n,)
         The true context per step (-1: none).
     informed : ndarray of bool, shape (n,), optional
@@ -169,8 +169,9 @@ def score_level(
 
 @dataclass(frozen=True)
 class Evaluation:
-    """:func:`evaluate_levels`' result: the scores of every level, the units
-    (int64, shape ``(n_levels, n)``) and the wall time of the two stages."""
+    """:func:`evaluate_levels`' result: the scores of every level (and of the
+    contexts, last), the units (the rows of :func:`unit_rows`) and the wall
+    time of the two stages."""
 
     levels: list[LevelScores]
     units: np.ndarray = field(repr=False)

@@ -237,7 +237,9 @@ def bits_per_level(
 ) -> list[dict[str, float]]:
     """:func:`bits_per_step` for each level: ``train_units`` and
     ``test_units`` are ``(n_levels, n)`` and ``(n_levels, n_test)`` arrays, as
-    :meth:`HierarchicalTransitionModel.transform` returns them. The flat model
+    :meth:`HierarchicalTransitionModel.transform` (or, with the contexts as a
+    last row, :func:`~context_discovery.learning.evaluation.unit_rows`) returns
+    them. The flat model
     does not depend on the units, so it is estimated once for all levels."""
     xtr = np.asarray(train_obs, dtype=np.int64)
     xte = np.asarray(test_obs, dtype=np.int64)
@@ -273,10 +275,11 @@ def bits_of(
     """:func:`bits_per_level` of a fitted
     :class:`~context_discovery.learning.prediction.NextObservationModel`
     (such as a fitted estimator's ``next_observation_model_``, the counts of
-    its own training walk) on test observations and their units, shaped as
-    :meth:`HierarchicalTransitionModel.transform
-    <context_discovery.learning.hierarchy.HierarchicalTransitionModel.transform>`
-    returns them; ``mask`` as for :func:`bits_per_step`."""
+    its own training walk) on test observations and their units, one row per
+    level the model was fitted on: for an estimator's counts, the rows of
+    :func:`~context_discovery.learning.evaluation.unit_rows` (every level's
+    units and, with a context layer, the contexts); ``mask`` as for
+    :func:`bits_per_step`."""
     probas = model.proba_of_levels(test_obs, test_units)
     scored = probas if mask is None else probas[:, mask]
     flat = float(-np.mean(np.log2(scored[0])))
