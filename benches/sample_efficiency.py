@@ -34,7 +34,7 @@ def main() -> None:
         start = time.perf_counter()
         for seed in range(args.seeds):
             model = HierarchicalTransitionModel().fit(world.walk(n, seed).episodes)
-            labels = model.transform(test.episodes, levels=[-1])[0]
+            labels = model.predict(test.episodes)
             accs.append(context_accuracy(labels, test.context, test.informed))
             found.append(int(model.n_contexts_ or 0))
         print(f"{args.world}, {n:,} training steps, {args.seeds} seeds: accuracy median "
