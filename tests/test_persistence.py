@@ -186,7 +186,7 @@ def test_interrupted_save_keeps_old_file(model, saved, tmp_path, monkeypatch):
 #: Write it again so when the format version changes.
 OLD_MODEL = Path(__file__).parent / "data" / "model-format-4.npz"
 OLD_PARAMS = {"n_clusters": (8, 6, 2), "min_count": 5, "n_restarts": 2, "n_init": 2,
-              "min_events": None, "n_contexts": 2}
+              "min_events": None, "n_contexts": 2, "min_dwell": 50.0}
 
 
 def _arrays(path: Path) -> dict[str, np.ndarray]:
@@ -198,13 +198,17 @@ def test_a_file_written_before_loads_and_is_written_back_the_same(tmp_path):
     loaded = HierarchicalTransitionModel.load(OLD_MODEL)
     assert loaded.get_params() == HierarchicalTransitionModel(**OLD_PARAMS).get_params()
     assert loaded.n_levels_ == 3 and loaded.n_contexts_ == 2
-    # the same model as the current code fits on the same walk
+    # the same levels as the current code fits on the same walk (the context
+    # layer's EM starts changed after the file was written, issue 23: its
+    # tables, and the counts per context, are the file's own)
     train = cd.simulate(cd.RoomsWorld(), 30_000, seed=5).observations
     fresh = HierarchicalTransitionModel(**OLD_PARAMS).fit(train)
     old, new = model_file.fitted_arrays(loaded), model_file.fitted_arrays(fresh)
     assert old.keys() == new.keys()
+    context_part = ("contexts/", f"prediction/level{loaded.n_levels_}/")
     for name in old:
-        np.testing.assert_array_equal(old[name], new[name], err_msg=name)
+        if not name.startswith(context_part):
+            np.testing.assert_array_equal(old[name], new[name], err_msg=name)
     test = cd.simulate(cd.RoomsWorld(), 2_000, seed=6).observations
     np.testing.assert_array_equal(loaded.transform(test), fresh.transform(test))
     # and written back member for member, metadata included (but the writer's version)

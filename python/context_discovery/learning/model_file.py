@@ -136,11 +136,17 @@ def fitted_arrays(model: Any) -> dict[str, np.ndarray]:
 def _selection_json(selection: ContextSelection) -> dict[str, Any]:
     return {"n_contexts": selection.n_contexts, "rule": selection.rule,
             "reason": selection.reason,
-            "candidates": [{"n_contexts": c.n_contexts, "dwell": list(c.dwell),
-                            "share": list(c.share), "log_likelihood": c.log_likelihood,
-                            "accepted": c.accepted, "steps_per_event": c.steps_per_event,
-                            "held_out_log_likelihood": c.held_out_log_likelihood}
-                           for c in selection.candidates]}
+            "candidates": [_candidate_json(c) for c in selection.candidates]}
+
+
+def _candidate_json(c: ContextCandidate) -> dict[str, Any]:
+    out = {"n_contexts": c.n_contexts, "dwell": list(c.dwell), "share": list(c.share),
+           "log_likelihood": c.log_likelihood, "accepted": c.accepted,
+           "steps_per_event": c.steps_per_event}
+    # recorded since issue 23; a file of a candidate without it reads back nan
+    if not math.isnan(c.held_out_log_likelihood):
+        out["held_out_log_likelihood"] = c.held_out_log_likelihood
+    return out
 
 
 # ----------------------------------------------------------------- loading
