@@ -48,11 +48,12 @@ def test_the_suite_table_has_a_row_a_world_and_counts_contexts_right() -> None:
     table = tables.suite_table({"experiment": "suite", "summary": summary})
     lines = table.splitlines()
     assert len(lines) == 4
+    # the minimum 0.800 is more than 0.08 under the ceiling's median 0.997
     assert lines[2] == ("| paper | development | 2 | 0.990 [0.800, 0.995] | 0.997 [0.996, 0.998] "
-                        "| 2 of 3 (2, 2, 3) |")
-    assert lines[3] == "| iid | development | 1 | n/a | n/a | 3 of 3 (1, 1, 1) |"
+                        "| no | 2 of 3 (2, 2, 3) |")
+    assert lines[3] == "| iid | development | 1 | n/a | n/a | yes | 3 of 3 (1, 1, 1) |"
     without = tables.suite_table({"experiment": "suite", "summary": summary}, split=False)
-    assert without.splitlines()[0] == ("| world | contexts | defaults | ceiling "
+    assert without.splitlines()[0] == ("| world | contexts | defaults | ceiling | target "
                                        "| contexts right (found) |")
 
 
@@ -124,8 +125,8 @@ def test_the_page_shows_the_suite_per_world_seed_and_method_by_split(tmp_path: P
     (tmp_path / "results").mkdir()
     suite = tmp_path / "suite.json"
     suite.write_text(json.dumps(_suite_report()))
-    text = tables.results_page(tmp_path / "results", suite, "page.md")
-    assert "--suite" in text and "## The world suite (`suite`)" in text
+    text = tables.results_page(tmp_path / "results", [suite], "page.md")
+    assert "--suite" in text and "## The world suite: named worlds and family draws" in text
     development = text.index("### suite: the development worlds")
     held_out = text.index("### suite: the held-out worlds")
     assert development < text.index("| paper | 1 | 1001 | 2 | 0.800 (3) | 0.800 (3) |") < held_out
@@ -134,6 +135,24 @@ def test_the_page_shows_the_suite_per_world_seed_and_method_by_split(tmp_path: P
     assert "| 4,000 | 2 | 0.950 [0.950, 0.950] | 2 of 2 |" in text
     # the suite's summary table too, with the splits apart
     assert "| world | split | contexts | defaults |" in text
+    # and how many worlds meet the targets (no ceiling here: the contexts decide)
+    assert "| named worlds and family draws | 2 | 0 of 2 | 2 of 4 (50%) |" in text
+
+
+def test_the_targets_are_the_ceiling_minus_two_and_eight_points() -> None:
+    ceiling = {"accuracy": {"median": 0.99, "min": 0.98, "max": 1.0}}
+
+    def entry(median: float, low: float) -> dict:
+        return {"accuracy": {"median": median, "min": low, "max": 1.0}, "contexts_true": 2,
+                "contexts_found": [2, 3]}
+
+    assert tables.meets_target(entry(0.97, 0.91), ceiling)
+    assert not tables.meets_target(entry(0.969, 0.95), ceiling)  # median 0.021 below
+    assert not tables.meets_target(entry(0.99, 0.909), ceiling)  # min 0.081 below
+    # without a ceiling (no informed step): every seed must find the contexts
+    none = {"accuracy": None, "contexts_true": 1, "contexts_found": [1, 1]}
+    assert tables.meets_target(none, None)
+    assert not tables.meets_target({**none, "contexts_found": [1, 2]}, None)
 
 
 def test_a_page_is_not_written_from_nothing_or_into_nowhere(

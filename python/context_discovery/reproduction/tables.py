@@ -120,11 +120,36 @@ def paper_table(results: Path) -> str:
     return _markdown(["experiment", "defaults", "paper's settings"], rows)
 
 
+#: Issue 23's targets against a world's ceiling: the median accuracy at
+#: least the ceiling's median minus the first, the minimum at least it minus
+#: the second.
+TARGET_MEDIAN_GAP, TARGET_MIN_GAP = 0.02, 0.08
+
+
+def meets_target(entry: Mapping[str, Any], ceiling: Mapping[str, Any] | None) -> bool | None:
+    """Whether ``entry`` (a method's summary on one world) meets the targets
+    against ``ceiling``'s (None: no ceiling or no informed step; then the
+    contexts found decide)."""
+    acc = entry["accuracy"]
+    ref = None if ceiling is None else ceiling["accuracy"]
+    if not acc or acc.get("median") is None or not ref or ref.get("median") is None:
+        found = entry["contexts_found"]
+        return all(k == entry["contexts_true"] for k in found) if found else None
+    return bool(acc["median"] >= ref["median"] - TARGET_MEDIAN_GAP
+                and acc["min"] >= ref["median"] - TARGET_MIN_GAP)
+
+
+def _target(entry: Mapping[str, Any], ceiling: Mapping[str, Any] | None) -> str:
+    met = meets_target(entry, ceiling)
+    return "n/a" if met is None else ("yes" if met else "no")
+
+
 def suite_table(report: Mapping[str, Any], method: str = "defaults",
                 reference: str | None = "ceiling", split: bool = True) -> str:
     """The suite's summary: one row a world (its split when ``split``),
     ``method``'s median [min, max] accuracy, the reference's (when the report
-    has it) and the contexts found on each seed against the true number."""
+    has it), whether the targets against it are met (:func:`meets_target`)
+    and the contexts found on each seed against the true number."""
     rows = []
     for world, methods in report["summary"].items():
         entry = methods.get(method)
@@ -134,16 +159,48 @@ def suite_table(report: Mapping[str, Any], method: str = "defaults",
                format_range(entry["accuracy"])]
         if reference is not None:
             ref = methods.get(reference)
-            row.append(format_range(ref["accuracy"]) if ref else "n/a")
+            row += [format_range(ref["accuracy"]) if ref else "n/a", _target(entry, ref)]
         found = entry["contexts_found"]
         right = sum(k == entry["contexts_true"] for k in found)
         row.append(f"{right} of {len(found)} ({', '.join(map(str, found))})")
         rows.append(row)
     header = ["world", *(["split"] if split else []), "contexts", method]
     if reference is not None:
-        header.append(reference)
+        header += [reference, "target"]
     header.append("contexts right (found)")
     return _markdown(header, rows)
+
+
+def target_table(reports: Sequence[Mapping[str, Any]], method: str = "defaults") -> str:
+    """One row per suite report (a set of worlds): how many worlds meet the
+    targets against their ceiling (:func:`meets_target`) and in how many
+    runs the number of contexts found is right."""
+    rows = []
+    for report in reports:
+        entries = [(m[method], m.get("ceiling")) for m in report["summary"].values()
+                   if method in m]
+        met = [meets_target(e, c) for e, c in entries]
+        found = [(k, e["contexts_true"]) for e, _ in entries for k in e["contexts_found"]]
+        right = sum(k == true for k, true in found)
+        rows.append([worlds_label(report), str(len(entries)),
+                     f"{sum(m is True for m in met)} of {len(entries)}",
+                     f"{right} of {len(found)} ({right / max(len(found), 1):.0%})"])
+    return _markdown(["worlds", "count", "median >= ceiling - 0.02, min >= ceiling - 0.08",
+                      "contexts right"], rows)
+
+
+def worlds_label(report: Mapping[str, Any]) -> str:
+    """What a suite report's worlds are: the named worlds, the family's
+    development draws, its held-out draws (or a mix)."""
+    names = list(report["summary"])
+    family = [n.startswith("family-") for n in names]
+    splits = {e["split"] for m in report["summary"].values() for e in m.values()}
+    if not any(family):
+        return "named worlds"
+    if all(family):
+        return ("family, held-out draws" if splits == {"held-out"} else
+                "family, development draws" if splits == {"development"} else "family draws")
+    return "named worlds and family draws"
 
 
 # ------------------------------------------------------------ the results page
@@ -330,11 +387,12 @@ _SECTIONS = {"fourrooms": _fourrooms, "fourrooms-partial": _fourrooms_partial, "
              "rooms-alt": _rooms, "continuous": _continuous, "suite": _suite, "peers": _suite}
 
 
-def results_page(results: Path, suite: Path | None = None,
+def results_page(results: Path, suites: Sequence[Path] = (),
                  page: str = "docs/results-tables.md") -> str:
     """A docs page (Markdown) of every table the reports under ``results``
-    give (``suite``: the suite's report, default ``results/suite/report.json``),
-    with at its top the command that writes it to ``page``.
+    give (``suites``: the suite's reports, each a section; default
+    ``results/suite/report.json``), with at its top the command that writes
+    it to ``page``.
 
     Raises
     ------
@@ -342,13 +400,14 @@ def results_page(results: Path, suite: Path | None = None,
         When a report is not a report of ``reproduce``, or there is none.
     """
     reports = _reports(results, PAPER_EXPERIMENTS + SUITE_EXPERIMENTS)
-    if suite is not None:
-        reports["suite"] = load_report(suite)
-    if not reports:
+    suite_reports = ([load_report(path) for path in suites] if suites else
+                     [reports["suite"]] if "suite" in reports else [])
+    reports.pop("suite", None)
+    if not reports and not suite_reports:
         raise FileFormatError(f"{results}: no report.json of context-discovery reproduce "
                               f"(looked for {', '.join(PAPER_EXPERIMENTS + SUITE_EXPERIMENTS)})")
     command = shlex.join(["python", "-m", "context_discovery.reproduction.tables", str(results),
-                          *(["--suite", str(suite)] if suite is not None else []),
+                          *(a for path in suites for a in ("--suite", str(path))),
                           "--page", page])
     blocks = ["# Results tables",
               "Every table on this page is generated from the `report.json` files of "
@@ -358,13 +417,21 @@ def results_page(results: Path, suite: Path | None = None,
               "changes only when a number does.", "## Summary"]
     if any(name in reports for name in PAPER_EXPERIMENTS):
         blocks.append(paper_table(results))
-    if "suite" in reports:
-        blocks.append(_suite_summary(reports["suite"]))
-    for name in PAPER_EXPERIMENTS + SUITE_EXPERIMENTS:
+    if suite_reports:
+        blocks.append(target_table(suite_reports))
+    for report in suite_reports:
+        blocks.append(_suite_summary(report))
+    for name in PAPER_EXPERIMENTS:
         if name in reports:
             report = reports[name]
             blocks += [f"## {_TITLES[name]} (`{name}`)", f"Made by `{report['command']}`.",
                        *_SECTIONS[name](report)]
+    for report in suite_reports:
+        blocks += [f"## {_TITLES['suite']}: {worlds_label(report)}",
+                   f"Made by `{report['command']}`.", *_suite(report)]
+    if "peers" in reports:
+        blocks += [f"## {_TITLES['peers']} (`peers`)", f"Made by `{reports['peers']['command']}`.",
+                   *_suite(reports["peers"])]
     return "\n\n".join(blocks) + "\n"
 
 
@@ -385,8 +452,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         prog="python -m context_discovery.reproduction.tables",
         description="Markdown tables from the report.json files of context-discovery reproduce.")
     parser.add_argument("results", type=Path, help="the --out directory of reproduce")
-    parser.add_argument("--suite", type=Path, default=None,
-                        help="the suite's report.json (default: RESULTS/suite/report.json)")
+    parser.add_argument("--suite", type=Path, action="append", default=[],
+                        help="a suite's report.json, repeatable (default: "
+                             "RESULTS/suite/report.json)")
     parser.add_argument("--page", default=None,
                         help="write a docs page of every table to this file (atomically) "
                              "instead of printing the summary tables")
@@ -397,10 +465,15 @@ def main(argv: Sequence[str] | None = None) -> int:
             atomic_write(args.page, lambda fh: _write_text(fh, text))
             return 0
         print(paper_table(args.results))
-        suite_path = args.suite or args.results / "suite" / "report.json"
-        if suite_path.is_file():
+        paths = args.suite or [p for p in [args.results / "suite" / "report.json"]
+                               if p.is_file()]
+        suites = [load_report(path) for path in paths]
+        if suites:
             print()
-            print(_suite_summary(load_report(suite_path)))
+            print(target_table(suites))
+        for report in suites:
+            print()
+            print(_suite_summary(report))
     except (FileFormatError, OSError) as err:
         print(f"tables: error: {err}", file=sys.stderr)
         return 2
