@@ -30,7 +30,9 @@ from typing import IO, Any
 from ..errors import FileFormatError
 from ..files import atomic_write
 
-__all__ = ["format_range", "load_report", "paper_table", "suite_table", "results_page", "main"]
+__all__ = ["format_range", "load_report", "paper_table", "suite_table", "target_table",
+           "meets_target", "worlds_label", "results_page", "main", "TARGET_MEDIAN_GAP",
+           "TARGET_MIN_GAP"]
 
 #: The paper's experiments, in the order of the table.
 PAPER_EXPERIMENTS = ("fourrooms", "fourrooms-partial", "rooms", "rooms-alt", "continuous")

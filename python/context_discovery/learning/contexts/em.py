@@ -134,8 +134,8 @@ def _prefix(events: UnitEvents, n: int) -> UnitEvents:
 
 
 def split_events(events: UnitEvents, n: int) -> tuple[UnitEvents, UnitEvents]:
-    """The first ``n`` events (:func:`_prefix`) and the rest, the rest's
-    first event an episode start (the filter starts afresh there)."""
+    """The first ``n`` events (as ``_prefix`` gives them) and the rest, the
+    rest's first event an episode start (the filter starts afresh there)."""
     head = _prefix(events, n)
     a = head.units.shape[0]
     starts = events.starts[a:].copy()
