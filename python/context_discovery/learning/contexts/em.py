@@ -66,8 +66,7 @@ TOL = 1e-6
 #: The most events EM reads (:func:`fit_context_layer`).
 MAX_EM_EVENTS = 1_000_000
 #: The most events EM reads on a level below the hierarchy's reference level
-#: (an event every step or two; the hierarchy holds such a layer's contexts
-#: to a length in steps: ``min_dwell_steps``).
+#: (an event every step or two: its contexts' tables fill from fewer of them).
 MAX_EM_EVENTS_LOW = 250_000
 
 
