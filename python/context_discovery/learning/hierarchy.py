@@ -15,22 +15,7 @@ and ``predict_proba`` the filtered posteriors of the contexts
 (:mod:`context_discovery.learning.outputs`). ``transform`` gives the
 levels' units only.
 
-Unseen data. ``transform`` maps transitions to the fitted node tables. A
-transition never seen in ``fit`` (including any transition into or out of an
-unseen observation) emits no event: it is dropped from the level's sequence,
-so the active unit stays the last known one, and the levels above treat the
-drop as a break (no transition is formed across it, as across an episode
-boundary), so a novel stretch never produces a wrong node id.
-
-Prediction. ``predict_next_proba``, ``log_likelihood`` and ``score`` predict
-the next observation from the current one and what their ``given`` argument
-names (the output of ``predict`` by default, a level's units, or nothing; an
-argument of the method, so ``get_params()`` is unchanged), with the smoothed
-counts of :class:`~context_discovery.learning.prediction.NextObservationModel`.
-``fit`` takes those counts once, from the units of every level and the
-contexts over the training walk, and keeps only the sparse counts (about 1 MB for a
-default fit on 10M rooms-world steps; about 1.4 s more fitting time there); the
-training walk itself is not kept. They are saved with the model.
+Unseen data and prediction: :mod:`~context_discovery.learning.outputs`.
 
 How the defaults were chosen: on validation walks only, one setting changed
 at a time; the table and the reasons are on the results and the method pages
@@ -43,7 +28,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, cast, overload
+from typing import cast
 
 import numpy as np
 from sklearn.base import BaseEstimator
@@ -52,7 +37,7 @@ from sklearn.utils import Tags, TransformerTags, check_random_state
 from threadpoolctl import threadpool_limits
 
 from ..errors import FitError
-from ..validation import check_int_tuple, is_integer
+from ..validation import is_integer
 from . import model_file, parameters
 from .chunks import Chunks
 from .contexts import ContextLayer, ContextSelection
@@ -62,7 +47,7 @@ from .contexts.selection import (
     ContextSettings,
     fit_contexts,
 )
-from .levels import Level, SymbolSequence, checked_symbols, fit_level, level0, normalized_cut
+from .levels import Level, SymbolSequence, fit_level, level0, normalized_cut
 from .outputs import OutputsMixin
 from .prediction import NextObservationModel
 from .stack import (
@@ -209,14 +194,9 @@ class HierarchicalTransitionModel(OutputsMixin, BaseEstimator):
 
     Notes
     -----
-    The number of contexts and the level the layer reads come from the data
-    (``n_contexts="auto"``, ``context_level="auto"``); the depth follows the
-    schedule as far as the data supports it (``min_events``,
-    ``depth_reason_``); the clusters per level are the schedule's. Every
-    parameter's allowed values are declared in
+    Every parameter's allowed values are declared in
     :data:`~context_discovery.learning.parameters.PARAMETER_CONSTRAINTS`; how
-    each default was chosen is on the method page of the documentation
-    ("Every constant of the defaults").
+    each default was chosen is on the method page of the documentation.
     """
 
     def __init__(
@@ -293,11 +273,6 @@ class HierarchicalTransitionModel(OutputsMixin, BaseEstimator):
             than 2 clusters.
         """
         parameters.check_parameters(self.get_params(deep=False))
-
-    def _schedule(self) -> tuple[tuple[int, ...], list[int | None]]:
-        """The checked schedule and per-level embedding dimensions."""
-        settings = self._stack_settings()
-        return settings.schedule, settings.components
 
     def _context_params(self, n_levels: int) -> tuple[int | None, tuple[int, ...]]:
         """The checked ``(n_contexts or None for "auto", the context levels
@@ -405,7 +380,7 @@ class HierarchicalTransitionModel(OutputsMixin, BaseEstimator):
         self.n_events_ = np.array([lv.n_events for lv in levels], dtype=np.int64)
         self.restart_scores_ = scores
         self.best_restart_ = int(np.argmin(scores))
-        self.depth_reason_ = depth_reason(levels, len(self._schedule()[0]),
+        self.depth_reason_ = depth_reason(levels, len(self._stack_settings().schedule),
                                           None if self.min_events is None
                                           else int(self.min_events))
         self.context_layer_: ContextLayer | None = None
@@ -477,92 +452,12 @@ class HierarchicalTransitionModel(OutputsMixin, BaseEstimator):
                 "This HierarchicalTransitionModel is not fitted yet: call fit() first"
             )
 
-    @overload
-    def transform(self, observations: Chunks,
-                  levels: Sequence[int] | None = None) -> list[np.ndarray]: ...
-
-    @overload
-    def transform(self, observations: np.ndarray | Sequence[np.ndarray],
-                  levels: Sequence[int] | None = None) -> np.ndarray: ...
-
-    def transform(
-        self,
-        observations: np.ndarray | Sequence[np.ndarray] | Chunks,
-        levels: Sequence[int] | None = None,
-    ) -> np.ndarray | list[np.ndarray]:
-        """The unit active at every level and step.
-
-        Parameters
-        ----------
-        observations : array_like of int, shape (n,), list of episodes, or Chunks
-            Any sequence of non-negative integers; transitions never seen in
-            ``fit`` emit no event (the unit stays the last known one). A 1-D
-            integer array is read in place, in its own dtype (no copy).
-            :class:`~context_discovery.learning.chunks.Chunks` are one
-            sequence, read one chunk at a time.
-        levels : sequence of int, optional
-            The levels to return, in this order (negative values count from
-            the top: ``[-1]`` is the top level only); default all. Only the
-            levels up to the highest one asked for are computed. The
-            contexts are :meth:`predict`'s.
-
-        Returns
-        -------
-        units : ndarray of shape (len(levels), n)
-            ``units[i, t]``: the unit of level ``levels[i]``'s latest node
-            known at or before step ``t`` (episodes concatenated), -1 before
-            the level's first node in the step's episode. The dtype is the
-            smallest signed integer type that holds every unit of the model
-            and -1: ``int8`` for at most 128 units per level (the defaults),
-            so a 10M-step walk of 9 levels takes 90 MB.
-        units : list of ndarray of shape (len(levels), n_i), for Chunks
-            One array per chunk (empty chunks included), in order, in the same
-            dtype: ``np.concatenate(units, axis=1)`` is bit for bit the
-            transform of the concatenated chunks. They are all kept, so ask for
-            the levels needed (``levels=[-1]``: 1 byte per step with the
-            defaults), or feed the chunks to :meth:`tracker` to handle each
-            chunk's units as they come.
-
-        Notes
-        -----
-        One pass over the observations in the Rust core, all levels at once,
-        with the interpreter released (Ctrl-C works between chunks).
-        """
-        self._check_fitted()
-        n = self.n_levels_
-        chosen = [c % n for c in (range(n) if levels is None
-                                  else check_int_tuple("levels", levels, low=-n, high=n - 1))]
-        if isinstance(observations, Chunks):
-            return self._chunk_rows(observations, chosen)
-        symbols, starts = checked_symbols(observations)
-        return self._rows(symbols, starts, chosen)
-
     def _units(self, symbols: np.ndarray, starts: np.ndarray | None, chosen: list[int],
                levels: Sequence[Level] | None = None) -> np.ndarray:
         """Rows ``chosen`` of the units of ``levels`` (default: the fitted
         levels) for checked symbols, in one native pass."""
         return stack_units(self.levels_ if levels is None else levels, symbols, starts, chosen,
                            bool(self.collapse_repeats))
-
-    def tracker(self) -> ContextTracker:
-        """A :class:`~context_discovery.learning.tracking.ContextTracker`: the
-        units of :meth:`transform` and the contexts of :meth:`predict`, one
-        observation or chunk at a time."""
-        self._check_fitted()
-        return ContextTracker(self.levels_, bool(self.collapse_repeats), self.context_layer_)
-
-    def fit_transform(
-        self, observations: np.ndarray | Sequence[np.ndarray], y: None = None, **fit_params: Any
-    ) -> np.ndarray:
-        """``fit(observations).transform(observations)``."""
-        return self.fit(observations, **fit_params).transform(observations)
-
-    def fit_predict(
-        self, observations: np.ndarray | Sequence[np.ndarray], y: None = None, **fit_params: Any
-    ) -> np.ndarray:
-        """``fit(observations).predict(observations)``: the context of every
-        training step."""
-        return self.fit(observations, **fit_params).predict(observations)
 
     def __sklearn_tags__(self) -> Tags:
         tags = super().__sklearn_tags__()

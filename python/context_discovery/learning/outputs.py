@@ -1,6 +1,7 @@
-"""The estimator's outputs besides ``transform``, in the conventions of
-scikit-learn's mixtures and hmmlearn:
+"""The estimator's outputs, in the conventions of scikit-learn's mixtures
+and hmmlearn:
 
+* ``transform(obs)``: the unit active at every level and step;
 * ``predict(obs)``: the context of every step from the causal filter (-1
   before the layer's first event in the episode); without a context layer
   (``n_contexts=None``, ``paper()``) the top level's units;
@@ -16,18 +17,35 @@ scikit-learn's mixtures and hmmlearn:
 which gives it the units of its levels and its context layer
 (``_rows``) and the next-observation counts of its training walk
 (``next_observation_model_``).
+
+Unseen data. ``transform`` maps transitions to the fitted node tables. A
+transition never seen in ``fit`` (including any transition into or out of an
+unseen observation) emits no event: it is dropped from the level's sequence,
+so the active unit stays the last known one, and the levels above treat the
+drop as a break (no transition is formed across it, as across an episode
+boundary), so a novel stretch never produces a wrong node id.
+
+Prediction. ``predict_next_proba``, ``log_likelihood`` and ``score`` predict
+the next observation from the current one and what their ``given`` argument
+names (the output of ``predict`` by default, a level's units, or nothing; an
+argument of the method, so ``get_params()`` is unchanged), with the smoothed
+counts of :class:`~context_discovery.learning.prediction.NextObservationModel`.
+``fit`` takes those counts once, from the units of every level and the
+contexts over the training walk, and keeps only the sparse counts (about 1 MB for a
+default fit on 10M rooms-world steps; about 1.4 s more fitting time there); the
+training walk itself is not kept. They are saved with the model.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import Literal, overload
+from collections.abc import Callable, Sequence
+from typing import Any, Literal, overload
 
 import numpy as np
 
 from ..errors import InvalidParameterError, InvalidTypeError
 from ..memory import check_memory
-from ..validation import is_integer
+from ..validation import check_int_tuple, is_integer
 from .chunks import Chunks
 from .contexts import ContextLayer
 from .contexts.layer import POSTERIOR_BYTES_PER_STEP_AND_CONTEXT
@@ -68,6 +86,7 @@ class OutputsMixin:
     ``_units(symbols, starts, chosen)``: the units of the chosen levels in
     one native pass."""
 
+    fit: Callable[..., OutputsMixin]  # the host estimator's
     levels_: list[Level]
     n_levels_: int
     collapse_repeats: bool
@@ -77,9 +96,90 @@ class OutputsMixin:
     def _check_fitted(self) -> None:  # the host estimator's
         raise NotImplementedError
 
+    def fit_transform(
+        self, observations: np.ndarray | Sequence[np.ndarray], y: None = None, **fit_params: Any
+    ) -> np.ndarray:
+        """``fit(observations).transform(observations)``."""
+        return self.fit(observations, **fit_params).transform(observations)
+
+    def fit_predict(
+        self, observations: np.ndarray | Sequence[np.ndarray], y: None = None, **fit_params: Any
+    ) -> np.ndarray:
+        """``fit(observations).predict(observations)``: the context of every
+        training step."""
+        return self.fit(observations, **fit_params).predict(observations)
+
     def _units(self, symbols: np.ndarray, starts: np.ndarray | None,
                chosen: list[int]) -> np.ndarray:  # the host estimator's
         raise NotImplementedError
+
+    # ----------------------------------------------------------- the levels
+    @overload
+    def transform(self, observations: Chunks,
+                  levels: Sequence[int] | None = None) -> list[np.ndarray]: ...
+
+    @overload
+    def transform(self, observations: np.ndarray | Sequence[np.ndarray],
+                  levels: Sequence[int] | None = None) -> np.ndarray: ...
+
+    def transform(
+        self,
+        observations: np.ndarray | Sequence[np.ndarray] | Chunks,
+        levels: Sequence[int] | None = None,
+    ) -> np.ndarray | list[np.ndarray]:
+        """The unit active at every level and step.
+
+        Parameters
+        ----------
+        observations : array_like of int, shape (n,), list of episodes, or Chunks
+            Any sequence of non-negative integers; transitions never seen in
+            ``fit`` emit no event (the unit stays the last known one). A 1-D
+            integer array is read in place, in its own dtype (no copy).
+            :class:`~context_discovery.learning.chunks.Chunks` are one
+            sequence, read one chunk at a time.
+        levels : sequence of int, optional
+            The levels to return, in this order (negative values count from
+            the top: ``[-1]`` is the top level only); default all. Only the
+            levels up to the highest one asked for are computed. The
+            contexts are :meth:`predict`'s.
+
+        Returns
+        -------
+        units : ndarray of shape (len(levels), n)
+            ``units[i, t]``: the unit of level ``levels[i]``'s latest node
+            known at or before step ``t`` (episodes concatenated), -1 before
+            the level's first node in the step's episode. The dtype is the
+            smallest signed integer type that holds every unit of the model
+            and -1: ``int8`` for at most 128 units per level (the defaults),
+            so a 10M-step walk of 9 levels takes 90 MB.
+        units : list of ndarray of shape (len(levels), n_i), for Chunks
+            One array per chunk (empty chunks included), in order, in the same
+            dtype: ``np.concatenate(units, axis=1)`` is bit for bit the
+            transform of the concatenated chunks. They are all kept, so ask for
+            the levels needed (``levels=[-1]``: 1 byte per step with the
+            defaults), or feed the chunks to :meth:`tracker` to handle each
+            chunk's units as they come.
+
+        Notes
+        -----
+        One pass over the observations in the Rust core, all levels at once,
+        with the interpreter released (Ctrl-C works between chunks).
+        """
+        self._check_fitted()
+        n = self.n_levels_
+        chosen = [c % n for c in (range(n) if levels is None
+                                  else check_int_tuple("levels", levels, low=-n, high=n - 1))]
+        if isinstance(observations, Chunks):
+            return self._chunk_rows(observations, chosen)
+        symbols, starts = checked_symbols(observations)
+        return self._rows(symbols, starts, chosen)
+
+    def tracker(self) -> ContextTracker:
+        """A :class:`~context_discovery.learning.tracking.ContextTracker`: the
+        units of :meth:`transform` and the contexts of :meth:`predict`, one
+        observation or chunk at a time."""
+        self._check_fitted()
+        return ContextTracker(self.levels_, bool(self.collapse_repeats), self.context_layer_)
 
     # ---------------------------------------------------------------- rows
     @property
@@ -306,8 +406,10 @@ class OutputsMixin:
         there), per predicted step: float64 of shape ``(n - n_episodes,)``,
         without building the full matrix.
 
-        Memory: :data:`PREDICTION_BYTES_PER_STEP` bytes a step, plus about
-        100 MB for the steps predicted at once (pieces of ``2**20``),
+        Memory:
+        :data:`~context_discovery.learning.outputs.PREDICTION_BYTES_PER_STEP`
+        bytes a step, plus about 100 MB for the steps predicted at once
+        (pieces of ``2**20``),
         checked before anything is computed.
 
         Raises
