@@ -267,7 +267,7 @@ def test_a_split_must_explain_the_held_out_events_better() -> None:
                    ).n_contexts == 2
 
 
-def test_em_is_started_several_ways_and_keeps_the_most_likely() -> None:
+def test_em_is_started_several_ways_and_keeps_the_most_likely(monkeypatch) -> None:
     events, regime = _two_regimes()
     calls: list[np.ndarray] = []
     real = fit_context_layer
@@ -277,12 +277,9 @@ def test_em_is_started_several_ways_and_keeps_the_most_likely() -> None:
         return real(events, init, *args, **kwargs)
 
     from context_discovery.learning.contexts import selection as sel
-    try:
-        sel.fit_context_layer = spy  # type: ignore[assignment]
-        top = np.zeros(len(regime), dtype=np.int64)  # a start that says nothing
-        layer, cand = sel.best_start(events, 2, 6, None, lambda: top)
-    finally:
-        sel.fit_context_layer = real  # type: ignore[assignment]
+    monkeypatch.setattr(sel, "fit_context_layer", spy)
+    top = np.zeros(len(regime), dtype=np.int64)  # a start that says nothing
+    layer, cand = sel.best_start(events, 2, 6, None, lambda: top)
     # each start runs MIN_ITER iterations, then the most likely one goes on
     # (from its parameters: no labels)
     assert len(calls) == 1 + len(RANDOM_START_BLOCKS) + 1 and calls[-1] is None
