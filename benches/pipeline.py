@@ -5,6 +5,22 @@ reference in the same run::
 
     python benches/pipeline.py                      # 1M and 10M steps, about a minute
     python benches/pipeline.py --large --out t.json # also 100M; the table as JSON too
+    python benches/pipeline.py --vs 79def21         # this install against a commit
+
+With ``--vs COMMIT`` (or ``--vs PYTHON``, an interpreter in which another
+version is installed) every stage runs at 10M steps (``--vs-steps``) in
+fresh processes of this install (A) and of the other (B), alternately
+A B A B ... ``--repeat`` pairs (default 3), and the table gives each
+side's median, the ratio A/B of each pair (median, min, max: pairing keeps
+the ratio meaningful when the shared machine's speed drifts) and each
+side's peak memory. A commit is built once into a virtual environment
+under ``--vs-cache`` (a git worktree of this repository and ``pip
+install`` of it: a few minutes). Stages the other version lacks (the
+tracker before it existed) show "-". Two stages join the four below in
+this mode: ``update`` (one ``tracker.update`` call from Python per step,
+1M steps) and ``whole`` (one process that simulates 10M steps, fits the
+defaults and transforms another 10M-step walk: its peak resident memory,
+the interpreter included).
 
 Stages, on rooms-world walks (default world and model):
 
@@ -56,17 +72,19 @@ import statistics
 import subprocess
 import sys
 import tempfile
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from bench_levels import median_time
-from bench_simulate import counting_ns, simulate_ns
 
 import context_discovery as cd
 
 STAGES = ("simulate", "fit", "transform", "tracker")
+#: The stages of ``--vs``: the four, one update per call, and the whole pipeline's peak.
+VS_STAGES = (*STAGES, "update", "whole")
+UPDATE_STEPS = 1_000_000  # the update stage's calls (at most)
 MODEL_STEPS = 10_000_000  # the model that transform and tracker use is fitted on this many
 CHUNK = 10_000_000  # the tracker's chunk
 LARGE = 100_000_000  # from here on one run by default
@@ -81,10 +99,11 @@ def _status_kib(key: str) -> int:
     raise KeyError(key)
 
 
-def _prepare(stage: str, n: int, model_path: str) -> Callable[[], object]:
+def _prepare(stage: str, n: int, model_path: str) -> Callable[[], object] | None:
     """The stage on ``n`` steps as a call, its input made here (not
     measured), after the same stage on a few thousand steps (one-time costs:
-    lazy imports, thread pools)."""
+    lazy imports, thread pools); None when this version lacks the stage.
+    ``whole`` is not warmed up: its memory is the whole process's."""
     world = cd.RoomsWorld()
     if stage == "simulate":
         cd.simulate(world, 5_000, seed=0)
@@ -99,13 +118,33 @@ def _prepare(stage: str, n: int, model_path: str) -> Callable[[], object]:
             FITTED.append(cd.HierarchicalTransitionModel().fit(train))
 
         return fit
+    if stage == "whole":
+        def whole() -> None:
+            train = cd.simulate(world, n, seed=0).observations
+            model = cd.HierarchicalTransitionModel().fit(train)
+            del train
+            model.transform(cd.simulate(world, n, seed=1).observations)
+
+        return whole
     model = cd.HierarchicalTransitionModel.load(model_path)
     test = cd.simulate(world, n, seed=1).observations
     if stage == "transform":
         model.transform(test[:5_000])
         return lambda: model.transform(test)
+    if not hasattr(model, "tracker"):  # a version before the tracker
+        return None
     tracker = model.tracker()
     tracker.update_many(test[:5_000])
+    if stage == "update":
+        symbols = [int(v) for v in test[:min(n, UPDATE_STEPS)]]
+
+        def update() -> None:
+            tracker.reset()
+            step = tracker.update
+            for v in symbols:
+                step(v)
+
+        return update
 
     def track() -> None:
         tracker.reset()
@@ -115,26 +154,42 @@ def _prepare(stage: str, n: int, model_path: str) -> Callable[[], object]:
     return track
 
 
-def run_stage(stage: str, n: int, model_path: str) -> dict[str, float]:
-    """In this (fresh) process: prepare, reset the peak mark, run the stage once."""
+def run_stage(stage: str, n: int, model_path: str) -> dict[str, float | None]:
+    """In this (fresh) process: prepare, reset the peak mark, run the stage
+    once. ``peak_mib``: the process's peak resident memory (``whole``'s
+    figure); ``peak_growth_mib``: the stage's own growth."""
     call = _prepare(stage, n, model_path)
+    if call is None:
+        return {"seconds": None, "peak_growth_mib": None, "peak_mib": None}
     before = _status_kib("VmRSS")
-    with open("/proc/self/clear_refs", "w") as fh:
-        fh.write("5")
-    seconds = median_time(call, 1)
+    if stage != "whole":
+        with open("/proc/self/clear_refs", "w") as fh:
+            fh.write("5")
+    start = time.perf_counter()
+    call()
+    seconds = time.perf_counter() - start
     peak = _status_kib("VmHWM")
-    if stage == "fit" and n == MODEL_STEPS:  # the model of transform and tracker, not timed
+    # the model of transform and tracker (the 10M fit's, or the first), not timed
+    if stage == "fit" and (n == MODEL_STEPS or not Path(model_path).exists()):
         FITTED[-1].save(model_path)
-    return {"seconds": seconds, "peak_growth_mib": (peak - before) / 1024}
+    return {"seconds": seconds, "peak_growth_mib": (peak - before) / 1024,
+            "peak_mib": peak / 1024}
+
+
+def run_child(python: str, stage: str, n: int, model_path: str) -> dict[str, Any]:
+    """``run_stage`` in a fresh interpreter ``python`` (this script, whichever
+    version that interpreter has installed)."""
+    out = subprocess.run(
+        [python, __file__, "--stage", stage, "--steps", str(n), "--model", model_path],
+        check=True, capture_output=True, text=True).stdout
+    result: dict[str, Any] = json.loads(out.strip().splitlines()[-1])
+    return result
 
 
 def measure(stage: str, n: int, repeat: int, model_path: str) -> dict[str, Any]:
     """One row: ``run_stage`` in ``repeat`` fresh interpreters; the median
     time and the largest peak."""
-    runs = [json.loads(subprocess.run(
-        [sys.executable, __file__, "--stage", stage, "--steps", str(n), "--model", model_path],
-        check=True, capture_output=True, text=True).stdout.strip().splitlines()[-1])
-        for _ in range(repeat)]
+    runs = [run_child(sys.executable, stage, n, model_path) for _ in range(repeat)]
     seconds = statistics.median(r["seconds"] for r in runs)
     return {"stage": stage, "steps": n, "runs": repeat, "seconds": seconds,
             "ns_per_step": seconds / n * 1e9,
@@ -153,6 +208,8 @@ def exponent(rows: list[dict[str, Any]], stage: str) -> float | None:
 
 def reference_ratios(n: int) -> dict[str, dict[str, float]]:
     """ns per step of the core and of the reference on the same ``n`` steps."""
+    from bench_simulate import counting_ns, simulate_ns  # the reference lives in tests/
+
     world = cd.RoomsWorld()
     rust, ref = simulate_ns(world, n, n, 0, 5, 3)
     seq = cd.simulate(world, n, seed=1).observations
@@ -191,6 +248,97 @@ def table(rows: list[dict[str, Any]], exponents: dict[str, float | None],
     return "\n".join(lines)
 
 
+def other_python(vs: str, cache: Path) -> tuple[str, str]:
+    """The interpreter of the other side and what it is: ``vs`` itself when it
+    is an executable file, else a commit of this repository, installed once
+    into ``cache/<hash>/venv`` from a git worktree (its build shown)."""
+    if Path(vs).is_file() and os.access(vs, os.X_OK):
+        version = subprocess.run([vs, "-c", "import context_discovery as cd; print(cd.__file__)"],
+                                 check=True, capture_output=True, text=True).stdout.strip()
+        return vs, f"{vs} ({version})"
+    root = Path(__file__).resolve().parents[1]
+    sha = subprocess.run(["git", "-C", str(root), "rev-parse", "--verify", f"{vs}^{{commit}}"],
+                         check=True, capture_output=True, text=True).stdout.strip()
+    home = cache / sha
+    python = home / "venv" / "bin" / "python"
+    if not python.exists():
+        print(f"building {sha[:12]} into {home} (once; a few minutes)", file=sys.stderr,
+              flush=True)
+        home.mkdir(parents=True, exist_ok=True)
+        if not (home / "src").exists():
+            subprocess.run(["git", "-C", str(root), "worktree", "add", "--detach",
+                            str(home / "src"), sha], check=True)
+        subprocess.run([sys.executable, "-m", "venv", str(home / "venv.part")], check=True)
+        subprocess.run([str(home / "venv.part" / "bin" / "python"), "-m", "pip", "install",
+                        "-q", str(home / "src")], check=True)
+        (home / "venv.part").rename(home / "venv")  # a half-built venv never counts
+    return str(python), f"commit {sha[:12]}"
+
+
+def _spread(values: list[float]) -> dict[str, float]:
+    return {"median": statistics.median(values), "min": min(values), "max": max(values)}
+
+
+def compare(python_b: str, n: int, repeat: int, tmp: Path) -> list[dict[str, Any]]:
+    """Every stage of :data:`VS_STAGES` at ``n`` steps, this install (A) and
+    ``python_b`` (B) alternately, ``repeat`` pairs each; each side fits and
+    reads its own model."""
+    rows = []
+    sides = {"A": (sys.executable, str(tmp / "model-a.npz")),
+             "B": (python_b, str(tmp / "model-b.npz"))}
+    for stage in VS_STAGES:
+        steps = min(n, UPDATE_STEPS) if stage == "update" else n
+        runs: dict[str, list[dict[str, Any]]] = {"A": [], "B": []}
+        for _ in range(repeat):
+            for side, (python, model) in sides.items():
+                runs[side].append(run_child(python, stage, n, model))
+        row: dict[str, Any] = {"stage": stage, "steps": steps, "runs": repeat}
+        for side, results in runs.items():
+            seconds = [r["seconds"] for r in results if r["seconds"] is not None]
+            row[side] = None if not seconds else {
+                "seconds": _spread(seconds),
+                "ns_per_step": statistics.median(seconds) / steps * 1e9,
+                "peak_mib": max(r["peak_mib"] for r in results),
+                "peak_growth_mib": max(r["peak_growth_mib"] for r in results)}
+        if row["A"] is not None and row["B"] is not None:
+            row["ratio"] = _spread([a["seconds"] / b["seconds"]
+                                    for a, b in zip(runs["A"], runs["B"], strict=True)])
+        rows.append(row)
+        print(f"  {stage}: " + ", ".join(
+            f"{side} {row[side]['seconds']['median']:.3f} s" for side in "AB" if row[side]),
+            file=sys.stderr, flush=True)
+    return rows
+
+
+def vs_table(rows: list[dict[str, Any]], b_name: str) -> str:
+    """The Markdown table of :func:`compare`."""
+    def side(r: dict[str, Any] | None, stage: str) -> str:
+        if r is None:
+            return "-"
+        if stage == "update":
+            return f"{r['ns_per_step'] / 1000:.2f} us/call"
+        return f"{r['seconds']['median']:.3f} s"
+
+    def peak(r: dict[str, Any] | None, stage: str) -> str:
+        if r is None:
+            return "-"
+        return f"{r['peak_mib' if stage == 'whole' else 'peak_growth_mib']:,.0f} MiB"
+
+    lines = [f"A: this install; B: {b_name}. Medians of {rows[0]['runs']} alternating pairs; "
+             "the ratio A/B per pair (median [min, max]); memory: the stage's peak growth "
+             "(`whole`: the process's peak).", "",
+             "| stage | steps | A | B | A/B | A memory | B memory |",
+             "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        ratio = r.get("ratio")
+        cell = "-" if ratio is None else (
+            f"**{ratio['median']:.2f}x** [{ratio['min']:.2f}, {ratio['max']:.2f}]")
+        lines.append(f"| {r['stage']} | {r['steps']:,} | {side(r['A'], r['stage'])} | "
+                     f"{side(r['B'], r['stage'])} | {cell} | {peak(r['A'], r['stage'])} | "
+                     f"{peak(r['B'], r['stage'])} |")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--large", action="store_true", help="also 100M steps")
@@ -199,18 +347,35 @@ def main(argv: list[str] | None = None) -> None:
                         help="runs per stage (default 3 below 100M steps, 1 from 100M)")
     parser.add_argument("--ref-steps", type=int, default=200_000)
     parser.add_argument("--out", type=Path, default=None, help="also write the table as JSON")
-    parser.add_argument("--stage", choices=STAGES, help=argparse.SUPPRESS)
+    parser.add_argument("--vs", default=None, metavar="COMMIT|PYTHON",
+                        help="compare with a commit (built once) or another interpreter")
+    parser.add_argument("--vs-steps", type=int, default=MODEL_STEPS,
+                        help="steps of every stage with --vs (default 10M)")
+    parser.add_argument("--vs-cache", type=Path,
+                        default=Path.home() / ".cache" / "context-discovery-bench",
+                        help="where --vs COMMIT builds its virtual environment")
+    parser.add_argument("--stage", choices=VS_STAGES, help=argparse.SUPPRESS)
     parser.add_argument("--steps", type=int, help=argparse.SUPPRESS)
     parser.add_argument("--model", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.stage is not None:  # a child: one stage, one size
         print(json.dumps(run_stage(args.stage, args.steps, args.model)))
         return
-    sizes = [1_000_000, 10_000_000] + [LARGE] * args.large + [1_000_000_000] * args.huge
     info = machine()
     print(f"{info['cpu']}, {info['cores']} cores, {info['memory_gib']} GiB; Python "
           f"{info['python']}, numpy {info['numpy']}, context-discovery "
           f"{info['context_discovery']}; {info['date']}", flush=True)
+    if args.vs is not None:
+        python_b, b_name = other_python(args.vs, args.vs_cache)
+        with tempfile.TemporaryDirectory() as tmp:
+            vs_rows = compare(python_b, args.vs_steps, args.repeat or 3, Path(tmp))
+        print(vs_table(vs_rows, b_name))
+        if args.out is not None:
+            command = " ".join(["python", "benches/pipeline.py", *(argv or sys.argv[1:])])
+            args.out.write_text(json.dumps({"command": command, "machine": info, "vs": b_name,
+                                            "rows": vs_rows}, indent=1) + "\n")
+        return
+    sizes = [1_000_000, 10_000_000] + [LARGE] * args.large + [1_000_000_000] * args.huge
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         model_path = str(Path(tmp) / "model.npz")

@@ -5,6 +5,7 @@
 //! several on native threads), [`rng`] (the
 //! value-stable generator), [`counting`] (sparse transition counting),
 //! [`chain`] (the hierarchy's levels: transform chain and fit-side step),
+//! [`kmeans`] (k-means of a level's spectral embedding),
 //! [`tracking`] (the chain step by step, with a state saved as bytes),
 //! [`labels`] (rare-node label propagation), [`sticky`] (the context
 //! layer's hidden chain: forward-backward and filtering) and [`alloc`] (fallible,
@@ -17,6 +18,7 @@
 pub mod alloc;
 pub mod chain;
 pub mod counting;
+pub mod kmeans;
 pub mod labels;
 pub mod rng;
 pub mod rooms;

@@ -17,6 +17,7 @@ __all__ = [
     "context_posteriors",
     "fill_many",
     "generate_room",
+    "kmeans_run",
     "lookup_transitions",
     "memory_limit",
     "next_level",
@@ -131,6 +132,16 @@ def pair_unit_counts(
 def run_length(
     seq: npt.NDArray[np.integer], starts: npt.NDArray[np.bool_] | None = None
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]: ...
+def kmeans_run(
+    x: npt.NDArray[np.float64],
+    weights: npt.NDArray[np.float64],
+    k: int,
+    first: int,
+    uniforms: npt.NDArray[np.float64],
+    trials: int,
+    max_iter: int,
+    tol: float,
+) -> tuple[npt.NDArray[np.int64], float]: ...
 def propagate_labels(
     indptr: npt.NDArray[np.int32] | npt.NDArray[np.int64],
     indices: npt.NDArray[np.int32] | npt.NDArray[np.int64],

@@ -2,8 +2,8 @@
 //! slices, release the interpreter around long work (catching any panic) and
 //! map each [`CoreError`] variant onto one class of
 //! `context_discovery.errors`. No algorithm lives here. One file per domain
-//! of the core (worlds, transitions, propagation, levels, contexts, tracker);
-//! this one holds what they share and the module itself.
+//! of the core (worlds, transitions, propagation, levels, clustering,
+//! contexts, tracker); this one holds what they share and the module itself.
 
 use std::borrow::Cow;
 
@@ -57,6 +57,7 @@ macro_rules! with_int_slice {
     }};
 }
 
+mod clustering;
 mod contexts;
 mod levels;
 mod propagation;
@@ -194,6 +195,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(levels::transform_levels, m)?)?;
     m.add_function(wrap_pyfunction!(levels::next_level, m)?)?;
     m.add_function(wrap_pyfunction!(worlds::fill_many, m)?)?;
+    m.add_function(wrap_pyfunction!(clustering::kmeans_run, m)?)?;
     m.add_function(wrap_pyfunction!(contexts::context_expected_counts, m)?)?;
     m.add_function(wrap_pyfunction!(contexts::context_filter, m)?)?;
     m.add_function(wrap_pyfunction!(contexts::context_posteriors, m)?)?;

@@ -54,7 +54,6 @@ labels.
 
 from __future__ import annotations
 
-import warnings
 from typing import Literal, overload
 
 import numpy as np
@@ -65,6 +64,7 @@ from sklearn.utils import check_random_state
 
 from ..errors import InvalidParameterError, InvalidTypeError
 from ..validation import check_choice, check_int
+from .kmeans import kmeans_labels
 
 __all__ = [
     "DENSE_LIMIT",
@@ -392,10 +392,11 @@ def cluster(
         of points, every point is its own cluster (labels ``0..n_points-1`` in
         the canonical order); no error.
     method : {"kmeans", "agglomerative"}, default "kmeans"
-        ``"kmeans"``: scikit-learn's KMeans (k-means++, ``n_init`` restarts),
-        with ``weights`` as sample weights. ``"agglomerative"``: Ward linkage
-        (scikit-learn's when ``weights`` is None, the paper's choice; a
-        weighted Ward otherwise).
+        ``"kmeans"``: k-means (k-means++, ``n_init`` restarts; the native
+        :func:`~context_discovery.learning.kmeans.kmeans_labels`, which
+        follows scikit-learn's KMeans), with ``weights`` as sample weights.
+        ``"agglomerative"``: Ward linkage (scikit-learn's when ``weights``
+        is None, the paper's choice; a weighted Ward otherwise).
     weights : ndarray of shape (n_points,), optional
         Non-negative point weights (e.g. node frequency or time spent).
     random_state : int, RandomState or None
@@ -436,14 +437,9 @@ def cluster(
     if n_clusters == 1:
         return np.zeros(n, dtype=np.int64)
     if method == "kmeans":
-        from sklearn.cluster import KMeans
-
         n_distinct = np.unique(x, axis=0).shape[0]
         k = min(int(n_clusters), n_distinct)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # ConvergenceWarning on duplicate points
-            km = KMeans(n_clusters=k, n_init=n_init, random_state=check_random_state(random_state))
-            labels = km.fit(x, sample_weight=w).labels_
+        labels = kmeans_labels(x, k, w, random_state, n_init) if k > 1 else np.zeros(n)
     elif w is None:
         from sklearn.cluster import AgglomerativeClustering
 
