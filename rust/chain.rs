@@ -33,7 +33,7 @@ use crate::counting::{symbol, PairIndex, Symbol};
 use crate::{core_err, Result};
 
 mod next_level;
-pub use next_level::{next_level, NextLevel};
+pub use next_level::{next_level, next_level_unit_steps, NextLevel};
 
 /// An integer output type of the chain.
 pub trait Unit: Copy + Send {

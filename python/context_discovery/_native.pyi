@@ -159,7 +159,7 @@ def transform_levels(
 ) -> npt.NDArray[np.signedinteger]: ...
 def next_level(
     nodes: npt.NDArray[np.int64],
-    times: npt.NDArray[np.int64],
+    times: npt.NDArray[np.int64] | None,
     starts: npt.NDArray[np.bool_],
     durations: npt.NDArray[np.float64] | None,
     units: npt.NDArray[np.int64],

@@ -141,29 +141,33 @@ pub(super) fn transform_levels<'py>(
 
 /// The next level's `(seq, times, starts, durations)` from a level's nodes:
 /// `_relabel(_node_stream(nodes, times, starts, collapse, durations), units,
-/// collapse)` of `learning/hierarchy.py` (see `rust/chain.rs`).
+/// collapse)` of `learning/hierarchy.py` (see `rust/chain.rs`). `times`
+/// None: element `i` is at time `i` and lasts one step (level 0; then
+/// `durations` must be None too).
 #[pyfunction]
 #[pyo3(signature = (nodes, times, starts, durations, units, collapse))]
 pub(super) fn next_level<'py>(
     py: Python<'py>,
     nodes: &Bound<'py, PyAny>,
-    times: &Bound<'py, PyAny>,
+    times: Option<&Bound<'py, PyAny>>,
     starts: &Bound<'py, PyAny>,
     durations: Option<&Bound<'py, PyAny>>,
     units: &Bound<'py, PyAny>,
     collapse: bool,
 ) -> PyResult<NextLevelArrays<'py>> {
     let nodes = array::<i64, Ix1>(nodes, "nodes", "a 1-D int64 array")?;
-    let times = array::<i64, Ix1>(times, "times", "a 1-D int64 array")?;
+    let times = times
+        .filter(|t| !t.is_none())
+        .map(|t| array::<i64, Ix1>(t, "times", "a 1-D int64 array or None"))
+        .transpose()?;
     let starts = array::<bool, Ix1>(starts, "starts", "a 1-D bool array")?;
     let durations = durations
         .filter(|d| !d.is_none())
         .map(|d| array::<f64, Ix1>(d, "durations", "a 1-D float64 array or None"))
         .transpose()?;
     let units = array::<i64, Ix1>(units, "units", "a 1-D int64 array")?;
-    let (n, t, s, u) = (
+    let (n, s, u) = (
         seq_slice(&nodes, "nodes")?,
-        seq_slice(&times, "times")?,
         seq_slice(&starts, "starts")?,
         seq_slice(&units, "units")?,
     );
@@ -171,7 +175,18 @@ pub(super) fn next_level<'py>(
         .as_ref()
         .map(|d| seq_slice(d, "durations"))
         .transpose()?;
-    let next = detached(py, || chain::next_level(n, t, s, d, u, collapse))?;
+    let next = match times.as_ref() {
+        Some(t) => {
+            let t = seq_slice(t, "times")?;
+            detached(py, || chain::next_level(n, t, s, d, u, collapse))?
+        }
+        None if d.is_some() => {
+            return Err(InvalidParameterError::new_err(
+                "durations must be None when times is None (one step each)",
+            ))
+        }
+        None => detached(py, || chain::next_level_unit_steps(n, s, u, collapse))?,
+    };
     Ok((
         next.seq.into_pyarray(py),
         next.times.into_pyarray(py),

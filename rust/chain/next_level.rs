@@ -81,6 +81,84 @@ pub fn next_level(
             durations.map_or_else(|| "None".to_string(), |d| d.len().to_string())
         ));
     }
+    next_level_of(
+        nodes,
+        starts,
+        Steps::Given { times, durations },
+        units,
+        collapse,
+    )
+}
+
+/// [`next_level`] of level 0, whose element `i` is at time `i` and lasts
+/// one step: the same result as `times = 0..n` and `durations` all 1.0
+/// (sums of ones are exact in any order), without those two arrays (16
+/// bytes a step).
+pub fn next_level_unit_steps(
+    nodes: &[i64],
+    starts: &[bool],
+    units: &[i64],
+    collapse: bool,
+) -> Result<NextLevel> {
+    let n = nodes.len() + 1;
+    if starts.len() != n {
+        return Err(core_err!(
+            Sequence,
+            "starts must have len(nodes) + 1 = {n} elements, got {}",
+            starts.len()
+        ));
+    }
+    next_level_of(nodes, starts, Steps::Unit, units, collapse)
+}
+
+/// When each element of a level happened and how long it lasted.
+#[derive(Clone, Copy)]
+enum Steps<'a> {
+    /// Element `i` at time `i`, one step long.
+    Unit,
+    /// Given per element; durations unknown when None.
+    Given {
+        times: &'a [i64],
+        durations: Option<&'a [f64]>,
+    },
+}
+
+impl Steps<'_> {
+    fn time(&self, element: usize) -> i64 {
+        match self {
+            Steps::Unit => element as i64,
+            Steps::Given { times, .. } => times[element],
+        }
+    }
+
+    fn has_durations(&self) -> bool {
+        !matches!(
+            self,
+            Steps::Given {
+                durations: None,
+                ..
+            }
+        )
+    }
+
+    /// The summed durations of elements `first..end` (as reduceat sums them).
+    fn duration(&self, first: usize, end: usize) -> f64 {
+        match self {
+            Steps::Unit => (end - first) as f64,
+            Steps::Given { durations, .. } => {
+                durations.map_or(0.0, |d| reduceat_segment(&d[first..end]))
+            }
+        }
+    }
+}
+
+fn next_level_of(
+    nodes: &[i64],
+    starts: &[bool],
+    steps: Steps<'_>,
+    units: &[i64],
+    collapse: bool,
+) -> Result<NextLevel> {
     for (i, &u) in units.iter().enumerate() {
         if !(0..=i64::from(u32::MAX)).contains(&u) {
             return Err(core_err!(
@@ -94,7 +172,7 @@ pub fn next_level(
         seq: Vec::new(),
         times: Vec::new(),
         starts: Vec::new(),
-        durations: durations.map(|_| Vec::new()),
+        durations: steps.has_durations().then(Vec::new),
     };
     // The durations of the stream nodes merged into the current output
     // element (summed as reduceat sums them when it closes).
@@ -108,8 +186,8 @@ pub fn next_level(
     // Close the current stream node [first, end) of `durations` and hand its
     // duration to the current output element.
     let close_node = |first: usize, end: usize, segment: &mut Vec<f64>| -> Result<()> {
-        if let Some(d) = durations {
-            try_push(segment, reduceat_segment(&d[first..end]), "the durations")?;
+        if steps.has_durations() {
+            try_push(segment, steps.duration(first, end), "the durations")?;
         }
         Ok(())
     };
@@ -154,7 +232,7 @@ pub fn next_level(
         last_unit = unit;
         close_element(&mut segment, &mut out)?;
         try_push(&mut out.seq, unit, what)?;
-        try_push(&mut out.times, times[i + 1], what)?;
+        try_push(&mut out.times, steps.time(i + 1), what)?;
         try_push(&mut out.starts, st, what)?;
     }
     if let Some(first) = node_first {
@@ -255,6 +333,14 @@ mod tests {
             let plain = next_level(&nodes, &times, &starts, None, &units, collapse).unwrap();
             assert_eq!(plain.seq, want.seq);
             assert_eq!(plain.durations, None);
+            let index: Vec<i64> = (0..n as i64).collect();
+            let ones = vec![1.0; n];
+            let unit = next_level_unit_steps(&nodes, &starts, &units, collapse).unwrap();
+            assert_eq!(
+                unit,
+                next_level(&nodes, &index, &starts, Some(&ones), &units, collapse).unwrap(),
+                "trial {trial}"
+            );
         }
     }
 
@@ -263,6 +349,8 @@ mod tests {
         let err = next_level(&[0, 2], &[0, 1, 2], &[true; 3], None, &[0, 1], true).unwrap_err();
         assert!(err.to_string().contains("element 1 is 2"), "{err}");
         let err = next_level(&[0], &[0, 1, 2], &[true; 3], None, &[0], true).unwrap_err();
+        assert!(err.to_string().contains("len(nodes) + 1 = 2"), "{err}");
+        let err = next_level_unit_steps(&[0], &[true; 3], &[0], true).unwrap_err();
         assert!(err.to_string().contains("len(nodes) + 1 = 2"), "{err}");
         let empty = next_level(&[], &[5], &[true], Some(&[1.0]), &[], true).unwrap();
         assert!(empty.seq.is_empty() && empty.durations == Some(vec![]));
