@@ -1,9 +1,17 @@
-"""Sparse transition counting, in the Rust core, in O(n).
+"""Sequences with episodes, and sparse transition counting in the Rust core,
+in O(n).
 
 A sequence is a 1-D array of non-negative integer symbols (any integer dtype,
 values below ``2**32``), or a list of such arrays: episodes, between which no
 transition is counted. Instead of a list, a boolean ``starts`` mask of the
 sequence's length may mark the first element of each episode.
+
+:class:`Episodes` is such a sequence once checked: made by
+:func:`as_episodes`, the one place where observations are validated (the
+estimator calls it once per public method, at the edge), and read by the
+library's internal kernels without any check again. The public functions
+here (:func:`transitions`, :func:`transition_counts`, ...) check their
+arguments and call the same kernels.
 
 Transition ids are the row indices of the unique pairs ``(a, b)`` sorted
 lexicographically; steps with no transition carry -1. ``lookup_transitions``
@@ -14,15 +22,19 @@ fitted model's), with -1 for transitions not in it.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 from scipy import sparse
 
 from .. import _native
-from ..errors import InvalidParameterError, SequenceError
+from ..errors import InvalidParameterError, InvalidTypeError, SequenceError
 from ..validation import as_int_array, check_int
+from .chunks import Chunks, concatenated
 
 __all__ = [
+    "Episodes",
+    "as_episodes",
     "transitions",
     "lookup_transitions",
     "transition_counts",
@@ -37,6 +49,109 @@ SequenceLike = np.ndarray | Sequence[np.ndarray] | Sequence[int]
 
 #: The most nodes a count matrix may have (the Rust core's index limit).
 _MAX_NODES = 2**32 - 1
+
+
+@dataclass(frozen=True, eq=False)
+class Episodes:
+    """A sequence of symbols with its episode boundaries, checked.
+
+    Made by :func:`as_episodes` (which checks the observations) and trusted
+    from there on: the estimator's stages and the private kernels of the
+    library read it without checking it again. Build it only with
+    :func:`as_episodes`; :class:`~context_discovery.learning.chunks.Chunks`
+    (one sequence too long to hold) stay a different input.
+
+    Attributes
+    ----------
+    symbols : ndarray of int, shape (n,)
+        The non-negative symbols, 1-D, C-contiguous, in native byte order and
+        in any integer dtype (the Rust core reads them all in place): the
+        caller's own array when it already is one (no copy; an int64 array
+        stays int64), else a new one (a list of episodes joined, a list of
+        ints, a non-contiguous view).
+    starts : ndarray of bool, shape (n,)
+        True at the first step of each episode, and always at step 0 when
+        ``n > 0`` (one array is one episode).
+    """
+
+    symbols: np.ndarray
+    starts: np.ndarray
+
+    @property
+    def n_steps(self) -> int:
+        """The number of steps ``n``."""
+        return int(self.symbols.shape[0])
+
+    def within(self) -> np.ndarray:
+        """Which transitions ``t -> t+1`` stay inside an episode: bool of
+        shape ``(n - 1,)`` (empty for ``n <= 1``)."""
+        return ~self.starts[1:]
+
+
+def as_episodes(observations: object, name: str = "observations") -> Episodes:
+    """Check observations once and return them as :class:`Episodes`.
+
+    The one place where the library checks observations (what ``fit``,
+    ``transform``, ``predict`` and the other outputs read); the internal
+    kernels take the result as it is.
+
+    Parameters
+    ----------
+    observations : array_like of int, shape (n,), list of such arrays, Chunks or Episodes
+        One sequence of non-negative integer symbols, or a list of episodes
+        (joined: one copy). A 1-D integer array is used in place, in its own
+        dtype. :class:`~context_discovery.learning.chunks.Chunks` are joined
+        into one episode (a copy); an :class:`Episodes` is returned as it is.
+    name : str, default "observations"
+        What error messages call the argument.
+
+    Returns
+    -------
+    Episodes
+
+    Raises
+    ------
+    InvalidTypeError
+        For a sparse matrix or symbols that are not integers.
+    InvalidParameterError
+        For an array that is not 1-D.
+    SequenceError
+        For negative symbols or a ragged nesting.
+    """
+    if isinstance(observations, Episodes):
+        return observations
+    if isinstance(observations, Chunks):
+        return _episodes(concatenated(observations), None, owned=True)
+    if sparse.issparse(observations):
+        raise InvalidTypeError(f"{name} must be a dense sequence of integer symbols, got "
+                               f"a sparse {type(observations).__name__}")
+    seq, starts = as_sequence(observations, name=name)  # type: ignore[arg-type]
+    if seq.size and seq.min() < 0:
+        raise SequenceError(f"{name} must be non-negative integers, got {seq.min()}")
+    # without a starts argument, as_sequence's mask (of a list) is a new array
+    return _episodes(seq, starts, owned=True)
+
+
+def _episodes(symbols: np.ndarray, starts: np.ndarray | None, owned: bool) -> Episodes:
+    """Checked symbols and their starts (None: one episode) as
+    :class:`Episodes`, step 0 marked a start: in place when the mask is
+    ``owned`` (made by the caller), else in a copy when it is not marked."""
+    n = symbols.shape[0]
+    if starts is None:
+        starts = np.zeros(n, dtype=bool)
+    elif n and not starts[0] and not owned:
+        starts = starts.copy()
+    if n:
+        starts[0] = True
+    return Episodes(np.ascontiguousarray(symbols), starts)
+
+
+def _checked(seq: SequenceLike, starts: np.ndarray | None) -> Episodes:
+    """The public functions' ``seq`` and ``starts`` as :class:`Episodes`
+    (:func:`as_sequence`'s checks; the Rust core refuses negative symbols
+    with its own message)."""
+    flat, mask = as_sequence(seq, starts)
+    return _episodes(flat, mask, owned=starts is None)
 
 
 def as_sequence(
@@ -108,8 +223,12 @@ def transitions(
         The unique transitions ``(a, b)``, sorted lexicographically; a node
         id is a row index.
     """
-    flat, mask = as_sequence(seq, starts)
-    return _native.transitions(flat, mask)
+    return _transitions(_checked(seq, starts))
+
+
+def _transitions(episodes: Episodes) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`transitions` of checked episodes (the kernel: no check)."""
+    return _native.transitions(episodes.symbols, episodes.starts)
 
 
 def lookup_transitions(
@@ -147,8 +266,8 @@ def lookup_transitions(
     TypeError
         If ``seq`` or ``pairs`` does not hold integers.
     """
-    flat, mask = as_sequence(seq, starts)
-    return _native.lookup_transitions(flat, _pair_table(pairs), mask)
+    episodes = _checked(seq, starts)
+    return _native.lookup_transitions(episodes.symbols, _pair_table(pairs), episodes.starts)
 
 
 def _pair_table(pairs: object) -> np.ndarray:
@@ -184,9 +303,14 @@ def transition_counts(nodes: np.ndarray, n_nodes: int) -> sparse.csr_array:
         # checked here: the int64 copy below would wrap ids above 2**63 negative
         raise SequenceError(f"node ids must be in [-1, {n_nodes - 1}] (n_nodes = {n_nodes}), "
                             f"got {int(arr.max())}")
-    arr = np.ascontiguousarray(arr, dtype=np.int64)
-    indptr, indices, data = _native.transition_counts(arr, int(n_nodes))
-    counts = sparse.csr_array((data, indices, indptr), shape=(int(n_nodes), int(n_nodes)))
+    return _transition_counts(np.ascontiguousarray(arr, dtype=np.int64), int(n_nodes))
+
+
+def _transition_counts(nodes: np.ndarray, n_nodes: int) -> sparse.csr_array:
+    """:func:`transition_counts` of checked node ids (int64, C-contiguous;
+    the Rust core still refuses ids out of range)."""
+    indptr, indices, data = _native.transition_counts(nodes, n_nodes)
+    counts = sparse.csr_array((data, indices, indptr), shape=(n_nodes, n_nodes))
     counts.has_sorted_indices = True
     return counts
 
@@ -218,8 +342,15 @@ def pair_unit_counts(
     n_pairs = check_int("n_pairs", n_pairs, 0, 2**63 - 1)
     n_units = check_int("n_units", n_units, 0, 2**63 - 1)
     ids = np.ascontiguousarray(as_int_array(pairs, "pairs"), dtype=np.int64)
-    return _native.pair_unit_counts(ids, np.ascontiguousarray(as_int_array(units, "units")),
-                                    n_pairs, n_units)
+    return _pair_unit_counts(ids, np.ascontiguousarray(as_int_array(units, "units")), n_pairs,
+                             n_units)
+
+
+def _pair_unit_counts(pairs: np.ndarray, units: np.ndarray, n_pairs: int,
+                      n_units: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`pair_unit_counts` of checked arguments (``pairs`` int64 and
+    ``units`` C-contiguous; the Rust core still refuses ids out of range)."""
+    return _native.pair_unit_counts(pairs, units, n_pairs, n_units)
 
 
 #: Ids counted at once by :func:`node_occurrences` (at least; see there).
@@ -245,12 +376,17 @@ def node_occurrences(nodes: np.ndarray, n_nodes: int) -> np.ndarray:
         temporary as long as ``nodes``.
     """
     n_nodes = check_int("n_nodes", n_nodes, 0, _MAX_NODES)
-    arr = as_int_array(nodes, "nodes")
+    return _node_occurrences(as_int_array(nodes, "nodes"), n_nodes, check=True)
+
+
+def _node_occurrences(nodes: np.ndarray, n_nodes: int, check: bool = False) -> np.ndarray:
+    """:func:`node_occurrences` of node ids in ``[-1, n_nodes)`` (checked
+    piece by piece with ``check``, as the public function does)."""
     counts = np.zeros(n_nodes, dtype=np.int64)
     piece = max(_PIECE, n_nodes)
-    for lo in range(0, arr.shape[0], piece):
-        ids = arr[lo:lo + piece]
-        if ids.min() < -1 or ids.max() >= n_nodes:
+    for lo in range(0, nodes.shape[0], piece):
+        ids = nodes[lo:lo + piece]
+        if check and (ids.min() < -1 or ids.max() >= n_nodes):
             raise SequenceError(f"node ids must be in [-1, {n_nodes - 1}] (n_nodes = "
                                 f"{n_nodes}), got {ids.min()} to {ids.max()}")
         counts += np.bincount(ids[ids >= 0], minlength=n_nodes)
@@ -270,8 +406,8 @@ def run_length(
         The index of each run's first element. A run also ends where an
         episode starts.
     """
-    flat, mask = as_sequence(seq, starts)
-    return _native.run_length(flat, mask)
+    episodes = _checked(seq, starts)
+    return _native.run_length(episodes.symbols, episodes.starts)
 
 
 def symbol_counts(seq: SequenceLike, n_symbols: int | None = None) -> sparse.csr_array:
@@ -283,10 +419,11 @@ def symbol_counts(seq: SequenceLike, n_symbols: int | None = None) -> sparse.csr
     scipy.sparse.csr_array of float64, shape (n_symbols, n_symbols)
         ``n_symbols`` defaults to ``max(seq) + 1``.
     """
-    nodes, pairs = transitions(seq)
-    occ = node_occurrences(nodes, pairs.shape[0]).astype(np.float64)
+    episodes = _checked(seq, None)
+    nodes, pairs = _transitions(episodes)
+    occ = _node_occurrences(nodes, pairs.shape[0]).astype(np.float64)
     if n_symbols is None:
-        flat = as_sequence(seq)[0]
+        flat = episodes.symbols
         n = int(flat.max()) + 1 if flat.size else 0
     else:
         n = check_int("n_symbols", n_symbols, 0)

@@ -17,8 +17,8 @@ from typing import Any
 import numpy as np
 
 from . import metrics
+from .counting import as_episodes
 from .hierarchy import HierarchicalTransitionModel
-from .levels import checked_symbols
 
 __all__ = ["LevelScores", "LevelSize", "Evaluation", "level_sizes", "score_level",
            "evaluate_levels", "unit_rows", "n_rows"]
@@ -30,9 +30,9 @@ def unit_rows(model: HierarchicalTransitionModel, observations: object) -> np.nd
     contexts (``model.predict``) as the last row, in one pass over the
     levels; shape (:func:`n_rows`, n), in ``transform``'s dtype."""
     model._check_fitted()
-    symbols, starts = checked_symbols(observations)
-    # the estimator's one-pass rows (levels and contexts), as transform and predict use them
-    return model._rows(symbols, starts, list(range(n_rows(model))))
+    # checked once; the estimator's one-pass rows (levels and contexts), as
+    # transform and predict make them
+    return model._rows(as_episodes(observations), list(range(n_rows(model))))
 
 
 def n_rows(model: HierarchicalTransitionModel) -> int:

@@ -47,7 +47,8 @@ from .contexts.selection import (
     ContextSettings,
     fit_contexts,
 )
-from .levels import Level, SymbolSequence, fit_level, level0, normalized_cut
+from .counting import Episodes, as_episodes
+from .levels import Level, fit_level, level0, normalized_cut
 from .outputs import OutputsMixin
 from .prediction import NextObservationModel
 from .stack import (
@@ -334,10 +335,11 @@ class HierarchicalTransitionModel(OutputsMixin, BaseEstimator):
             other chunks on a later pass.
         """
         settings = self._stack_settings()
-        if isinstance(observations, Chunks):
-            # fit reads chunks several times: each pass must see the first's data
-            observations = observations.same_every_pass()
-        data0, lift0, seq0 = level0(observations, settings.collapse)
+        # checked once, here (chunks as read; each pass must see the first's data)
+        walk = (observations.same_every_pass() if isinstance(observations, Chunks)
+                else as_episodes(observations))
+        seq0 = walk if isinstance(walk, Episodes) else None
+        data0, lift0 = level0(walk, settings.collapse)
         if progress is not None:
             progress(0, settings.n_restarts * len(settings.schedule))
         seeds = check_random_state(self.random_state).randint(
@@ -354,14 +356,12 @@ class HierarchicalTransitionModel(OutputsMixin, BaseEstimator):
             self._check_context_level()
             # every level's units over the training walk, in one pass: the
             # context layer's events and the prediction counts (chunks: later)
-            rows = (None if seq0 is None else
-                    self._units(seq0.symbols, seq0.starts, list(range(self.n_levels_))))
+            rows = None if seq0 is None else self._units(seq0, list(range(self.n_levels_)))
             if self.n_contexts is not None:
-                self._fit_contexts(observations, seq0, rows, settings, stack)
-        # the training walk's units become the prediction counts (a few MB;
-        # the walk itself is not kept)
+                self._fit_contexts(walk, seq0, rows, settings, stack)
+        # the training walk's units become the prediction counts (a few MB; the walk is not kept)
         if seq0 is None:  # chunks: their units, one chunk at a time
-            chunks = cast(Chunks, observations)
+            chunks = cast(Chunks, walk)
             prediction = NextObservationModel().fit_chunks(
                 zip(chunks, self._chunk_rows(chunks, list(range(self._n_rows))),
                     strict=True))
@@ -370,7 +370,7 @@ class HierarchicalTransitionModel(OutputsMixin, BaseEstimator):
             layer = self.context_layer_
             units = list(rows) if layer is None else [
                 *rows, layer.labels(rows[layer.level], seq0.starts, dtype=rows.dtype)]
-            prediction = NextObservationModel().fit(seq0.symbols, units, starts=seq0.starts)
+            prediction = NextObservationModel()._fit(seq0, units)
         self._set_prediction(prediction)
         return self
 
@@ -404,7 +404,7 @@ class HierarchicalTransitionModel(OutputsMixin, BaseEstimator):
         self.context_selection_ = selection
         self.n_contexts_ = layer.n_contexts
 
-    def _fit_contexts(self, observations: object, seq0: SymbolSequence | None,
+    def _fit_contexts(self, observations: object, seq0: Episodes | None,
                       level_rows: np.ndarray | None, settings: StackSettings,
                       stack: FittedStack) -> None:
         """The contexts stage on the fitted levels
@@ -429,14 +429,14 @@ class HierarchicalTransitionModel(OutputsMixin, BaseEstimator):
         self._set_contexts(*fit_contexts(context_settings, self.levels_, starts, rows_of,
                                          top_level))
 
-    def _rows_of(self, observations: object, seq0: SymbolSequence | None,
+    def _rows_of(self, observations: object, seq0: Episodes | None,
                  levels: list[Level], chosen: list[int]) -> np.ndarray:
         """Rows ``chosen`` of the units of ``levels`` over the training walk
         (chunks joined row by row: a byte per step and row)."""
         if seq0 is not None:
-            return self._units(seq0.symbols, seq0.starts, chosen, levels)
+            return self._units(seq0, chosen, levels)
         tracker = ContextTracker(levels, bool(self.collapse_repeats))
-        return np.concatenate([tracker.update_many(chunk)[chosen]
+        return np.concatenate([tracker._update(chunk)[0][chosen]
                                for chunk in cast(Chunks, observations)], axis=1)
 
     def _set_prediction(self, model: NextObservationModel) -> None:
@@ -452,11 +452,11 @@ class HierarchicalTransitionModel(OutputsMixin, BaseEstimator):
                 "This HierarchicalTransitionModel is not fitted yet: call fit() first"
             )
 
-    def _units(self, symbols: np.ndarray, starts: np.ndarray | None, chosen: list[int],
+    def _units(self, episodes: Episodes, chosen: list[int],
                levels: Sequence[Level] | None = None) -> np.ndarray:
         """Rows ``chosen`` of the units of ``levels`` (default: the fitted
-        levels) for checked symbols, in one native pass."""
-        return stack_units(self.levels_ if levels is None else levels, symbols, starts, chosen,
+        levels) for checked episodes, in one native pass."""
+        return stack_units(self.levels_ if levels is None else levels, episodes, chosen,
                            bool(self.collapse_repeats))
 
     def __sklearn_tags__(self) -> Tags:

@@ -26,10 +26,11 @@ import numpy as np
 import scipy.sparse as sp
 
 from .. import _native
-from ..errors import FileFormatError, FitError, InvalidTypeError, SequenceError
+from ..errors import FileFormatError, FitError
 from ..files import npz_array, npz_int
-from . import counting, spectral
-from .chunks import Chunks, concatenated, next_level_of_chunks, transition_tables
+from . import spectral
+from .chunks import Chunks, next_level_of_chunks, transition_tables
+from .counting import Episodes, _node_occurrences, _transition_counts, _transitions
 
 __all__ = [
     "Level",
@@ -45,9 +46,6 @@ __all__ = [
     "level_sequence_of",
     "propagate_units",
     "normalized_cut",
-    "checked_symbols",
-    "level0_sequence",
-    "SymbolSequence",
     "units_dtype",
 ]
 
@@ -201,12 +199,15 @@ class LevelData:
 
 
 def level_data(seq: np.ndarray, starts: np.ndarray, durations: np.ndarray | None) -> LevelData:
-    """The :class:`LevelData` of a sequence (int64 symbols, bool episode
-    starts, and the steps each element covers or None)."""
-    nodes, pairs = counting.transitions(seq, starts)
+    """The :class:`LevelData` of a checked sequence (non-negative integer
+    symbols, C-contiguous; bool episode starts, of which element 0 is one
+    whatever it holds; and the steps each element covers or None), counted
+    by the kernels of
+    :mod:`~context_discovery.learning.counting` without a check again."""
+    nodes, pairs = _transitions(Episodes(seq, starts))
     m = pairs.shape[0]
-    occurrences = counting.node_occurrences(nodes, m)
-    return LevelData(nodes, pairs, counting.transition_counts(nodes, m),
+    occurrences = _node_occurrences(nodes, m)
+    return LevelData(nodes, pairs, _transition_counts(nodes, m),
                      occurrences.astype(np.float64), durations, int(occurrences.sum()))
 
 
@@ -333,9 +334,10 @@ class NodeStream:
 
 @dataclass(frozen=True, eq=False)
 class LevelSequence:
-    """A level's sequence: symbols (int64), the step each became known
-    (int64), episode starts (bool) and the steps each covers (float64, or
-    None when unknown), all of one length."""
+    """A level's sequence: symbols (int64; level 0's in the observations'
+    own integer dtype), the step each became known (int64), episode starts
+    (bool) and the steps each covers (float64, or None when unknown), all of
+    one length."""
 
     symbols: np.ndarray
     times: np.ndarray
@@ -395,44 +397,6 @@ def normalized_cut(counts: sp.csr_array, units: np.ndarray) -> float:
     return float(np.sum((vol[ok] - inside[ok]) / vol[ok]))
 
 
-def checked_symbols(observations: object) -> tuple[np.ndarray, np.ndarray | None]:
-    """Observations (an array, a list of episodes, or
-    :class:`~context_discovery.learning.chunks.Chunks`) validated as one 1-D
-    integer array, without a copy when they already are one (chunks are
-    joined: a copy), plus the episode-start mask (None for one sequence)."""
-    if isinstance(observations, Chunks):
-        return concatenated(observations), None
-    if sp.issparse(observations):
-        raise InvalidTypeError("observations must be a dense sequence of integer symbols, got "
-                               f"a sparse {type(observations).__name__}")
-    seq, starts = counting.as_sequence(observations, name="observations")  # type: ignore[arg-type]
-    if seq.size and seq.min() < 0:
-        raise SequenceError(f"observations must be non-negative integers, got {seq.min()}")
-    return seq, starts
-
-
-@dataclass(frozen=True, eq=False)
-class SymbolSequence:
-    """Level 0's sequence as ``fit`` and ``transform`` read it: int64
-    symbols, one per step, and the episode starts (bool, True at step 0),
-    of one length. Unlike a :class:`LevelSequence` it holds no times (step
-    ``t`` is time ``t``), so a walk costs 9 bytes a step here, not 17."""
-
-    symbols: np.ndarray
-    starts: np.ndarray
-
-
-def level0_sequence(observations: object) -> SymbolSequence:
-    """Validate observations (array or list of episodes) as level 0's
-    sequence: int64 symbols, one step each."""
-    seq, starts = checked_symbols(observations)
-    seq = seq.astype(np.int64, copy=False)
-    starts = np.zeros(seq.shape[0], dtype=bool) if starts is None else starts.copy()
-    if seq.size:
-        starts[0] = True
-    return SymbolSequence(seq, starts)
-
-
 def units_dtype(levels: Sequence[Level]) -> str:
     """The smallest signed integer dtype that holds every unit and -1."""
     largest = max((lv.n_units - 1 for lv in levels), default=0)
@@ -442,16 +406,18 @@ def units_dtype(levels: Sequence[Level]) -> str:
     return "int64"
 
 
-def level0(observations: object, collapse: bool) -> tuple[
-        LevelData, Callable[[np.ndarray], LevelSequence], SymbolSequence | None]:
+def level0(observations: Episodes | Chunks, collapse: bool) -> tuple[
+        LevelData, Callable[[np.ndarray], LevelSequence]]:
     """Level 0 of ``fit``: its :class:`LevelData` (which does not depend on
-    the seed: computed once for all restarts), the function making level 1's
-    sequence from level 0's units (what :func:`next_sequence` of level 0's
-    :func:`node_stream` gives), and level 0's sequence.
+    the seed: computed once for all restarts) and the function making level
+    1's sequence from level 0's units (what :func:`next_sequence` of level
+    0's :func:`node_stream` gives), from checked
+    :class:`~context_discovery.learning.counting.Episodes` (level 0's
+    sequence: step ``t`` is time ``t``).
 
     For :class:`~context_discovery.learning.chunks.Chunks` the data is
-    counted in one pass over the chunks, no node is kept, each call of the
-    function reads the chunks once more, and the sequence is None.
+    counted in one pass over the chunks, no node is kept, and each call of
+    the function reads the chunks once more.
 
     Raises
     ------
@@ -465,16 +431,16 @@ def level0(observations: object, collapse: bool) -> tuple[
         data = LevelData(None, tables.pairs, tables.counts, tables.occurrences, None,
                          tables.n - 1)
         return data, lambda units: LevelSequence(
-            *next_level_of_chunks(chunks, data.pairs, units, collapse)), None
-    seq = level0_sequence(observations)
-    _check_length(seq.symbols.shape[0])
+            *next_level_of_chunks(chunks, data.pairs, units, collapse))
+    seq = observations
+    _check_length(seq.n_steps)
     data = level_data(seq.symbols, seq.starts, None)
     assert data.nodes is not None
-    n = seq.symbols.shape[0]
+    n = seq.n_steps
     one_step_each = LevelSequence(seq.symbols, np.arange(n, dtype=np.int64), seq.starts,
                                   np.ones(n, dtype=np.float64))
     stream = node_stream(data.nodes, one_step_each, collapse)
-    return data, lambda units: next_sequence(stream, units, collapse), seq
+    return data, lambda units: next_sequence(stream, units, collapse)
 
 
 def _check_length(n: int) -> None:

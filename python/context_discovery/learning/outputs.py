@@ -49,7 +49,8 @@ from ..validation import check_int_tuple, is_integer
 from .chunks import Chunks
 from .contexts import ContextLayer
 from .contexts.layer import POSTERIOR_BYTES_PER_STEP_AND_CONTEXT
-from .levels import Level, checked_symbols, level0_sequence
+from .counting import Episodes, as_episodes
+from .levels import Level
 from .prediction import NextObservationModel
 from .tracking import ContextTracker
 
@@ -83,8 +84,13 @@ class OutputsMixin:
     estimator with fitted levels (``n_levels_``), an optional context layer
     (``context_layer_``), the next-observation counts of its training walk
     per row of ``_rows`` (``next_observation_model_``) and
-    ``_units(symbols, starts, chosen)``: the units of the chosen levels in
-    one native pass."""
+    ``_units(episodes, chosen)``: the units of the chosen levels in one
+    native pass.
+
+    Each public method checks its observations once
+    (:func:`~context_discovery.learning.counting.as_episodes`) and passes
+    the :class:`~context_discovery.learning.counting.Episodes` down to
+    kernels that do not check them again."""
 
     fit: Callable[..., OutputsMixin]  # the host estimator's
     levels_: list[Level]
@@ -99,18 +105,20 @@ class OutputsMixin:
     def fit_transform(
         self, observations: np.ndarray | Sequence[np.ndarray], y: None = None, **fit_params: Any
     ) -> np.ndarray:
-        """``fit(observations).transform(observations)``."""
-        return self.fit(observations, **fit_params).transform(observations)
+        """``fit(observations).transform(observations)``, the observations
+        checked once."""
+        walk = _walk(observations)
+        return self.fit(walk, **fit_params).transform(walk)  # type: ignore[return-value]
 
     def fit_predict(
         self, observations: np.ndarray | Sequence[np.ndarray], y: None = None, **fit_params: Any
     ) -> np.ndarray:
         """``fit(observations).predict(observations)``: the context of every
-        training step."""
-        return self.fit(observations, **fit_params).predict(observations)
+        training step, the observations checked once."""
+        walk = _walk(observations)
+        return self.fit(walk, **fit_params).predict(walk)  # type: ignore[return-value]
 
-    def _units(self, symbols: np.ndarray, starts: np.ndarray | None,
-               chosen: list[int]) -> np.ndarray:  # the host estimator's
+    def _units(self, episodes: Episodes, chosen: list[int]) -> np.ndarray:  # the host's
         raise NotImplementedError
 
     # ----------------------------------------------------------- the levels
@@ -119,12 +127,12 @@ class OutputsMixin:
                   levels: Sequence[int] | None = None) -> list[np.ndarray]: ...
 
     @overload
-    def transform(self, observations: np.ndarray | Sequence[np.ndarray],
+    def transform(self, observations: np.ndarray | Sequence[np.ndarray] | Episodes,
                   levels: Sequence[int] | None = None) -> np.ndarray: ...
 
     def transform(
         self,
-        observations: np.ndarray | Sequence[np.ndarray] | Chunks,
+        observations: np.ndarray | Sequence[np.ndarray] | Episodes | Chunks,
         levels: Sequence[int] | None = None,
     ) -> np.ndarray | list[np.ndarray]:
         """The unit active at every level and step.
@@ -171,8 +179,7 @@ class OutputsMixin:
                                   else check_int_tuple("levels", levels, low=-n, high=n - 1))]
         if isinstance(observations, Chunks):
             return self._chunk_rows(observations, chosen)
-        symbols, starts = checked_symbols(observations)
-        return self._rows(symbols, starts, chosen)
+        return self._rows(as_episodes(observations), chosen)
 
     def tracker(self) -> ContextTracker:
         """A :class:`~context_discovery.learning.tracking.ContextTracker`: the
@@ -188,18 +195,17 @@ class OutputsMixin:
         context layer (the rows the next-observation counts are kept for)."""
         return self.n_levels_ + (self.context_layer_ is not None)
 
-    def _rows(self, symbols: np.ndarray, starts: np.ndarray | None,
-              chosen: list[int]) -> np.ndarray:
-        """The units of the chosen rows for checked symbols, in one pass:
-        the levels' (:meth:`transform`), and as row ``n_levels_`` the
-        contexts (:meth:`predict`)."""
+    def _rows(self, episodes: Episodes, chosen: list[int]) -> np.ndarray:
+        """The units of the chosen rows for checked episodes (not checked
+        again), in one pass: the levels' (:meth:`transform`), and as row
+        ``n_levels_`` the contexts (:meth:`predict`)."""
         layer = self.context_layer_
         if layer is None or self.n_levels_ not in chosen:
-            return self._units(symbols, starts, chosen)
+            return self._units(episodes, chosen)
         below = [c for c in chosen if c != self.n_levels_]
-        units = self._units(symbols, starts, [*below, layer.level])
-        out = np.empty((len(chosen), symbols.shape[0]), dtype=units.dtype)
-        contexts = layer.labels(units[-1], starts, dtype=units.dtype)
+        units = self._units(episodes, [*below, layer.level])
+        out = np.empty((len(chosen), episodes.n_steps), dtype=units.dtype)
+        contexts = layer.labels(units[-1], episodes.starts, dtype=units.dtype)
         rows = iter(units[:-1])
         for i, c in enumerate(chosen):
             out[i] = contexts if c == self.n_levels_ else next(rows)
@@ -210,11 +216,13 @@ class OutputsMixin:
         by a tracker (with the context layer only when its row is asked for)."""
         layer = self.context_layer_ if self.n_levels_ in chosen else None
         tracker = ContextTracker(self.levels_, bool(self.collapse_repeats), layer)
+        # the chunks are checked as they are read: the tracker's kernel takes them
         if layer is None:
-            return [tracker.update_many(chunk)[chosen] for chunk in chunks]
+            return [tracker._update(chunk)[0][chosen] for chunk in chunks]
         out = []
         for chunk in chunks:
-            units, contexts = tracker.update_many(chunk, contexts=True)
+            units, contexts = tracker._update(chunk)
+            assert contexts is not None
             out.append(np.concatenate([units, contexts[None]])[chosen])
         return out
 
@@ -238,9 +246,10 @@ class OutputsMixin:
     def predict(self, observations: Chunks) -> list[np.ndarray]: ...
 
     @overload
-    def predict(self, observations: np.ndarray | Sequence[np.ndarray]) -> np.ndarray: ...
+    def predict(self, observations: np.ndarray | Sequence[np.ndarray] | Episodes
+                ) -> np.ndarray: ...
 
-    def predict(self, observations: np.ndarray | Sequence[np.ndarray] | Chunks
+    def predict(self, observations: np.ndarray | Sequence[np.ndarray] | Episodes | Chunks
                 ) -> np.ndarray | list[np.ndarray]:
         """The context of every step, from the causal filter.
 
@@ -267,8 +276,7 @@ class OutputsMixin:
         row = self._predicted_row
         if isinstance(observations, Chunks):
             return [rows[0] for rows in self._chunk_rows(observations, [row])]
-        symbols, starts = checked_symbols(observations)
-        return self._rows(symbols, starts, [row])[0]
+        return self._rows(as_episodes(observations), [row])[0]
 
     def predict_proba(self, observations: np.ndarray | Sequence[np.ndarray] | Chunks
                       ) -> np.ndarray:
@@ -302,13 +310,13 @@ class OutputsMixin:
         """
         self._check_fitted()
         layer = self._layer("predict_proba")
-        symbols, starts = checked_symbols(observations)
-        n, k = symbols.shape[0], layer.n_contexts
+        episodes = as_episodes(observations)
+        n, k = episodes.n_steps, layer.n_contexts
         per_step = POSTERIOR_BYTES_PER_STEP_AND_CONTEXT * k + PREDICTION_BYTES_PER_STEP
         check_memory("observations", n, n * per_step,
                      f"{per_step} bytes per step for {k} contexts")
-        units = self._rows(symbols, starts, [layer.level])[0]
-        return layer.posteriors(units, starts)
+        units = self._rows(episodes, [layer.level])[0]
+        return layer.posteriors(units, episodes.starts)
 
     # -------------------------------------------------- next observation
     def _given_row(self, given: Given) -> int | None:
@@ -335,13 +343,13 @@ class OutputsMixin:
 
     def _prediction_input(
         self, observations: np.ndarray | Sequence[np.ndarray], given: Given
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, int | None]:
-        """The checked symbols and episode starts, the units ``given`` names
-        (None for the flat model) and their row."""
+    ) -> tuple[Episodes, np.ndarray | None, int | None]:
+        """The checked episodes, the units ``given`` names (None for the
+        flat model) and their row."""
         self._check_fitted()
         row = self._given_row(given)
-        seq = level0_sequence(observations)
-        n = seq.symbols.shape[0]
+        seq = as_episodes(observations)
+        n = seq.n_steps
         # before the units and the predictions are made (as transform's
         # native tables are checked before they are allocated)
         check_memory("observations", n, n * PREDICTION_BYTES_PER_STEP
@@ -349,8 +357,8 @@ class OutputsMixin:
                      f"{PREDICTION_BYTES_PER_STEP} bytes per step to predict, plus "
                      f"{_PIECE_BYTES_PER_STEP} per step of the first {_PIECE_STEPS:,}")
         if row is None:
-            return seq.symbols, seq.starts, None, None
-        return seq.symbols, seq.starts, self._rows(seq.symbols, seq.starts, [row])[0], row
+            return seq, None, None
+        return seq, self._rows(seq, [row])[0], row
 
     def predict_next_proba(self, observations: np.ndarray | Sequence[np.ndarray],
                            given: Given = "predict") -> np.ndarray:
@@ -396,8 +404,9 @@ class OutputsMixin:
         CapacityError
             When the matrix does not fit in the available memory.
         """
-        symbols, starts, units, row = self._prediction_input(observations, given)
-        return self.next_observation_model_.proba(symbols, units, level=row, starts=starts)
+        episodes, units, row = self._prediction_input(observations, given)
+        return self.next_observation_model_._proba(episodes.symbols, episodes.within(), units,
+                                                   row)
 
     def log_likelihood(self, observations: np.ndarray | Sequence[np.ndarray],
                        given: Given = "predict") -> np.ndarray:
@@ -419,16 +428,17 @@ class OutputsMixin:
         CapacityError
             When the steps do not fit in the available memory.
         """
-        symbols, starts, units, row = self._prediction_input(observations, given)
-        model, n = self.next_observation_model_, symbols.shape[0]
+        episodes, units, row = self._prediction_input(observations, given)
+        model, n = self.next_observation_model_, episodes.n_steps
+        symbols, starts = episodes.symbols, episodes.starts
         # predicted in pieces of steps (each read with the step after it), so
         # the look-ups' temporaries stay small; elementwise: the same numbers
         out = np.empty(int(n - np.count_nonzero(starts)), dtype=np.float64)
         done = 0
         for lo in range(0, max(n - 1, 0), _PIECE_STEPS):
             piece = slice(lo, min(lo + _PIECE_STEPS, n - 1) + 1)
-            p = model.proba_of(symbols[piece], None if units is None else units[piece],
-                               level=row, starts=starts[piece])
+            p = model._proba_of(symbols[piece], ~starts[piece][1:],
+                                None if units is None else units[piece], row)
             out[done:done + p.shape[0]] = p
             done += p.shape[0]
         assert done == out.shape[0]
@@ -459,3 +469,9 @@ class OutputsMixin:
             raise InvalidParameterError("observations have no step to predict: score needs an "
                                         "episode of at least two steps")
         return float(np.mean(log_p))
+
+
+def _walk(observations: object) -> Episodes | Chunks:
+    """Observations checked once for ``fit`` and an output after it:
+    :class:`Episodes`, or the chunks as they are (checked as they are read)."""
+    return observations if isinstance(observations, Chunks) else as_episodes(observations)

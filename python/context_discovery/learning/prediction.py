@@ -32,7 +32,8 @@ from ..errors import FileFormatError, InvalidParameterError
 from ..files import npz_array, npz_int
 from ..memory import check_memory
 from ..validation import as_bool_array, as_int_array
-from . import chunks, counting
+from . import chunks
+from .counting import Episodes, _episodes, _node_occurrences, _pair_unit_counts, _transitions
 
 __all__ = ["NextObservationModel"]
 
@@ -151,19 +152,28 @@ class NextObservationModel:
         if x.shape[0] < 2:
             raise InvalidParameterError(f"need at least two training steps, got {x.shape[0]}")
         self._inside(starts, x.shape[0])  # checks the mask
+        mask = None if starts is None else np.ascontiguousarray(starts, dtype=bool)
+        return self._fit(_episodes(x, mask, owned=False), units, check=True)
+
+    def _fit(self, episodes: Episodes, units: Iterable[object] = (),
+             check: bool = False) -> NextObservationModel:
+        """:meth:`fit`'s kernel, for checked episodes of at least two steps
+        (the estimator's training walk): nothing checked again but, with
+        ``check``, each row of ``units`` as it is read."""
+        x = episodes.symbols.astype(np.int64, copy=False)
         # the pairs within episodes and the pair of each step (-1 across an
         # episode boundary), in one pass in the core
-        pair_of_step, pairs = counting.transitions(
-            x, None if starts is None else np.ascontiguousarray(starts, dtype=bool))
-        self._set_pairs(_distinct(x), pairs, counting.node_occurrences(pair_of_step, len(pairs)))
+        pair_of_step, pairs = _transitions(episodes)
+        self._set_pairs(_distinct(x), pairs, _node_occurrences(pair_of_step, len(pairs)))
         self.level_units_: list[int] = []
         self.level_keys_: list[np.ndarray] = []
         self.level_counts_: list[np.ndarray] = []
         for li, row in enumerate(units):
-            u = _unit_row(row, f"units[{li}]", x.shape[0])[:-1]
+            u = (_unit_row(row, f"units[{li}]", x.shape[0]) if check
+                 else np.asarray(row))[:-1]
             n_units = int(u.max()) + 1 if u.size else 0
-            keys, counts = counting.pair_unit_counts(pair_of_step, u, len(self.pair_keys_),
-                                                     n_units)
+            keys, counts = _pair_unit_counts(pair_of_step, np.ascontiguousarray(u),
+                                             len(self.pair_keys_), n_units)
             self.level_units_.append(n_units)
             self.level_keys_.append(keys)
             self.level_counts_.append(counts)
@@ -271,32 +281,36 @@ class NextObservationModel:
         if not hasattr(self, "vocabulary_"):
             raise InvalidParameterError("this NextObservationModel is not fitted: call fit()")
 
-    def _columns(self, observations: object,
-                 starts: object) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
-        """Source and target columns of the predicted steps, which transitions
-        are predicted (inside an episode), and the number of steps."""
-        self._check_fitted()
-        x = self._symbols(observations, "observations")
-        inside = self._inside(starts, x.shape[0])
-        codes = self._encode(x)
-        return codes[:-1][inside], codes[1:][inside], inside, x.shape[0]
-
     def _check_level(self, level: int) -> None:
         if not 0 <= level < self.n_levels_:
             raise InvalidParameterError(f"level must be in [0, {self.n_levels_ - 1}], got "
                                         f"{level}")
 
-    def _steps(self, observations: object, units: object, level: int | None,
-               starts: object) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-        """Source and target columns of the predicted steps, and their units
-        (None for the flat model)."""
-        a, b, inside, n = self._columns(observations, starts)
+    def _checked_steps(self, observations: object, units: object, level: int | None,
+                       starts: object) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """The arguments of :meth:`proba_of` and :meth:`proba`, checked: the
+        symbols (int64), which transitions stay inside an episode, and the
+        units at ``level`` (None for the flat model)."""
+        self._check_fitted()
+        x = self._symbols(observations, "observations")
+        inside = self._inside(starts, x.shape[0])
         if level is None:
-            return a, b, None
+            return x, inside, None
         self._check_level(level)
         if units is None:
             raise InvalidParameterError(f"units are needed to predict at level {level}")
-        return a, b, _unit_row(units, "units", n)[:-1][inside].astype(np.int64)
+        return x, inside, _unit_row(units, "units", x.shape[0])
+
+    def _steps(self, x: np.ndarray, inside: np.ndarray, units: np.ndarray | None,
+               level: int | None) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """Source and target columns of the predicted steps (those ``inside``
+        an episode), and their units (None for the flat model), from checked
+        arguments (``x`` of any integer dtype)."""
+        codes = self._encode(x.astype(np.int64, copy=False))
+        a, b = codes[:-1][inside], codes[1:][inside]
+        if units is None or level is None:
+            return a, b, None
+        return a, b, units[:-1][inside].astype(np.int64)
 
     # ------------------------------------------------------- prediction
     def _flat_of(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -338,7 +352,15 @@ class NextObservationModel:
             ``P(x_{t+1} | x_t[, u_t])`` for every step ``t`` whose successor is
             in the same episode (``n - 1`` steps without ``starts``), in order.
         """
-        a, b, u = self._steps(observations, units, level, starts)
+        return self._proba_of(*self._checked_steps(observations, units, level, starts), level)
+
+    def _proba_of(self, x: np.ndarray, inside: np.ndarray, units: np.ndarray | None,
+                  level: int | None) -> np.ndarray:
+        """:meth:`proba_of`'s kernel: checked symbols ``x`` (any integer
+        dtype, shape (n,)), which transitions stay inside an episode (shape
+        (n - 1,)), the units at ``level`` (shape (n,); None for the flat
+        model); nothing is checked again."""
+        a, b, u = self._steps(x, inside, units, level)
         p_flat = self._flat_of(a, b)
         if u is None or level is None:
             return p_flat
@@ -351,7 +373,8 @@ class NextObservationModel:
         ``units`` is ``(n_levels_, n)``; returns float64 of shape
         ``(1 + n_levels_, n_predicted)``: row 0 flat, row ``l + 1``
         conditioned on level ``l``."""
-        a, b, inside, n = self._columns(observations, starts)
+        x, inside, _ = self._checked_steps(observations, None, None, starts)
+        (a, b, _), n = self._steps(x, inside, None, None), x.shape[0]
         rows = as_int_array(units, "units", 2)
         if rows.shape[0] != self.n_levels_:
             raise InvalidParameterError(f"units must have {self.n_levels_} rows (one per "
@@ -379,7 +402,13 @@ class NextObservationModel:
             Memory: ``8 (V + 1)`` bytes per step (800 MB for 1M steps and 100
             observations); :meth:`proba_of` never builds the matrix.
         """
-        a, b, u = self._steps(observations, units, level, starts)
+        return self._proba(*self._checked_steps(observations, units, level, starts), level)
+
+    def _proba(self, x: np.ndarray, inside: np.ndarray, units: np.ndarray | None,
+               level: int | None) -> np.ndarray:
+        """:meth:`proba`'s kernel, for checked arguments (as
+        :meth:`_proba_of`); the memory is still checked."""
+        a, b, u = self._steps(x, inside, units, level)
         v1 = len(self.vocabulary_) + 1
         check_memory("observations", a.shape[0], 8 * v1 * a.shape[0], f"{8 * v1} bytes per step")
         out = np.empty((a.shape[0], v1), dtype=np.float64)

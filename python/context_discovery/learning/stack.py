@@ -60,6 +60,7 @@ from .. import _native
 from ..errors import FitError
 from ..memory import check_memory
 from . import spectral
+from .counting import Episodes
 from .levels import (
     Level,
     LevelData,
@@ -299,10 +300,11 @@ def depth_reason(levels: Sequence[Level], n_scheduled: int, min_events: int | No
             f"so it is the top level")
 
 
-def stack_units(levels: Sequence[Level], symbols: np.ndarray, starts: np.ndarray | None,
-                chosen: Sequence[int], collapse: bool) -> np.ndarray:
-    """Rows ``chosen`` of the units of ``levels`` for checked symbols, in one
-    native pass (the smallest signed dtype that holds every unit and -1)."""
+def stack_units(levels: Sequence[Level], episodes: Episodes, chosen: Sequence[int],
+                collapse: bool) -> np.ndarray:
+    """Rows ``chosen`` of the units of ``levels`` for checked episodes (not
+    checked again), in one native pass (the smallest signed dtype that holds
+    every unit and -1)."""
     return _native.transform_levels(
-        np.ascontiguousarray(symbols), starts, [lv.pairs for lv in levels],
+        episodes.symbols, episodes.starts, [lv.pairs for lv in levels],
         [lv.units for lv in levels], bool(collapse), list(chosen), units_dtype(levels))

@@ -170,12 +170,19 @@ class ContextTracker:
         if contexts and not self._layered:
             raise InvalidParameterError(
                 "contexts=True needs a context layer, and the model has none (n_contexts=None)")
-        seq = np.ascontiguousarray(as_int_array(observations, "observations"))
-        units, labels = self._native.update_many(seq)
+        units, labels = self._update(as_int_array(observations, "observations"))
         if not contexts:
             return units
         assert labels is not None
         return units, labels
+
+    def _update(self, observations: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """:meth:`update_many`'s kernel, for a checked 1-D integer array (the
+        chunks of :class:`~context_discovery.learning.chunks.Chunks`, checked
+        as they are read): the units, and the contexts with a context layer
+        (None without). Negative or too large symbols are still refused by
+        the Rust core, the tracker unchanged."""
+        return self._native.update_many(np.ascontiguousarray(observations))
 
     def reset(self) -> None:
         """An episode boundary: the next observation starts a new episode."""

@@ -19,7 +19,7 @@ import numpy as np
 from sklearn.exceptions import NotFittedError
 
 from ...errors import SequenceError
-from ...learning.levels import checked_symbols
+from ...learning.counting import as_episodes
 from ...validation import as_int_array, check_array_range
 
 __all__ = ["Rows", "check_episodes", "check_transitions", "check_context", "check_fitted",
@@ -37,12 +37,11 @@ def check_episodes(episodes: object) -> tuple[np.ndarray, np.ndarray]:
     SequenceError
         For negative symbols or no step at all.
     """
-    seq, starts = checked_symbols(episodes)
-    if seq.size == 0:
+    checked = as_episodes(episodes)
+    if checked.n_steps == 0:
         raise SequenceError("episodes must hold at least one step, got none")
-    starts = np.zeros(seq.shape[0], dtype=bool) if starts is None else starts.copy()
-    starts[0] = True
-    return seq.astype(np.int64, copy=False), starts
+    # the starts are as_episodes' own array (step 0 a start): not the caller's
+    return checked.symbols.astype(np.int64, copy=False), checked.starts
 
 
 def check_transitions(starts: np.ndarray) -> None:
