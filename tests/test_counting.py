@@ -12,6 +12,7 @@ import scipy.sparse
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+import context_discovery as cd
 from context_discovery import counting
 
 DTYPES = [np.uint8, np.uint16, np.int32, np.int64, np.int8, np.uint32, np.uint64]
@@ -527,3 +528,37 @@ def test_symbol_counts_counts_symbol_pairs():
 def test_pair_unit_counts_out_of_range_rejected(impl, pairs, units):
     with pytest.raises(ValueError, match="pair|unit|length"):
         impl.pair_unit_counts(np.array(pairs), np.array(units), 3, 2)
+
+
+@pytest.mark.parametrize("dtype", DTYPES)
+def test_as_episodes_reads_an_array_in_place(dtype):
+    x = np.array([3, 1, 4, 1, 5], dtype=dtype)
+    episodes = counting.as_episodes(x)
+    assert episodes.symbols is x  # the caller's array, in its own dtype: no copy
+    assert episodes.starts.dtype == bool and episodes.starts.tolist() == [True] + [False] * 4
+    assert episodes.n_steps == 5 and episodes.within().tolist() == [True] * 4
+    assert counting.as_episodes(episodes) is episodes  # checked already: as it is
+
+
+def test_as_episodes_joins_a_list_of_episodes():
+    episodes = counting.as_episodes([np.array([0, 1], np.uint8), np.array([], np.uint8),
+                                     np.array([2, 2, 0], np.uint8)])
+    assert episodes.symbols.tolist() == [0, 1, 2, 2, 0]
+    assert episodes.starts.tolist() == [True, False, True, False, False]
+    assert episodes.within().tolist() == [True, False, True, True]
+    # as_sequence, its check, still marks only the starts after the first
+    assert counting.as_sequence([np.array([0, 1]), np.array([2])])[1].tolist() == [
+        False, False, True]
+
+
+def test_as_episodes_of_chunks_is_one_episode():
+    episodes = counting.as_episodes(cd.Chunks([np.array([1, 2]), np.array([3])]))
+    assert episodes.symbols.tolist() == [1, 2, 3]
+    assert episodes.starts.tolist() == [True, False, False]
+    assert counting.as_episodes(np.array([], np.int64)).starts.shape == (0,)
+
+
+def test_the_public_functions_do_not_change_a_mask_they_are_given():
+    starts = np.array([False, False, True, False])
+    counting.transitions(np.array([0, 1, 0, 1]), starts)
+    assert starts.tolist() == [False, False, True, False]

@@ -6,6 +6,7 @@ what they name; the tracker splits its outputs the same way."""
 from __future__ import annotations
 
 import hashlib
+from typing import Any
 
 import numpy as np
 import pytest
@@ -140,3 +141,56 @@ def test_a_tracker_without_a_context_layer_has_no_context(paper: Fitted) -> None
         _ = tracker.context
     with pytest.raises(InvalidParameterError, match="contexts=True needs a context layer"):
         tracker.update_many(test[:10], contexts=True)
+
+
+def _counting_checks(monkeypatch: pytest.MonkeyPatch) -> dict[str, int]:
+    """Count the checks of observations: ``as_sequence`` (behind
+    ``as_episodes``, and behind every public counting function) and the
+    public next-observation model's own check of its symbols."""
+    from context_discovery.learning import counting
+    from context_discovery.learning.prediction import NextObservationModel
+
+    calls = {"as_sequence": 0, "NextObservationModel._symbols": 0}
+
+    def counted(name: str, f: Any) -> Any:
+        def wrapper(*args: Any, **kwargs: Any) -> Any:
+            calls[name] += 1
+            return f(*args, **kwargs)
+        return wrapper
+
+    monkeypatch.setattr(counting, "as_sequence", counted("as_sequence", counting.as_sequence))
+    monkeypatch.setattr(NextObservationModel, "_symbols", staticmethod(
+        counted("NextObservationModel._symbols", NextObservationModel._symbols)))
+    return calls
+
+
+@pytest.mark.parametrize("episodes", [False, True])
+def test_observations_are_checked_once_at_the_edge(monkeypatch: pytest.MonkeyPatch,
+                                                   episodes: bool) -> None:
+    # each public method checks its observations once (as_episodes) and the
+    # kernels below do not check them again
+    from context_discovery.learning.evaluation import unit_rows
+
+    walk = cd.simulate(cd.RoomsWorld(), 30_000, seed=0).observations
+    obs: Any = [walk[:10_000], walk[10_000:]] if episodes else walk
+    short: Any = [walk[:1_000], walk[1_000:2_000]] if episodes else walk[:2_000]
+    calls = _counting_checks(monkeypatch)
+    model = cd.HierarchicalTransitionModel(n_clusters=(20, 8, 2), n_restarts=2)
+    methods = {
+        "fit": lambda: model.fit(obs),
+        "transform": lambda: model.transform(obs),
+        "predict": lambda: model.predict(obs),
+        "predict_proba": lambda: model.predict_proba(obs),
+        "predict_next_proba": lambda: model.predict_next_proba(short),
+        "log_likelihood": lambda: model.log_likelihood(obs, given=0),
+        "score": lambda: model.score(obs),
+        "fit_predict": lambda: model.fit_predict(obs),
+        "fit_transform": lambda: model.fit_transform(obs),
+        "unit_rows": lambda: unit_rows(model, obs),
+    }
+    for name, method in methods.items():
+        for key in calls:
+            calls[key] = 0
+        method()
+        assert calls == {"as_sequence": 1, "NextObservationModel._symbols": 0}, name
+    assert model.context_layer_ is not None  # the context layer's paths were taken

@@ -32,7 +32,7 @@ from ..errors import FileFormatError, InvalidParameterError
 from ..files import npz_array, npz_int
 from ..memory import check_memory
 from ..validation import as_bool_array, as_int_array
-from . import chunks
+from . import chunks, counting
 from .counting import Episodes, _episodes, _node_occurrences, _pair_unit_counts, _transitions
 
 __all__ = ["NextObservationModel"]
@@ -159,7 +159,8 @@ class NextObservationModel:
              check: bool = False) -> NextObservationModel:
         """:meth:`fit`'s kernel, for checked episodes of at least two steps
         (the estimator's training walk): nothing checked again but, with
-        ``check``, each row of ``units`` as it is read."""
+        ``check``, each row of ``units`` as it is read (and its number of
+        units, by the public :func:`~context_discovery.learning.counting.pair_unit_counts`)."""
         x = episodes.symbols.astype(np.int64, copy=False)
         # the pairs within episodes and the pair of each step (-1 across an
         # episode boundary), in one pass in the core
@@ -168,12 +169,13 @@ class NextObservationModel:
         self.level_units_: list[int] = []
         self.level_keys_: list[np.ndarray] = []
         self.level_counts_: list[np.ndarray] = []
+        count = counting.pair_unit_counts if check else _pair_unit_counts
         for li, row in enumerate(units):
             u = (_unit_row(row, f"units[{li}]", x.shape[0]) if check
                  else np.asarray(row))[:-1]
             n_units = int(u.max()) + 1 if u.size else 0
-            keys, counts = _pair_unit_counts(pair_of_step, np.ascontiguousarray(u),
-                                             len(self.pair_keys_), n_units)
+            keys, counts = count(pair_of_step, np.ascontiguousarray(u), len(self.pair_keys_),
+                                 n_units)
             self.level_units_.append(n_units)
             self.level_keys_.append(keys)
             self.level_counts_.append(counts)
