@@ -286,7 +286,7 @@ class HierarchicalTransitionModel(OutputsMixin, BaseEstimator):
 
     def fit(
         self,
-        observations: np.ndarray | Sequence[np.ndarray] | Chunks,
+        observations: np.ndarray | Sequence[np.ndarray] | Episodes | Chunks,
         y: None = None,
         progress: ProgressCallback | None = None,
     ) -> HierarchicalTransitionModel:
@@ -294,9 +294,10 @@ class HierarchicalTransitionModel(OutputsMixin, BaseEstimator):
 
         Parameters
         ----------
-        observations : array_like of int, shape (n,), list of such arrays, or Chunks
+        observations : array_like of int, shape (n,), list of such arrays, Episodes or Chunks
             Non-negative integer symbols; a list is a set of episodes (no
-            transition is counted across episodes).
+            transition is counted across episodes), checked once
+            (:func:`~context_discovery.learning.counting.as_episodes`).
             :class:`~context_discovery.learning.chunks.Chunks` are one
             sequence in pieces, fitted exactly as their concatenation (same
             levels, restart scores and prediction counts) without ever joining
@@ -454,8 +455,7 @@ class HierarchicalTransitionModel(OutputsMixin, BaseEstimator):
 
     def _units(self, episodes: Episodes, chosen: list[int],
                levels: Sequence[Level] | None = None) -> np.ndarray:
-        """Rows ``chosen`` of the units of ``levels`` (default: the fitted
-        levels) for checked episodes, in one native pass."""
+        """Rows ``chosen`` of the units of ``levels`` (default: the fitted levels), in one pass."""
         return stack_units(self.levels_ if levels is None else levels, episodes, chosen,
                            bool(self.collapse_repeats))
 

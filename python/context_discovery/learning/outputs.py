@@ -139,10 +139,13 @@ class OutputsMixin:
 
         Parameters
         ----------
-        observations : array_like of int, shape (n,), list of episodes, or Chunks
+        observations : array_like of int, shape (n,), list of episodes, Episodes or Chunks
             Any sequence of non-negative integers; transitions never seen in
             ``fit`` emit no event (the unit stays the last known one). A 1-D
             integer array is read in place, in its own dtype (no copy).
+            Checked once, by
+            :func:`~context_discovery.learning.counting.as_episodes` (as the
+            observations of every other output).
             :class:`~context_discovery.learning.chunks.Chunks` are one
             sequence, read one chunk at a time.
         levels : sequence of int, optional
@@ -278,7 +281,7 @@ class OutputsMixin:
             return [rows[0] for rows in self._chunk_rows(observations, [row])]
         return self._rows(as_episodes(observations), [row])[0]
 
-    def predict_proba(self, observations: np.ndarray | Sequence[np.ndarray] | Chunks
+    def predict_proba(self, observations: np.ndarray | Sequence[np.ndarray] | Episodes | Chunks
                       ) -> np.ndarray:
         """The filtered context posteriors ``P(context_t | x_0 .. x_t)``.
 
@@ -342,7 +345,7 @@ class OutputsMixin:
         return int(given) % n
 
     def _prediction_input(
-        self, observations: np.ndarray | Sequence[np.ndarray], given: Given
+        self, observations: np.ndarray | Sequence[np.ndarray] | Episodes, given: Given
     ) -> tuple[Episodes, np.ndarray | None, int | None]:
         """The checked episodes, the units ``given`` names (None for the
         flat model) and their row."""
@@ -360,7 +363,7 @@ class OutputsMixin:
             return seq, None, None
         return seq, self._rows(seq, [row])[0], row
 
-    def predict_next_proba(self, observations: np.ndarray | Sequence[np.ndarray],
+    def predict_next_proba(self, observations: np.ndarray | Sequence[np.ndarray] | Episodes,
                            given: Given = "predict") -> np.ndarray:
         """The next observation's distribution at each step.
 
@@ -408,7 +411,7 @@ class OutputsMixin:
         return self.next_observation_model_._proba(episodes.symbols, episodes.within(), units,
                                                    row)
 
-    def log_likelihood(self, observations: np.ndarray | Sequence[np.ndarray],
+    def log_likelihood(self, observations: np.ndarray | Sequence[np.ndarray] | Episodes,
                        given: Given = "predict") -> np.ndarray:
         """The natural log of the probability :meth:`predict_next_proba`
         gives the observation that came next, conditioned on ``given`` (as
@@ -444,8 +447,8 @@ class OutputsMixin:
         assert done == out.shape[0]
         return np.log(out, out=out)
 
-    def score(self, observations: np.ndarray | Sequence[np.ndarray], y: None = None,
-              given: Given = "predict") -> float:
+    def score(self, observations: np.ndarray | Sequence[np.ndarray] | Episodes,
+              y: None = None, given: Given = "predict") -> float:
         """Mean log-likelihood of the next observation per predicted step,
         conditioned on ``given`` (as in :meth:`predict_next_proba`: by
         default on the output of :meth:`predict`), in nats (higher is better,

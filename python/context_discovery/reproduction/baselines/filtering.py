@@ -19,16 +19,19 @@ import numpy as np
 from sklearn.exceptions import NotFittedError
 
 from ...errors import SequenceError
-from ...learning.counting import as_episodes
+from ...learning.counting import Episodes, as_episodes
 from ...validation import as_int_array, check_array_range
 
-__all__ = ["Rows", "check_episodes", "check_transitions", "check_context", "check_fitted",
-           "encode", "as_rows", "with_identity", "forward_filter", "predictive_log_likelihood"]
+__all__ = ["Rows", "checked_episodes", "check_episodes", "check_transitions", "check_context",
+           "check_fitted", "encode", "as_rows", "with_identity", "forward_filter",
+           "predictive_log_likelihood"]
 
 
-def check_episodes(episodes: object) -> tuple[np.ndarray, np.ndarray]:
-    """Episodes (a list of 1-D integer arrays, or one array) as one int64
-    array of shape (n,) and the bool mask of shape (n,) of episode starts.
+def checked_episodes(episodes: object) -> Episodes:
+    """Episodes (a list of 1-D integer arrays, or one array) checked once
+    (:func:`~context_discovery.learning.counting.as_episodes`), with at
+    least one step: what the peers read, and what they pass on to the
+    estimator (which does not check them again).
 
     Raises
     ------
@@ -40,6 +43,19 @@ def check_episodes(episodes: object) -> tuple[np.ndarray, np.ndarray]:
     checked = as_episodes(episodes)
     if checked.n_steps == 0:
         raise SequenceError("episodes must hold at least one step, got none")
+    return checked
+
+
+def check_episodes(episodes: object) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`checked_episodes` as one int64 array of shape (n,) and the
+    bool mask of shape (n,) of episode starts (True at step 0).
+
+    Raises
+    ------
+    InvalidTypeError, SequenceError
+        As :func:`checked_episodes`.
+    """
+    checked = checked_episodes(episodes)
     # the starts are as_episodes' own array (step 0 a start): not the caller's
     return checked.symbols.astype(np.int64, copy=False), checked.starts
 

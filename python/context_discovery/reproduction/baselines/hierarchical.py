@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...learning.hierarchy import HierarchicalTransitionModel
-from .filtering import check_episodes, check_fitted
+from .filtering import check_fitted, checked_episodes
 
 __all__ = ["HierarchicalPeer"]
 
@@ -43,8 +43,8 @@ class HierarchicalPeer:
         context : ignored
             Accepted so that every peer is fitted alike.
         """
-        check_episodes(episodes)
-        self.model.fit(episodes)  # type: ignore[arg-type]
+        # checked once: the model takes the checked episodes as they are
+        self.model.fit(checked_episodes(episodes))
         found = self.model.n_contexts_  # None without a context layer
         self.n_contexts_ = int(self.model.levels_[-1].n_units if found is None else found)
         self.n_levels_ = int(self.model.n_levels_)
@@ -55,8 +55,7 @@ class HierarchicalPeer:
         level's units without one) at every step: int64 of shape (n), in
         ``[-1, n_contexts_)``; causal."""
         check_fitted(self, "n_contexts_")
-        check_episodes(episodes)
-        return np.asarray(self.model.predict(episodes), dtype=np.int64)  # type: ignore[call-overload]
+        return np.asarray(self.model.predict(checked_episodes(episodes)), dtype=np.int64)
 
     def log_likelihood(self, episodes: object) -> float:
         """Sum of ``log P(x_t | x_0 .. x_{t-1})`` (natural log, the model's
@@ -64,5 +63,4 @@ class HierarchicalPeer:
         context, or the top unit) over every step but the first of each
         episode."""
         check_fitted(self, "n_contexts_")
-        check_episodes(episodes)
-        return float(self.model.log_likelihood(episodes).sum())  # type: ignore[arg-type]
+        return float(self.model.log_likelihood(checked_episodes(episodes)).sum())
