@@ -562,3 +562,12 @@ def test_the_public_functions_do_not_change_a_mask_they_are_given():
     starts = np.array([False, False, True, False])
     counting.transitions(np.array([0, 1, 0, 1]), starts)
     assert starts.tolist() == [False, False, True, False]
+
+
+def test_a_read_only_mask_is_read_not_written():
+    starts = np.array([True, False, True])
+    starts.setflags(write=False)
+    assert counting.run_length(np.array([1, 1, 1]), starts)[1].tolist() == [0, 2]
+    unmarked = np.array([False, False, True])
+    unmarked.setflags(write=False)
+    assert counting.run_length(np.array([1, 1, 1]), unmarked)[1].tolist() == [0, 2]

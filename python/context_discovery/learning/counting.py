@@ -57,9 +57,10 @@ class Episodes:
 
     Made by :func:`as_episodes` (which checks the observations) and trusted
     from there on: the estimator's stages and the private kernels of the
-    library read it without checking it again. Build it only with
-    :func:`as_episodes`; :class:`~context_discovery.learning.chunks.Chunks`
-    (one sequence too long to hold) stay a different input.
+    library read it without checking it again, so build it with
+    :func:`as_episodes` (the constructor checks nothing).
+    :class:`~context_discovery.learning.chunks.Chunks` (one sequence too
+    long to hold) stay a different input.
 
     Attributes
     ----------
@@ -135,13 +136,13 @@ def as_episodes(observations: object, name: str = "observations") -> Episodes:
 def _episodes(symbols: np.ndarray, starts: np.ndarray | None, owned: bool) -> Episodes:
     """Checked symbols and their starts (None: one episode) as
     :class:`Episodes`, step 0 marked a start: in place when the mask is
-    ``owned`` (made by the caller), else in a copy when it is not marked."""
+    ``owned`` (made by the caller), else in a copy if it is not marked yet."""
     n = symbols.shape[0]
     if starts is None:
         starts = np.zeros(n, dtype=bool)
-    elif n and not starts[0] and not owned:
-        starts = starts.copy()
-    if n:
+    if n and not starts[0]:  # written only then: the caller's mask may be read-only
+        if not owned:
+            starts = starts.copy()
         starts[0] = True
     return Episodes(np.ascontiguousarray(symbols), starts)
 
