@@ -345,7 +345,8 @@ class LevelSequence:
     durations: np.ndarray | None
 
 
-def node_stream(nodes: np.ndarray, seq: LevelSequence, collapse: bool) -> NodeStream:
+def node_stream(nodes: np.ndarray, seq: LevelSequence | Episodes,
+                collapse: bool) -> NodeStream:
     """The events of a level (``nodes``, from its sequence ``seq``) as a
     :class:`NodeStream`: the valid nodes in time order, a node right after a
     gap (episode start or dropped node) starting an episode, each active while
@@ -353,8 +354,13 @@ def node_stream(nodes: np.ndarray, seq: LevelSequence, collapse: bool) -> NodeSt
     0's is computed once and shared by all restarts. With ``collapse``, runs
     of the same node are merged already (equal nodes get equal units, so this
     is exactly what collapsing the next sequence would merge). One pass in
-    the Rust core."""
+    the Rust core. Level 0's :class:`~context_discovery.learning.counting.Episodes`
+    is read as step ``t`` at time ``t``, one step long (no arrays of times
+    and durations made for it)."""
     identity = np.arange(int(nodes.max()) + 1 if nodes.size else 0, dtype=np.int64)
+    if isinstance(seq, Episodes):
+        return NodeStream(*_native.next_level(nodes, None, seq.starts, None, identity,
+                                              collapse))
     return NodeStream(*_native.next_level(nodes, seq.times, seq.starts, seq.durations,
                                           identity, collapse))
 
@@ -436,10 +442,7 @@ def level0(observations: Episodes | Chunks, collapse: bool) -> tuple[
     _check_length(seq.n_steps)
     data = level_data(seq.symbols, seq.starts, None)
     assert data.nodes is not None
-    n = seq.n_steps
-    one_step_each = LevelSequence(seq.symbols, np.arange(n, dtype=np.int64), seq.starts,
-                                  np.ones(n, dtype=np.float64))
-    stream = node_stream(data.nodes, one_step_each, collapse)
+    stream = node_stream(data.nodes, seq, collapse)
     return data, lambda units: next_sequence(stream, units, collapse)
 
 
