@@ -230,6 +230,52 @@ pub fn transition_counts(nodes: &[i64], n_nodes: usize) -> Result<Csr> {
     Ok(csr)
 }
 
+/// `weight(t)` summed per node id over the positions `t` with a node
+/// (`nodes[t] >= 0`; -1 marks a gap), in position order (as `np.bincount`
+/// sums), every id checked to be in `[-1, n_nodes)`.
+fn per_node<W: Copy + Default + std::ops::AddAssign>(
+    nodes: &[i64],
+    n_nodes: usize,
+    weight: impl Fn(usize) -> W,
+    what: &str,
+) -> Result<Vec<W>> {
+    let mut out = alloc::vec_filled(n_nodes, W::default(), what)?;
+    for (t, &v) in nodes.iter().enumerate() {
+        if v >= 0 && (v as u64) < n_nodes as u64 {
+            out[v as usize] += weight(t);
+        } else if v != -1 {
+            let (lo, hi) = nodes
+                .iter()
+                .fold((i64::MAX, i64::MIN), |(a, b), &x| (a.min(x), b.max(x)));
+            return Err(core_err!(
+                Sequence,
+                "node ids must be in [-1, {}] (n_nodes = {n_nodes}), got {lo} to {hi}",
+                n_nodes as i64 - 1
+            ));
+        }
+    }
+    Ok(out)
+}
+
+/// How often each node id in `0..n_nodes` occurs in `nodes` (-1: none).
+pub fn node_occurrences(nodes: &[i64], n_nodes: usize) -> Result<Vec<i64>> {
+    per_node(nodes, n_nodes, |_| 1i64, "the node occurrences")
+}
+
+/// The sum of `weights[t]` over the positions `t` of each node id in
+/// `0..n_nodes` (-1: none), in position order; `weights` as long as `nodes`.
+pub fn node_weights(nodes: &[i64], weights: &[f64], n_nodes: usize) -> Result<Vec<f64>> {
+    if weights.len() != nodes.len() {
+        return Err(core_err!(
+            Sequence,
+            "weights must have one element per node ({}), got {}",
+            nodes.len(),
+            weights.len()
+        ));
+    }
+    per_node(nodes, n_nodes, |t| weights[t], "the node weights")
+}
+
 /// Counts of codes below `top`: a dense table when `top` is at most
 /// [`DENSE_PAIRS`] (O(n)), else the codes themselves, sorted at the end
 /// (O(n log n)).
@@ -362,6 +408,20 @@ pub fn run_length<T: Symbol>(seq: &[T], starts: Option<&[bool]>) -> Result<(Vec<
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn nodes_counted_and_weighted() {
+        let nodes = [2, -1, 0, 2, 2];
+        assert_eq!(node_occurrences(&nodes, 3).unwrap(), vec![1, 0, 3]);
+        let w = [0.5, 9.0, 1.0, 0.25, 0.125];
+        assert_eq!(node_weights(&nodes, &w, 3).unwrap(), vec![1.0, 0.0, 0.875]);
+        let err = node_occurrences(&[0, 3], 3).unwrap_err();
+        assert!(err
+            .to_string()
+            .contains("node ids must be in [-1, 2] (n_nodes = 3), got 0 to 3"));
+        assert!(node_occurrences(&[-2], 3).is_err());
+        assert!(node_weights(&nodes, &w[..2], 3).is_err());
+    }
 
     #[test]
     fn transitions_of_a_small_sequence() {

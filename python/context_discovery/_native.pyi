@@ -21,6 +21,8 @@ __all__ = [
     "lookup_transitions",
     "memory_limit",
     "next_level",
+    "node_occurrences",
+    "node_weights",
     "pair_unit_counts",
     "propagate_labels",
     "rng_first_values",
@@ -142,6 +144,10 @@ def kmeans_run(
     max_iter: int,
     tol: float,
 ) -> tuple[npt.NDArray[np.int64], float]: ...
+def node_occurrences(nodes: npt.NDArray[np.int64], n_nodes: int) -> npt.NDArray[np.int64]: ...
+def node_weights(
+    nodes: npt.NDArray[np.int64], weights: npt.NDArray[np.float64], n_nodes: int
+) -> npt.NDArray[np.float64]: ...
 def propagate_labels(
     indptr: npt.NDArray[np.int32] | npt.NDArray[np.int64],
     indices: npt.NDArray[np.int32] | npt.NDArray[np.int64],

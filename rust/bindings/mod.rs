@@ -189,6 +189,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(transitions::transitions, m)?)?;
     m.add_function(wrap_pyfunction!(transitions::lookup_transitions, m)?)?;
     m.add_function(wrap_pyfunction!(transitions::transition_counts, m)?)?;
+    m.add_function(wrap_pyfunction!(transitions::node_occurrences, m)?)?;
+    m.add_function(wrap_pyfunction!(transitions::node_weights, m)?)?;
     m.add_function(wrap_pyfunction!(transitions::pair_unit_counts, m)?)?;
     m.add_function(wrap_pyfunction!(transitions::run_length, m)?)?;
     m.add_function(wrap_pyfunction!(propagation::propagate_labels, m)?)?;

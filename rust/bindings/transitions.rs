@@ -65,15 +65,51 @@ pub(super) fn transition_counts<'py>(
 ) -> PyResult<(Ids<'py>, Ids<'py>, Ids<'py>)> {
     let nodes = array::<i64, Ix1>(nodes, "nodes", "a 1-D int64 array")?;
     let nodes = seq_slice(&nodes, "nodes")?;
-    let n_nodes = usize::try_from(n_nodes).map_err(|_| {
-        InvalidParameterError::new_err(format!("n_nodes must be at least 0, got {n_nodes}"))
-    })?;
+    let n_nodes = node_count(n_nodes)?;
     let csr = detached(py, || counting::transition_counts(nodes, n_nodes))?;
     Ok((
         csr.indptr.into_pyarray(py),
         csr.indices.into_pyarray(py),
         csr.data.into_pyarray(py),
     ))
+}
+
+fn node_count(n_nodes: i64) -> PyResult<usize> {
+    usize::try_from(n_nodes).map_err(|_| {
+        InvalidParameterError::new_err(format!("n_nodes must be at least 0, got {n_nodes}"))
+    })
+}
+
+/// How often each node id in `0..n_nodes` occurs in `nodes` (int64; -1:
+/// none), int64 (n_nodes,).
+#[pyfunction]
+pub(super) fn node_occurrences<'py>(
+    py: Python<'py>,
+    nodes: &Bound<'py, PyAny>,
+    n_nodes: i64,
+) -> PyResult<Ids<'py>> {
+    let nodes = array::<i64, Ix1>(nodes, "nodes", "a 1-D int64 array")?;
+    let nodes = seq_slice(&nodes, "nodes")?;
+    let n_nodes = node_count(n_nodes)?;
+    let out = detached(py, || counting::node_occurrences(nodes, n_nodes))?;
+    Ok(out.into_pyarray(py))
+}
+
+/// `weights[t]` (float64, as long as `nodes`) summed per node id in
+/// `0..n_nodes`, in position order (`np.bincount`'s sums), float64 (n_nodes,).
+#[pyfunction]
+pub(super) fn node_weights<'py>(
+    py: Python<'py>,
+    nodes: &Bound<'py, PyAny>,
+    weights: &Bound<'py, PyAny>,
+    n_nodes: i64,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let nodes = array::<i64, Ix1>(nodes, "nodes", "a 1-D int64 array")?;
+    let weights = array::<f64, Ix1>(weights, "weights", "a 1-D float64 array")?;
+    let (nodes, weights) = (seq_slice(&nodes, "nodes")?, seq_slice(&weights, "weights")?);
+    let n_nodes = node_count(n_nodes)?;
+    let out = detached(py, || counting::node_weights(nodes, weights, n_nodes))?;
+    Ok(out.into_pyarray(py))
 }
 
 /// `(codes, counts)`, int64: the distinct `pairs[t] * n_units + units[t]`

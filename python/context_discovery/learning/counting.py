@@ -354,10 +354,6 @@ def _pair_unit_counts(pairs: np.ndarray, units: np.ndarray, n_pairs: int,
     return _native.pair_unit_counts(pairs, units, n_pairs, n_units)
 
 
-#: Ids counted at once by :func:`node_occurrences` (at least; see there).
-_PIECE = 1 << 20
-
-
 def node_occurrences(nodes: np.ndarray, n_nodes: int) -> np.ndarray:
     """How often each node id occurs.
 
@@ -372,26 +368,21 @@ def node_occurrences(nodes: np.ndarray, n_nodes: int) -> np.ndarray:
     Returns
     -------
     ndarray of int64, shape (n_nodes,)
-        Counted in pieces of at least ``2**20`` ids (and of ``n_nodes``, so
-        the per-piece tables add up to no more than the ids themselves): no
-        temporary as long as ``nodes``.
+        Counted in one pass of the Rust core (no temporary as long as
+        ``nodes``).
+
+    Raises
+    ------
+    SequenceError
+        For an id outside ``[-1, n_nodes)``.
     """
     n_nodes = check_int("n_nodes", n_nodes, 0, _MAX_NODES)
-    return _node_occurrences(as_int_array(nodes, "nodes"), n_nodes, check=True)
+    return _node_occurrences(as_int_array(nodes, "nodes"), n_nodes)
 
 
-def _node_occurrences(nodes: np.ndarray, n_nodes: int, check: bool = False) -> np.ndarray:
-    """:func:`node_occurrences` of node ids in ``[-1, n_nodes)`` (checked
-    piece by piece with ``check``, as the public function does)."""
-    counts = np.zeros(n_nodes, dtype=np.int64)
-    piece = max(_PIECE, n_nodes)
-    for lo in range(0, nodes.shape[0], piece):
-        ids = nodes[lo:lo + piece]
-        if check and (ids.min() < -1 or ids.max() >= n_nodes):
-            raise SequenceError(f"node ids must be in [-1, {n_nodes - 1}] (n_nodes = "
-                                f"{n_nodes}), got {ids.min()} to {ids.max()}")
-        counts += np.bincount(ids[ids >= 0], minlength=n_nodes)
-    return counts
+def _node_occurrences(nodes: np.ndarray, n_nodes: int) -> np.ndarray:
+    """:func:`node_occurrences` of int64 ids (the core checks their range)."""
+    return _native.node_occurrences(np.ascontiguousarray(nodes, dtype=np.int64), n_nodes)
 
 
 def run_length(

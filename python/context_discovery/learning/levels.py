@@ -237,10 +237,8 @@ def _weights(data: LevelData, weighting: str) -> np.ndarray:
     if weighting == "duration":
         assert data.durations is not None
         assert data.nodes is not None  # durations come with the nodes (levels above 0)
-        valid = data.nodes >= 0
         # node t -> t+1 is active while its target element lasts
-        return np.bincount(data.nodes[valid], weights=data.durations[1:][valid],
-                           minlength=data.pairs.shape[0])
+        return _native.node_weights(data.nodes, data.durations[1:], data.pairs.shape[0])
     return np.ones(data.pairs.shape[0])
 
 
