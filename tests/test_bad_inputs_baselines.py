@@ -23,11 +23,12 @@ from context_discovery.learning.hierarchy import HierarchicalTransitionModel
 from context_discovery.reproduction.baselines import (
     CategoricalHMMPeer,
     CloneHMMPeer,
+    DynamaxHMMPeer,
     FlatSpectralPeer,
     HierarchicalPeer,
 )
 from context_discovery.reproduction.reproduce import EXPERIMENTS, check_selection
-from context_discovery.reproduction.suite import SuiteSelection
+from context_discovery.reproduction.suite import PEER_METHODS, SuiteSelection
 
 _EPISODES = [np.array([0, 1, 2, 1, 0, 2] * 20)]
 
@@ -109,6 +110,25 @@ def test_clone_hmm_refuses_a_walk_beyond_the_memory(monkeypatch: pytest.MonkeyPa
 def test_bad_input(call: Callable[[], object], error: type[BaseException], match: str) -> None:
     with pytest.raises(error, match=match):
         call()
+
+
+def test_missing_dynamax_is_one_line_before_any_work(
+        monkeypatch: pytest.MonkeyPatch, tmp_path: Path,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    """Without dynamax, reproduce peers --methods dynamax stops at once with
+    one line naming the extra; the default methods need no dynamax."""
+    monkeypatch.setitem(sys.modules, "dynamax", None)
+    monkeypatch.setitem(sys.modules, "dynamax.hidden_markov_model", None)
+    code = main(["reproduce", "peers", "--methods", "defaults,dynamax", "--quick", "--out",
+                 str(tmp_path / "out")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1
+    assert 'dynamax is not installed (the optional extra dynamax): pip install ' \
+           '"context-discovery[dynamax]"' in err[0]
+    assert not (tmp_path / "out").exists()
+    with pytest.raises(InvalidParameterError, match=r"^DynamaxHMMPeer: dynamax is not"):
+        DynamaxHMMPeer(n_contexts=2).fit([np.array([0, 1, 0, 1])])
+    assert "dynamax" not in PEER_METHODS
 
 
 @pytest.mark.parametrize("args", [["peers"], ["peers", "--methods", "defaults,hmm"],

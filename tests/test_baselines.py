@@ -18,6 +18,7 @@ from context_discovery.reproduction.baselines import (
     CategoricalHMMPeer,
     CeilingPeer,
     CloneHMMPeer,
+    DynamaxHMMPeer,
     FlatSpectralPeer,
     HierarchicalPeer,
     Peer,
@@ -47,11 +48,17 @@ def _hmm(n_states: int) -> Callable[[int], Peer]:
     return make
 
 
+def _dynamax(k: int) -> Peer:
+    pytest.importorskip("dynamax")
+    return DynamaxHMMPeer(n_contexts=k, n_iter=5)
+
+
 #: Small versions of the peers of PEERS, fast enough for the tests.
 SMALL: dict[str, Callable[[int], Peer]] = {
     "hmm": _hmm(1),
     "hmm-4x": _hmm(4),
     "hmm-bic": _hmm_bic,
+    "dynamax": _dynamax,
     "chmm": lambda k: CloneHMMPeer(n_clones=4, n_contexts=k, n_iter=10, chunk_length=1000),
     "flat-spectral": lambda k: FlatSpectralPeer(n_contexts=k),
     "paper": lambda k: HierarchicalPeer(HierarchicalTransitionModel.paper()),
@@ -116,6 +123,14 @@ def test_clone_hmm_em_increases_the_training_log_likelihood(world: str) -> None:
     lls = _fitted(world, "chmm").log_likelihoods_  # type: ignore[attr-defined]
     assert lls.shape == (10,)
     assert np.all(np.diff(lls) > 0)
+
+
+def test_sticky_hmm_separates_two_chains_and_stays() -> None:
+    # measured: 0.99 at 1M training steps (20 iterations); here 30k steps, 5
+    test = _walk("chains-2", "test", 20_000)
+    peer = _fitted("chains-2", "dynamax")
+    assert context_accuracy(peer.transform(test.episodes), test.context, test.informed) > 0.9
+    assert np.all(np.diag(peer.transmat_) > 0.99)  # type: ignore[attr-defined]
 
 
 def test_clone_hmm_separates_two_chains() -> None:

@@ -9,6 +9,9 @@ most with ``log_likelihood(episodes)``.
   by majority on the training walk (which uses its true contexts);
   :class:`.BICCategoricalHMMPeer` the same with its number of states chosen
   by hmmlearn's own ``bic()`` (no label used);
+* :class:`.DynamaxHMMPeer`: dynamax's ``CategoricalHMM`` with a sticky
+  transition prior (the optional extra ``dynamax``; ``reproduce peers
+  --methods ...,dynamax``), one state per context;
 * :class:`.CloneHMMPeer`: the cloned HMM of George et al. 2021 without
   actions, its clone graph clustered spectrally into contexts;
 * :class:`.FlatSpectralPeer`: spectral clusters of the observations;
@@ -40,12 +43,14 @@ from .categorical_hmm import (
 )
 from .ceiling import CeilingPeer
 from .clone_hmm import CloneHMMPeer
+from .dynamax_hmm import DynamaxHMMPeer, dynamax_hmm
 from .flat import FlatSpectralPeer, observation_clusters
 from .hierarchical import HierarchicalPeer
 
 __all__ = [
     "PEERS",
     "NEEDS_HMMLEARN",
+    "NEEDS_DYNAMAX",
     "check_dependencies",
     "Peer",
     "PredictivePeer",
@@ -53,6 +58,7 @@ __all__ = [
     "BICCategoricalHMMPeer",
     "CeilingPeer",
     "CloneHMMPeer",
+    "DynamaxHMMPeer",
     "FlatSpectralPeer",
     "HierarchicalPeer",
     "UNSEEN_PROBABILITY",
@@ -84,6 +90,7 @@ PEERS: dict[str, Callable[[int], Peer]] = {
     "hmm": lambda k: CategoricalHMMPeer(n_states=k, n_contexts=k),
     "hmm-4x": lambda k: CategoricalHMMPeer(n_states=4 * k, n_contexts=k),
     "hmm-bic": lambda k: BICCategoricalHMMPeer(max_states=6),
+    "dynamax": lambda k: DynamaxHMMPeer(n_contexts=k),
     "chmm": lambda k: CloneHMMPeer(n_clones=10, n_contexts=k),
     "flat-spectral": lambda k: FlatSpectralPeer(n_contexts=k),
     "paper": lambda k: HierarchicalPeer(HierarchicalTransitionModel.paper()),
@@ -93,6 +100,9 @@ PEERS: dict[str, Callable[[int], Peer]] = {
 
 #: The methods of :data:`PEERS` that need hmmlearn (the extra ``peers``).
 NEEDS_HMMLEARN: tuple[str, ...] = ("hmm", "hmm-4x", "hmm-bic")
+#: The methods of :data:`PEERS` that need dynamax (the extra ``dynamax``; not
+#: among ``reproduce peers``' default methods).
+NEEDS_DYNAMAX: tuple[str, ...] = ("dynamax",)
 
 
 def check_dependencies(methods: Sequence[str], what: str = "the method") -> None:
@@ -106,3 +116,6 @@ def check_dependencies(methods: Sequence[str], what: str = "the method") -> None
     needing = [m for m in methods if m in NEEDS_HMMLEARN]
     if needing:
         hmmlearn_hmm(f"{what} {', '.join(repr(m) for m in needing)}")
+    needing = [m for m in methods if m in NEEDS_DYNAMAX]
+    if needing:
+        dynamax_hmm(f"{what} {', '.join(repr(m) for m in needing)}")
