@@ -133,6 +133,14 @@ def test_sticky_hmm_separates_two_chains_and_stays() -> None:
     assert np.all(np.diag(peer.transmat_) > 0.99)  # type: ignore[attr-defined]
 
 
+def test_sticky_hmm_of_one_context() -> None:
+    pytest.importorskip("dynamax")
+    train, test = _walk("paper", "train", 30_000), _walk("paper", "test", 20_000)
+    peer = DynamaxHMMPeer(n_contexts=1).fit(train.episodes)
+    assert np.all(peer.transform(test.episodes) == 0)
+    assert np.isfinite(peer.log_likelihood(test.episodes))
+
+
 def test_clone_hmm_separates_two_chains() -> None:
     # measured: 0.985 (30k training steps, 4 clones, 10 EM iterations)
     test = _walk("chains-2", "test", 20_000)

@@ -30,6 +30,9 @@ __all__ = ["DynamaxHMMPeer", "DYNAMAX_MISSING", "STICKINESS", "dynamax_hmm"]
 DYNAMAX_MISSING = ('dynamax is not installed (the optional extra dynamax): pip install '
                    '"context-discovery[dynamax]" (in a clone: pip install ".[dynamax]")')
 
+#: dynamax's default ``emission_prior_concentration`` (the one-state model's prior).
+EMISSION_CONCENTRATION = 1.1
+
 #: The self-transition pseudo-counts of each state's transition prior: worth
 #: ten thousand steps of staying, 1% of the peers' 1M-step training walks
 #: (dynamax's default, 0, is no stickiness at all).
@@ -95,6 +98,10 @@ class DynamaxHMMPeer(CategoricalHMMPeer):
         seq, _ = check_episodes(episodes)
         self.vocabulary_ = np.unique(seq)
         codes = encode(seq, self.vocabulary_)
+        self.state_contexts_ = np.arange(self.n_states)
+        self.n_contexts_ = self.n_contexts
+        if self.n_states == 1:  # dynamax's Dirichlet priors need two states
+            return self._one_state(codes)
         model = hmm.CategoricalHMM(num_states=self.n_states, emission_dim=1,
                                    num_classes=int(self.vocabulary_.size),
                                    transition_matrix_stickiness=self.stickiness)
@@ -107,6 +114,16 @@ class DynamaxHMMPeer(CategoricalHMMPeer):
         emission = np.hstack([emission, np.full((self.n_states, 1), UNSEEN_PROBABILITY)])
         self.emissionprob_ = emission / emission.sum(axis=1, keepdims=True)
         self.log_likelihoods_ = np.asarray(log_probs, dtype=np.float64)
-        self.state_contexts_ = np.arange(self.n_states)
-        self.n_contexts_ = self.n_contexts
+        return self
+
+    def _one_state(self, codes: np.ndarray) -> DynamaxHMMPeer:
+        """One state: its emission is the MAP estimate under dynamax's
+        default prior (the counts plus ``EMISSION_CONCENTRATION - 1``)."""
+        counts = np.bincount(codes, minlength=self.vocabulary_.size) + (
+            EMISSION_CONCENTRATION - 1.0)
+        emission = np.r_[counts / counts.sum(), UNSEEN_PROBABILITY][None, :]
+        self.startprob_ = np.ones(1)
+        self.transmat_ = np.ones((1, 1))
+        self.emissionprob_ = emission / emission.sum(axis=1, keepdims=True)
+        self.log_likelihoods_ = np.zeros(0)
         return self
