@@ -6,8 +6,9 @@ transition matrix whose self-transition gets ``stickiness`` extra
 pseudo-counts (``transition_matrix_stickiness``): the MAP estimate favours
 states that persist, as contexts do. The number of contexts is given, one
 state each. The labels come from the same causal forward filter as the
-hmmlearn peer (:class:`.CategoricalHMMPeer`); dynamax's own posteriors are
-smoothed over the whole walk. dynamax fits episodes of one length in a
+hmmlearn peer
+(:class:`~context_discovery.reproduction.baselines.categorical_hmm.CategoricalHMMPeer`);
+dynamax's own posteriors are smoothed over the whole walk. dynamax fits episodes of one length in a
 batch only, so the episodes are fitted as one sequence (the few transitions
 across their boundaries counted); the filter restarts at every episode.
 """
@@ -61,8 +62,9 @@ class DynamaxHMMPeer(CategoricalHMMPeer):
     ----------
     n_contexts : int, default 2
         The number of states (given: the model cannot find it).
-    stickiness : float, default :data:`STICKINESS`
-        ``transition_matrix_stickiness`` of dynamax's prior, at least 0.
+    stickiness : float, default 1e4
+        ``transition_matrix_stickiness`` of dynamax's prior, at least 0
+        (:data:`~context_discovery.reproduction.baselines.dynamax_hmm.STICKINESS`).
     n_iter : int, default 20
         EM iterations.
     random_state : int, default 0
@@ -71,7 +73,8 @@ class DynamaxHMMPeer(CategoricalHMMPeer):
     Attributes
     ----------
     vocabulary_, startprob_, transmat_, emissionprob_, state_contexts_, n_contexts_
-        As for :class:`.CategoricalHMMPeer`.
+        As for the hmmlearn peer
+        (:class:`~context_discovery.reproduction.baselines.categorical_hmm.CategoricalHMMPeer`).
     log_likelihoods_ : ndarray of float64, shape (n_iter,)
         dynamax's log joint probability (the prior included) per iteration.
     """
