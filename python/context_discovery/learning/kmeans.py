@@ -12,8 +12,9 @@ generator, in the same order, and the run of least inertia kept (a later
 run only when it is a different clustering). Each run is one call of
 ``_native.kmeans_run`` (``rust/kmeans.rs``) with the numbers handed over,
 so a run is a pure function of its inputs and Ctrl-C is answered between
-runs. Sums run in index order where scikit-learn calls BLAS, so the two
-agree on the partition except where rounding decides a near tie.
+runs. Sums run in a fixed order (four interleaved partial sums) where
+scikit-learn calls BLAS, so the two agree on the partition except where
+rounding decides a near tie.
 """
 
 from __future__ import annotations
@@ -33,8 +34,9 @@ TOL = 1e-4
 
 
 def _same_clustering(a: np.ndarray, b: np.ndarray) -> bool:
-    """Whether labels ``a`` are ``b`` renamed (a one-to-one map of ``a`` to
-    ``b`` exists)."""
+    """Whether each label of ``a`` always meets the same label of ``b``
+    (scikit-learn's ``_is_same_clustering``: a map from ``a``'s labels to
+    ``b``'s)."""
     pairs = np.unique(np.stack([a, b]), axis=1)
     return bool(np.unique(pairs[0]).size == pairs.shape[1])
 
