@@ -193,7 +193,7 @@ fn assign(points: &Points<'_>, centres: &[f64], labels: &mut [i64]) {
         let mut best = (f64::INFINITY, 0usize);
         for (j, c) in centres.chunks_exact(d).enumerate() {
             let dist = norms[j] - 2.0 * dot(x, c);
-            if j == 0 || dist < best.0 {
+            if dist < best.0 {
                 best = (dist, j);
             }
         }

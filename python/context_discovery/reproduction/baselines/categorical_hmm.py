@@ -134,15 +134,20 @@ class CategoricalHMMPeer:
         model.fit(codes[:, None], lengths=lengths)
         self.startprob_ = model.startprob_
         self.transmat_ = model.transmat_
-        emission = np.hstack([model.emissionprob_, np.full((self.n_states, 1),
-                                                           UNSEEN_PROBABILITY)])
-        self.emissionprob_ = emission / emission.sum(axis=1, keepdims=True)
+        self._set_emission(model.emissionprob_)
         self.log_likelihoods_ = np.array(model.monitor_.history)
         self.state_contexts_ = np.arange(self.n_states)
         if truth is not None:
             self.state_contexts_ = self._majority(self._states(codes, starts)[0], truth)
         self.n_contexts_ = self.n_contexts
         return self
+
+    def _set_emission(self, emission: np.ndarray) -> None:
+        """``emissionprob_`` from fitted emissions (n_states, V): the reserved
+        symbol's column of :data:`UNSEEN_PROBABILITY` added, rows
+        renormalised."""
+        emission = np.hstack([emission, np.full((self.n_states, 1), UNSEEN_PROBABILITY)])
+        self.emissionprob_ = emission / emission.sum(axis=1, keepdims=True)
 
     def _majority(self, states: np.ndarray, context: np.ndarray) -> np.ndarray:
         """Each state's most frequent context (the most frequent context

@@ -21,8 +21,8 @@ from types import ModuleType
 import numpy as np
 
 from ...errors import InvalidParameterError
-from ...validation import check_float, check_int, check_seed
-from .categorical_hmm import UNSEEN_PROBABILITY, CategoricalHMMPeer
+from ...validation import check_float
+from .categorical_hmm import CategoricalHMMPeer
 from .filtering import check_episodes, encode
 
 __all__ = ["DynamaxHMMPeer", "DYNAMAX_MISSING", "STICKINESS", "dynamax_hmm"]
@@ -81,10 +81,9 @@ class DynamaxHMMPeer(CategoricalHMMPeer):
 
     def __init__(self, n_contexts: int = 2, stickiness: float = STICKINESS, n_iter: int = 20,
                  random_state: int = 0) -> None:
-        super().__init__(n_states=check_int("n_contexts", n_contexts, 1),
-                         n_contexts=n_contexts, n_iter=n_iter, random_state=random_state)
+        super().__init__(n_states=n_contexts, n_contexts=n_contexts, n_iter=n_iter,
+                         random_state=random_state)
         self.stickiness = check_float("stickiness", stickiness, 0.0)
-        self.random_state = check_seed(random_state, "random_state")
 
     def fit(self, episodes: object, context: object = None) -> DynamaxHMMPeer:
         """Fit by EM (``context`` is ignored: one state per context).
@@ -113,9 +112,7 @@ class DynamaxHMMPeer(CategoricalHMMPeer):
                                          num_iters=self.n_iter, verbose=False)
         self.startprob_ = np.asarray(params.initial.probs, dtype=np.float64)
         self.transmat_ = np.asarray(params.transitions.transition_matrix, dtype=np.float64)
-        emission = np.asarray(params.emissions.probs, dtype=np.float64)[:, 0, :]
-        emission = np.hstack([emission, np.full((self.n_states, 1), UNSEEN_PROBABILITY)])
-        self.emissionprob_ = emission / emission.sum(axis=1, keepdims=True)
+        self._set_emission(np.asarray(params.emissions.probs, dtype=np.float64)[:, 0, :])
         self.log_likelihoods_ = np.asarray(log_probs, dtype=np.float64)
         return self
 
@@ -124,9 +121,8 @@ class DynamaxHMMPeer(CategoricalHMMPeer):
         default prior (the counts plus ``EMISSION_CONCENTRATION - 1``)."""
         counts = np.bincount(codes, minlength=self.vocabulary_.size) + (
             EMISSION_CONCENTRATION - 1.0)
-        emission = np.r_[counts / counts.sum(), UNSEEN_PROBABILITY][None, :]
         self.startprob_ = np.ones(1)
         self.transmat_ = np.ones((1, 1))
-        self.emissionprob_ = emission / emission.sum(axis=1, keepdims=True)
+        self._set_emission((counts / counts.sum())[None, :])
         self.log_likelihoods_ = np.zeros(0)
         return self
