@@ -23,7 +23,8 @@ with zipfile.ZipFile(sys.argv[1]) as wheel:
     shipped_tests = [n for n in names if "/reference/" in n or n.startswith("tests/")]
     if shipped_tests:
         sys.exit(f"the wheel ships test code: {shipped_tests[:3]}")
-    (native,) = [n for n in names if n.startswith("context_discovery/_native") and n.endswith(".so")]
+    (native,) = [n for n in names
+                 if n.startswith("context_discovery/_native") and n.endswith(".so")]
     sections = [s.name for s in ELFFile(io.BytesIO(wheel.read(native))).iter_sections()]
     unstripped = [s for s in sections if s == ".symtab" or s.startswith(".debug")]
     if unstripped:

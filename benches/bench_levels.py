@@ -46,16 +46,13 @@ def level_steps(model: cd.HierarchicalTransitionModel, train: np.ndarray) -> flo
     seq = train.astype(np.int64)
     starts = np.zeros(seq.shape[0], bool)
     starts[0] = True
-    times = np.arange(seq.shape[0], dtype=np.int64)
     dur = np.ones(seq.shape[0])
     total = 0.0
     for level in model.levels_[:-1]:
         nodes = _native.lookup_transitions(seq, level.pairs, starts)
         t = time.perf_counter()
-        seq, times, starts, got = _native.next_level(nodes, times, starts, dur, level.units, True)
+        seq, starts, dur = _native.next_level(nodes, starts, dur, level.units, True)
         total += time.perf_counter() - t
-        assert got is not None
-        dur = got
     return total
 
 

@@ -154,23 +154,12 @@ fn chain(c: &mut Criterion) {
         })
     });
     let t = transitions(&obs, None).unwrap();
-    let times: Vec<i64> = (0..N as i64).collect();
     let mut starts = vec![false; N];
     starts[0] = true;
     let dur = vec![1.0; N];
     let labels: Vec<i64> = (0..(t.pairs.len() / 2) as i64).map(|i| i % 30).collect();
     group.bench_function("next_level_10M", |b| {
-        b.iter(|| {
-            next_level(
-                black_box(&t.nodes),
-                &times,
-                &starts,
-                Some(&dur),
-                &labels,
-                true,
-            )
-            .unwrap()
-        })
+        b.iter(|| next_level(black_box(&t.nodes), &starts, &dur, &labels, true).unwrap())
     });
     group.finish();
 }

@@ -12,6 +12,8 @@ import pytest
 
 import context_discovery as cd
 from context_discovery.learning import chunks as chunks_module
+from context_discovery.learning.counting import as_episodes
+from context_discovery.learning.levels import level0
 from context_discovery.learning.prediction import NextObservationModel
 
 N_STEPS = 200_000
@@ -77,6 +79,23 @@ def test_fit_of_chunks_equals_the_one_shot_fit(fitted: tuple[
     assert_same_fit(chunked, one_shot)
 
 
+def test_level_one_of_chunks_is_the_walks_in_a_byte_a_symbol(walk: np.ndarray, fitted: tuple[
+        cd.HierarchicalTransitionModel, cd.HierarchicalTransitionModel]) -> None:
+    """What each restart builds from the chunks: level 1's sequence of the
+    joined walk, its symbols (level 0's 30 units) a byte each."""
+    one_shot, _ = fitted
+    collapse = bool(one_shot.collapse_repeats)
+    data, lift = level0(as_episodes(walk), collapse)
+    chunk_data, chunk_lift = level0(cd.Chunks(pieces(walk)).same_every_pass(), collapse)
+    np.testing.assert_array_equal(chunk_data.pairs, data.pairs)
+    units = one_shot.levels_[0].units
+    want, got = lift(units), chunk_lift(units)
+    assert got.symbols.dtype == np.uint8
+    np.testing.assert_array_equal(got.symbols, want.symbols)
+    np.testing.assert_array_equal(got.starts, want.starts)
+    assert got.durations.tobytes() == want.durations.tobytes()
+
+
 def test_transform_of_chunks_is_bit_identical(walk: np.ndarray, fitted: tuple[
         cd.HierarchicalTransitionModel, cd.HierarchicalTransitionModel]) -> None:
     model = fitted[0]
@@ -95,6 +114,24 @@ def test_score_of_chunks_is_that_of_the_walk(walk: np.ndarray, fitted: tuple[
         cd.HierarchicalTransitionModel, cd.HierarchicalTransitionModel]) -> None:
     model = fitted[0]
     assert model.score(cd.Chunks(pieces(walk[:5000]))) == model.score(walk[:5000])
+
+
+def test_a_pass_of_fit_over_chunks_holds_one_chunks_rows(walk: np.ndarray, fitted: tuple[
+        cd.HierarchicalTransitionModel, cd.HierarchicalTransitionModel]) -> None:
+    """The units of the pass that takes the prediction counts are made as
+    each chunk is read, not for the whole walk first (at 1e9 steps that was
+    10 GB): a source failing at its second chunk is not read that far for
+    the first chunk's rows."""
+    model = fitted[0]
+
+    def failing() -> Iterator[np.ndarray]:
+        yield walk[:1000]
+        raise RuntimeError("the second chunk was read")
+
+    rows = model._chunk_rows(cd.Chunks(failing), list(range(model.n_levels_)))
+    np.testing.assert_array_equal(next(rows), model.transform(walk[:1000]))
+    with pytest.raises(RuntimeError, match="second chunk"):
+        next(rows)
 
 
 def test_a_callable_simulating_chunks_fits_like_the_joined_walk() -> None:

@@ -16,6 +16,7 @@ from context_discovery.learning.contexts import (
     ContextCandidate,
     ContextLayer,
     ContextSelection,
+    count_unit_events,
     fit_context_layer,
     select_contexts,
     supported_contexts,
@@ -136,6 +137,26 @@ def test_unit_events_mark_changes_and_episode_starts() -> None:
     np.testing.assert_array_equal(ev.units, [2, 0, 1, 3])
     np.testing.assert_array_equal(ev.previous, [4, 2, 4, 1])
     np.testing.assert_array_equal(ev.starts, [True, False, True, False])
+
+
+@pytest.mark.parametrize("seed", range(30))
+def test_the_first_unit_events_and_their_count_are_found_block_by_block(
+        seed: int, monkeypatch) -> None:
+    # blocks of 7 steps: events, episode starts and -1s fall across their edges
+    from context_discovery.learning.contexts import layer
+    monkeypatch.setattr(layer, "_EVENT_BLOCK", 7)
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(0, 90))
+    units = rng.integers(-1, 3, n).astype(np.int8)
+    starts = None if seed % 3 == 0 else rng.random(n) < 0.1
+    before = -1 if seed % 2 else int(rng.integers(0, 3))
+    every = unit_events(units, starts, 3, before=before)
+    assert count_unit_events(units, starts) == unit_events(units, starts, 3).units.shape[0]
+    for m in (0, 1, 5, every.units.shape[0], every.units.shape[0] + 3):
+        first = unit_events(units, starts, 3, before=before, max_events=m)
+        for name in ("units", "previous", "starts", "steps"):
+            np.testing.assert_array_equal(getattr(first, name), getattr(every, name)[:m])
+        assert first.n_steps == n and first.step_starts is starts
 
 
 def _held_labels(at_events, steps, step_starts, n, carry):

@@ -152,15 +152,19 @@ def level_streams(draw):
 def check_next_level_equals_python(case):
     nodes, times, starts, dur, units, collapse = case
     want = py_relabel(py_node_stream(nodes, times, starts, collapse, dur), units, collapse)
-    got = _native.next_level(nodes, times, starts, dur, units, collapse)
-    for g, w in zip(got[:3], want[:3], strict=True):
+    # the core makes no times (the fit never reads them): the rest of the reference's
+    seq, _, want_starts, want_dur = want
+    got = _native.next_level(nodes, starts, dur, units, collapse)
+    for g, w in zip(got[:2], (seq, want_starts), strict=True):
         assert g.dtype == w.dtype
         np.testing.assert_array_equal(g, w)
-    assert got[3] is not None and want[3] is not None
-    assert got[3].tobytes() == want[3].tobytes()  # bit for bit, signed zeros included
-    plain = _native.next_level(nodes, times, starts, None, units, collapse)
-    assert plain[3] is None
-    np.testing.assert_array_equal(plain[0], want[0])
+    assert want_dur is not None
+    assert got[2].tobytes() == want_dur.tobytes()  # bit for bit, signed zeros included
+    # durations None: one step each, as durations of ones
+    ones = np.ones(dur.shape[0])
+    unit = _native.next_level(nodes, starts, None, units, collapse)
+    for g, w in zip(unit, _native.next_level(nodes, starts, ones, units, collapse), strict=True):
+        assert g.tobytes() == w.tobytes()
 
 
 test_next_level_equals_python = settings(max_examples=40, deadline=None)(
@@ -218,11 +222,11 @@ def test_next_level_equals_the_fit_levels_step(fitted):
     for level in model.levels_[:-1]:
         nodes = _native.lookup_transitions(seq, level.pairs, starts)
         want = py_relabel(py_node_stream(nodes, times, starts, True, dur), level.units, True)
-        got = _native.next_level(nodes, times, starts, dur, level.units, True)
-        for g, w in zip(got, want, strict=True):
+        got = _native.next_level(nodes, starts, dur, level.units, True)
+        for g, w in zip(got, (want[0], want[2], want[3]), strict=True):
             assert g.dtype == w.dtype
             assert g.tobytes() == w.tobytes()
-        seq, times, starts, dur = got
+        seq, times, starts, dur = got[0], want[1], got[1], got[2]
 
 
 # ------------------------------------------------ errors
@@ -260,12 +264,14 @@ def test_chain_errors():
 
 
 def test_next_level_errors():
-    t, s = np.arange(3, dtype=np.int64), np.ones(3, bool)
+    s, d = np.ones(3, bool), np.ones(3)
     with pytest.raises(errors.SequenceError, match="element 1 is 2"):
-        _native.next_level(np.array([0, 2]), t, s, None, np.array([0, 1]), True)
+        _native.next_level(np.array([0, 2]), s, d, np.array([0, 1]), True)
     with pytest.raises(errors.SequenceError, match=r"len\(nodes\) \+ 1 = 2"):
-        _native.next_level(np.array([0]), t, s, None, np.array([0]), True)
+        _native.next_level(np.array([0]), s, d, np.array([0]), True)
+    with pytest.raises(errors.SequenceError, match=r"len\(nodes\) \+ 1 = 2"):
+        _native.next_level(np.array([0]), s, None, np.array([0]), True)
     with pytest.raises(errors.SequenceError, match="unit 0 is -4"):
-        _native.next_level(np.array([0, 0]), t, s, None, np.array([-4]), True)
+        _native.next_level(np.array([0, 0]), s, None, np.array([-4]), True)
     with pytest.raises(errors.InvalidTypeError, match="durations must be"):
-        _native.next_level(np.array([0, 0]), t, s, np.ones(3, np.float32), np.array([0]), True)
+        _native.next_level(np.array([0, 0]), s, np.ones(3, np.float32), np.array([0]), True)

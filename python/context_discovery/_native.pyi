@@ -165,17 +165,11 @@ def transform_levels(
 ) -> npt.NDArray[np.signedinteger]: ...
 def next_level(
     nodes: npt.NDArray[np.int64],
-    times: npt.NDArray[np.int64] | None,
     starts: npt.NDArray[np.bool_],
     durations: npt.NDArray[np.float64] | None,
     units: npt.NDArray[np.int64],
     collapse: bool,
-) -> tuple[
-    npt.NDArray[np.int64],
-    npt.NDArray[np.int64],
-    npt.NDArray[np.bool_],
-    npt.NDArray[np.float64] | None,
-]: ...
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.bool_], npt.NDArray[np.float64]]: ...
 def fill_many(
     walkers: list[Walker],
     observations: list[npt.NDArray[np.uint16]],

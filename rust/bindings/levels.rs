@@ -139,27 +139,21 @@ pub(super) fn transform_levels<'py>(
     }
 }
 
-/// The next level's `(seq, times, starts, durations)` from a level's nodes:
-/// `_relabel(_node_stream(nodes, times, starts, collapse, durations), units,
-/// collapse)` of `learning/hierarchy.py` (see `rust/chain.rs`). `times`
-/// None: element `i` is at time `i` and lasts one step (level 0; then
-/// `durations` must be None too).
+/// The next level's `(seq, starts, durations)` from a level's nodes:
+/// `_relabel(_node_stream(nodes, starts, collapse, durations), units,
+/// collapse)` of `learning/levels.py` (see `rust/chain.rs`). `durations`
+/// None: each element lasts one step (level 0).
 #[pyfunction]
-#[pyo3(signature = (nodes, times, starts, durations, units, collapse))]
+#[pyo3(signature = (nodes, starts, durations, units, collapse))]
 pub(super) fn next_level<'py>(
     py: Python<'py>,
     nodes: &Bound<'py, PyAny>,
-    times: Option<&Bound<'py, PyAny>>,
     starts: &Bound<'py, PyAny>,
     durations: Option<&Bound<'py, PyAny>>,
     units: &Bound<'py, PyAny>,
     collapse: bool,
 ) -> PyResult<NextLevelArrays<'py>> {
     let nodes = array::<i64, Ix1>(nodes, "nodes", "a 1-D int64 array")?;
-    let times = times
-        .filter(|t| !t.is_none())
-        .map(|t| array::<i64, Ix1>(t, "times", "a 1-D int64 array or None"))
-        .transpose()?;
     let starts = array::<bool, Ix1>(starts, "starts", "a 1-D bool array")?;
     let durations = durations
         .filter(|d| !d.is_none())
@@ -171,26 +165,16 @@ pub(super) fn next_level<'py>(
         seq_slice(&starts, "starts")?,
         seq_slice(&units, "units")?,
     );
-    let d = durations
-        .as_ref()
-        .map(|d| seq_slice(d, "durations"))
-        .transpose()?;
-    let next = match times.as_ref() {
-        Some(t) => {
-            let t = seq_slice(t, "times")?;
-            detached(py, || chain::next_level(n, t, s, d, u, collapse))?
-        }
-        None if d.is_some() => {
-            return Err(InvalidParameterError::new_err(
-                "durations must be None when times is None (one step each)",
-            ))
+    let next = match durations.as_ref() {
+        Some(d) => {
+            let d = seq_slice(d, "durations")?;
+            detached(py, || chain::next_level(n, s, d, u, collapse))?
         }
         None => detached(py, || chain::next_level_unit_steps(n, s, u, collapse))?,
     };
     Ok((
         next.seq.into_pyarray(py),
-        next.times.into_pyarray(py),
         next.starts.into_pyarray(py),
-        next.durations.map(|d| d.into_pyarray(py)),
+        next.durations.into_pyarray(py),
     ))
 }

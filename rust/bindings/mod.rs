@@ -66,12 +66,11 @@ mod transitions;
 mod worlds;
 
 type Ids<'py> = Bound<'py, PyArray1<i64>>;
-/// `(seq, times, starts, durations)` of [`chain::next_level`].
+/// `(seq, starts, durations)` of [`chain::next_level`].
 type NextLevelArrays<'py> = (
     Ids<'py>,
-    Ids<'py>,
     Bound<'py, PyArray1<bool>>,
-    Option<Bound<'py, PyArray1<f64>>>,
+    Bound<'py, PyArray1<f64>>,
 );
 
 /// Steps per released call of the chunked routines: long enough to amortise

@@ -1,7 +1,8 @@
 //! The fit-side step of the hierarchy: from one level's nodes (and their
-//! times, episode starts and durations) to the next level's sequence, as
+//! episode starts and durations) to the next level's sequence, as
 //! `_fit_levels` makes it, with the durations summed exactly as numpy sums
-//! them.
+//! them. No times: the fit never reads when an element happened, only how
+//! long it lasted (8 bytes an element saved on every level).
 
 use crate::alloc::try_push;
 use crate::{core_err, Result};
@@ -53,47 +54,36 @@ fn reduceat_segment(a: &[f64]) -> f64 {
 #[derive(Clone, Debug, PartialEq)]
 pub struct NextLevel {
     pub seq: Vec<i64>,
-    pub times: Vec<i64>,
     pub starts: Vec<bool>,
-    pub durations: Option<Vec<f64>>,
+    pub durations: Vec<f64>,
 }
 
-/// `_relabel(_node_stream(nodes, times, starts, collapse, durations), units,
+/// `_relabel(_node_stream(nodes, starts, collapse, durations), units,
 /// collapse)`: `nodes[i]` is the node of element `i + 1` (negative:
-/// invalid), `times`, `starts`, `durations` have one entry per element
+/// invalid), `starts` and `durations` have one entry per element
 /// (`len(nodes) + 1`). Durations are summed as `np.add.reduceat` sums them.
 pub fn next_level(
     nodes: &[i64],
-    times: &[i64],
     starts: &[bool],
-    durations: Option<&[f64]>,
+    durations: &[f64],
     units: &[i64],
     collapse: bool,
 ) -> Result<NextLevel> {
     let n = nodes.len() + 1;
-    if times.len() != n || starts.len() != n || durations.is_some_and(|d| d.len() != n) {
+    if starts.len() != n || durations.len() != n {
         return Err(core_err!(
             Sequence,
-            "times, starts and durations must have len(nodes) + 1 = {n} elements, got {}, {} \
-             and {}",
-            times.len(),
+            "starts and durations must have len(nodes) + 1 = {n} elements, got {} and {}",
             starts.len(),
-            durations.map_or_else(|| "None".to_string(), |d| d.len().to_string())
+            durations.len()
         ));
     }
-    next_level_of(
-        nodes,
-        starts,
-        Steps::Given { times, durations },
-        units,
-        collapse,
-    )
+    next_level_of(nodes, starts, Steps::Given(durations), units, collapse)
 }
 
-/// [`next_level`] of level 0, whose element `i` is at time `i` and lasts
-/// one step: the same result as `times = 0..n` and `durations` all 1.0
-/// (sums of ones are exact in any order), without those two arrays (16
-/// bytes a step).
+/// [`next_level`] of level 0, whose elements last one step each: the same
+/// result as `durations` all 1.0 (sums of ones are exact in any order),
+/// without that array (8 bytes a step).
 pub fn next_level_unit_steps(
     nodes: &[i64],
     starts: &[bool],
@@ -111,43 +101,21 @@ pub fn next_level_unit_steps(
     next_level_of(nodes, starts, Steps::Unit, units, collapse)
 }
 
-/// When each element of a level happened and how long it lasted.
+/// How long each element of a level lasted.
 #[derive(Clone, Copy)]
 enum Steps<'a> {
-    /// Element `i` at time `i`, one step long.
+    /// One step each.
     Unit,
-    /// Given per element; durations unknown when None.
-    Given {
-        times: &'a [i64],
-        durations: Option<&'a [f64]>,
-    },
+    /// Given per element.
+    Given(&'a [f64]),
 }
 
 impl Steps<'_> {
-    fn time(&self, element: usize) -> i64 {
-        match self {
-            Steps::Unit => element as i64,
-            Steps::Given { times, .. } => times[element],
-        }
-    }
-
-    fn has_durations(&self) -> bool {
-        !matches!(
-            self,
-            Steps::Given {
-                durations: None,
-                ..
-            }
-        )
-    }
-
     /// The summed durations of elements `first..end` (as reduceat sums them).
     fn duration(&self, first: usize, end: usize) -> f64 {
         match self {
             Steps::Unit => (end - first) as f64,
-            Steps::Given { durations, .. } => {
-                durations.map_or(0.0, |d| reduceat_segment(&d[first..end]))
-            }
+            Steps::Given(d) => reduceat_segment(&d[first..end]),
         }
     }
 }
@@ -170,9 +138,8 @@ fn next_level_of(
     let m = units.len();
     let mut out = NextLevel {
         seq: Vec::new(),
-        times: Vec::new(),
         starts: Vec::new(),
-        durations: steps.has_durations().then(Vec::new),
+        durations: Vec::new(),
     };
     // The durations of the stream nodes merged into the current output
     // element (summed as reduceat sums them when it closes).
@@ -186,16 +153,11 @@ fn next_level_of(
     // Close the current stream node [first, end) of `durations` and hand its
     // duration to the current output element.
     let close_node = |first: usize, end: usize, segment: &mut Vec<f64>| -> Result<()> {
-        if steps.has_durations() {
-            try_push(segment, steps.duration(first, end), "the durations")?;
-        }
-        Ok(())
+        try_push(segment, steps.duration(first, end), "the durations")
     };
     let close_element = |segment: &mut Vec<f64>, out: &mut NextLevel| -> Result<()> {
-        if let Some(d) = out.durations.as_mut() {
-            if !segment.is_empty() {
-                try_push(d, reduceat_segment(segment), what)?;
-            }
+        if !segment.is_empty() {
+            try_push(&mut out.durations, reduceat_segment(segment), what)?;
         }
         segment.clear();
         Ok(())
@@ -232,7 +194,6 @@ fn next_level_of(
         last_unit = unit;
         close_element(&mut segment, &mut out)?;
         try_push(&mut out.seq, unit, what)?;
-        try_push(&mut out.times, steps.time(i + 1), what)?;
         try_push(&mut out.starts, st, what)?;
     }
     if let Some(first) = node_first {
@@ -250,7 +211,6 @@ mod tests {
     /// `_relabel(_node_stream(...))` written out with whole arrays.
     fn next_level_reference(
         nodes: &[i64],
-        times: &[i64],
         starts: &[bool],
         dur: &[f64],
         units: &[i64],
@@ -258,7 +218,6 @@ mod tests {
     ) -> NextLevel {
         let valid: Vec<usize> = (0..nodes.len()).filter(|&i| nodes[i] >= 0).collect();
         let ids: Vec<i64> = valid.iter().map(|&i| nodes[i]).collect();
-        let t: Vec<i64> = valid.iter().map(|&i| times[i + 1]).collect();
         let mut st: Vec<bool> = valid
             .iter()
             .map(|&i| i == 0 || nodes[i - 1] < 0 || starts[i + 1])
@@ -280,32 +239,29 @@ mod tests {
                 })
                 .collect()
         };
-        let (ids, t, st, d) = if collapse && !ids.is_empty() {
+        let (ids, st, d) = if collapse && !ids.is_empty() {
             let f = runs(&ids, &st);
             (
                 f.iter().map(|&j| ids[j]).collect::<Vec<_>>(),
-                f.iter().map(|&j| t[j]).collect::<Vec<_>>(),
                 f.iter().map(|&j| st[j]).collect::<Vec<_>>(),
                 reduce(&d, &f),
             )
         } else {
-            (ids, t, st, d)
+            (ids, st, d)
         };
         let seq: Vec<i64> = ids.iter().map(|&v| units[v as usize]).collect();
         if collapse && !seq.is_empty() {
             let f = runs(&seq, &st);
             NextLevel {
                 seq: f.iter().map(|&j| seq[j]).collect(),
-                times: f.iter().map(|&j| t[j]).collect(),
                 starts: f.iter().map(|&j| st[j]).collect(),
-                durations: Some(reduce(&d, &f)),
+                durations: reduce(&d, &f),
             }
         } else {
             NextLevel {
                 seq,
-                times: t,
                 starts: st,
-                durations: Some(d),
+                durations: d,
             }
         }
     }
@@ -320,25 +276,20 @@ mod tests {
                 .map(|_| i64::from(rng.bounded(m as u32 + 2)) - 1)
                 .map(|v| v.min(m as i64 - 1))
                 .collect();
-            let times: Vec<i64> = (0..n as i64).map(|t| 3 * t + 1).collect();
             let starts: Vec<bool> = (0..n).map(|_| rng.bounded(15) == 0).collect();
             let dur: Vec<f64> = (0..n)
                 .map(|_| (rng.next_u64() >> 11) as f64 / (1u64 << (rng.bounded(50) + 3)) as f64)
                 .collect();
             let units: Vec<i64> = (0..m).map(|_| i64::from(rng.bounded(3))).collect();
             let collapse = trial % 3 != 0;
-            let got = next_level(&nodes, &times, &starts, Some(&dur), &units, collapse).unwrap();
-            let want = next_level_reference(&nodes, &times, &starts, &dur, &units, collapse);
+            let got = next_level(&nodes, &starts, &dur, &units, collapse).unwrap();
+            let want = next_level_reference(&nodes, &starts, &dur, &units, collapse);
             assert_eq!(got, want, "trial {trial}");
-            let plain = next_level(&nodes, &times, &starts, None, &units, collapse).unwrap();
-            assert_eq!(plain.seq, want.seq);
-            assert_eq!(plain.durations, None);
-            let index: Vec<i64> = (0..n as i64).collect();
             let ones = vec![1.0; n];
             let unit = next_level_unit_steps(&nodes, &starts, &units, collapse).unwrap();
             assert_eq!(
                 unit,
-                next_level(&nodes, &index, &starts, Some(&ones), &units, collapse).unwrap(),
+                next_level(&nodes, &starts, &ones, &units, collapse).unwrap(),
                 "trial {trial}"
             );
         }
@@ -346,14 +297,14 @@ mod tests {
 
     #[test]
     fn next_level_rejects_bad_input() {
-        let err = next_level(&[0, 2], &[0, 1, 2], &[true; 3], None, &[0, 1], true).unwrap_err();
+        let err = next_level(&[0, 2], &[true; 3], &[1.0; 3], &[0, 1], true).unwrap_err();
         assert!(err.to_string().contains("element 1 is 2"), "{err}");
-        let err = next_level(&[0], &[0, 1, 2], &[true; 3], None, &[0], true).unwrap_err();
+        let err = next_level(&[0], &[true; 3], &[1.0; 3], &[0], true).unwrap_err();
         assert!(err.to_string().contains("len(nodes) + 1 = 2"), "{err}");
         let err = next_level_unit_steps(&[0], &[true; 3], &[0], true).unwrap_err();
         assert!(err.to_string().contains("len(nodes) + 1 = 2"), "{err}");
-        let empty = next_level(&[], &[5], &[true], Some(&[1.0]), &[], true).unwrap();
-        assert!(empty.seq.is_empty() && empty.durations == Some(vec![]));
+        let empty = next_level(&[], &[true], &[1.0], &[], true).unwrap();
+        assert!(empty.seq.is_empty() && empty.durations.is_empty());
     }
 
     #[test]

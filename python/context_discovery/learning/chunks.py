@@ -190,6 +190,14 @@ class SameEveryPass(Chunks):
 
         return self._chunks(seen)
 
+    @property
+    def n_steps(self) -> int:
+        """Steps of all the chunks, as the first pass read them (a pass
+        must have finished)."""
+        if self._first is None:
+            raise RuntimeError("n_steps is known once a pass over the chunks has finished")
+        return sum(p.steps for p in self._first)
+
 
 def _changed(number: int, how: str) -> str:
     """The message of a pass that does not give the first pass's chunks."""
@@ -312,33 +320,39 @@ def symbol_pair_keys(pairs: np.ndarray) -> np.ndarray:
 
 
 def next_level_of_chunks(chunks: Iterable[np.ndarray], pairs: np.ndarray, units: np.ndarray,
-                         collapse: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                  np.ndarray]:
-    """Level 1's sequence (symbols, times, starts, durations) from the chunks
-    of level 0 with node table ``pairs`` and node ``units``: one native pass
+                         collapse: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Level 1's sequence (symbols, starts, durations) from the chunks of
+    level 0 with node table ``pairs`` and node ``units``: one native pass
     per chunk (read with the element before it), the pieces joined, a
-    collapsed run that spans a boundary merged into one element."""
+    collapsed run that spans a boundary merged into one element. The
+    symbols are kept in the smallest integer dtype that holds the units
+    (level 1 of a long walk is long: a byte an element, not eight)."""
     units = np.ascontiguousarray(units, dtype=np.int64)
+    small = np.min_scalar_type(int(units.max()) if units.size else 0)
     pieces: list[list[np.ndarray]] = []
-    for start, n_prepended, seq in with_tail(chunks, 1):
-        n = seq.shape[0]
-        first = np.zeros(n, dtype=bool)
+    for _, n_prepended, seq in with_tail(chunks, 1):
+        first = np.zeros(seq.shape[0], dtype=bool)
         first[0] = True
-        piece: list[np.ndarray] = list(_native.next_level(  # type: ignore[arg-type]
-            _native.lookup_transitions(seq, pairs, None),
-            np.arange(start, start + n, dtype=np.int64),
-            first, np.ones(n), units, collapse))
+        symbols, starts, durations = _native.next_level(
+            _native.lookup_transitions(seq, pairs, None), first, None, units, collapse)
+        piece = [symbols.astype(small), starts, durations]
         if n_prepended and pieces:
-            piece[2][0] = False  # the walk goes on: not an episode start
+            piece[1][0] = False  # the walk goes on: not an episode start
             last = pieces[-1]
             if collapse and last[0][-1] == piece[0][0]:
-                last[3][-1] += piece[3][0]  # the run keeps its first element's time
+                last[2][-1] += piece[2][0]  # the run is one element
                 piece = [a[1:] for a in piece]
         if piece[0].size:
             pieces.append(piece)
-    symbols, times, starts, durations = (np.concatenate([p[i] for p in pieces])
-                                         for i in range(4))
-    return symbols, times, starts, durations
+    # column by column, each column's pieces freed once joined: the peak is
+    # the pieces and one joined column, not the pieces and a joined copy
+    columns = [[p[i] for p in pieces] for i in range(3)]
+    del pieces
+    joined = []
+    while columns:
+        joined.append(np.concatenate(columns.pop(0)))
+    symbols, starts, durations = joined
+    return symbols, starts, durations
 
 
 def concatenated(chunks: Iterable[np.ndarray]) -> np.ndarray:

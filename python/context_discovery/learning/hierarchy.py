@@ -39,7 +39,7 @@ from threadpoolctl import threadpool_limits
 from ..errors import FitError
 from ..validation import is_integer
 from . import model_file, parameters
-from .chunks import Chunks
+from .chunks import Chunks, SameEveryPass
 from .contexts import ContextLayer, ContextSelection
 from .contexts.selection import (
     AUTO_CONTEXT_LEVELS,
@@ -437,8 +437,15 @@ class HierarchicalTransitionModel(OutputsMixin, BaseEstimator):
         if seq0 is not None:
             return self._units(seq0, chosen, levels)
         tracker = ContextTracker(levels, bool(self.collapse_repeats))
-        return np.concatenate([tracker._update(chunk)[0][chosen]
-                               for chunk in cast(Chunks, observations)], axis=1)
+        walk = cast(SameEveryPass, observations)
+        # filled in place: the chunks' pieces and a joined copy would be twice the rows
+        out = np.empty((len(chosen), walk.n_steps), dtype=tracker.dtype)
+        at = 0
+        for chunk in walk:
+            piece = tracker._update(chunk)[0][chosen]
+            out[:, at:at + piece.shape[1]] = piece
+            at += piece.shape[1]
+        return out
 
     def _set_prediction(self, model: NextObservationModel) -> None:
         self.next_observation_model_ = model

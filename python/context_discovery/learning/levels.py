@@ -320,27 +320,25 @@ def propagate_units(counts: sp.csr_array, units: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class NodeStream:
-    """A level's events in time order: node ids, the step each became known,
-    whether it starts an episode (after an episode boundary or a dropped
-    node), and the steps it stays active (or None)."""
+    """A level's events in time order: node ids, whether each starts an
+    episode (after an episode boundary or a dropped node), and the steps it
+    stays active (float64)."""
 
     ids: np.ndarray
-    times: np.ndarray
     starts: np.ndarray
-    durations: np.ndarray | None
+    durations: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
 class LevelSequence:
-    """A level's sequence: symbols (int64; level 0's in the observations'
-    own integer dtype), the step each became known (int64), episode starts
-    (bool) and the steps each covers (float64, or None when unknown), all of
-    one length."""
+    """A level's sequence: symbols (any integer dtype: int64 from the core,
+    the smallest that holds the units for chunks), episode starts (bool)
+    and the steps each covers (float64), all of one length. No times: the
+    fit never reads when an element happened."""
 
     symbols: np.ndarray
-    times: np.ndarray
     starts: np.ndarray
-    durations: np.ndarray | None
+    durations: np.ndarray
 
 
 def node_stream(nodes: np.ndarray, seq: LevelSequence | Episodes,
@@ -353,33 +351,28 @@ def node_stream(nodes: np.ndarray, seq: LevelSequence | Episodes,
     of the same node are merged already (equal nodes get equal units, so this
     is exactly what collapsing the next sequence would merge). One pass in
     the Rust core. Level 0's :class:`~context_discovery.learning.counting.Episodes`
-    is read as step ``t`` at time ``t``, one step long (no arrays of times
-    and durations made for it)."""
+    is read as one step per element (no array of durations made for it)."""
     identity = np.arange(int(nodes.max()) + 1 if nodes.size else 0, dtype=np.int64)
-    if isinstance(seq, Episodes):
-        return NodeStream(*_native.next_level(nodes, None, seq.starts, None, identity,
-                                              collapse))
-    return NodeStream(*_native.next_level(nodes, seq.times, seq.starts, seq.durations,
-                                          identity, collapse))
+    durations = None if isinstance(seq, Episodes) else seq.durations
+    return NodeStream(*_native.next_level(nodes, seq.starts, durations, identity, collapse))
 
 
 def next_sequence(stream: NodeStream, units: np.ndarray, collapse: bool) -> LevelSequence:
     """The next level's sequence: each event's unit, runs of equal units
     collapsed into one element (durations added up) when ``collapse``."""
     if not stream.ids.size:
-        return LevelSequence(units[stream.ids], stream.times, stream.starts, stream.durations)
+        return LevelSequence(units[stream.ids], stream.starts, stream.durations)
     # the core reads node i as the transition into element i + 1: a leading
     # placeholder element puts event i at element i + 1
-    durations = None if stream.durations is None else np.r_[0.0, stream.durations]
     return LevelSequence(*_native.next_level(
-        stream.ids, np.r_[np.int64(0), stream.times], np.r_[True, stream.starts], durations,
+        stream.ids, np.r_[True, stream.starts], np.r_[0.0, stream.durations],
         np.ascontiguousarray(units, dtype=np.int64), collapse))
 
 
 def level_sequence_of(nodes: np.ndarray, seq: LevelSequence, units: np.ndarray,
                       collapse: bool) -> LevelSequence:
     """:func:`next_sequence` of :func:`node_stream` in one pass."""
-    return LevelSequence(*_native.next_level(nodes, seq.times, seq.starts, seq.durations,
+    return LevelSequence(*_native.next_level(nodes, seq.starts, seq.durations,
                                              np.ascontiguousarray(units, dtype=np.int64),
                                              collapse))
 

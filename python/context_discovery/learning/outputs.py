@@ -38,7 +38,7 @@ training walk itself is not kept. They are saved with the model.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any, Literal, overload
 
 import numpy as np
@@ -181,7 +181,7 @@ class OutputsMixin:
         chosen = [c % n for c in (range(n) if levels is None
                                   else check_int_tuple("levels", levels, low=-n, high=n - 1))]
         if isinstance(observations, Chunks):
-            return self._chunk_rows(observations, chosen)
+            return list(self._chunk_rows(observations, chosen))
         return self._rows(as_episodes(observations), chosen)
 
     def tracker(self) -> ContextTracker:
@@ -214,20 +214,20 @@ class OutputsMixin:
             out[i] = contexts if c == self.n_levels_ else next(rows)
         return out
 
-    def _chunk_rows(self, chunks: Chunks, chosen: list[int]) -> list[np.ndarray]:
+    def _chunk_rows(self, chunks: Chunks, chosen: list[int]) -> Iterator[np.ndarray]:
         """:meth:`_rows` of chunks: one array of the chosen rows per chunk,
-        by a tracker (with the context layer only when its row is asked for)."""
+        made as each chunk is read (a pass over the walk holds one chunk's
+        rows, not the walk's), by a tracker (with the context layer only when
+        its row is asked for)."""
         layer = self.context_layer_ if self.n_levels_ in chosen else None
         tracker = ContextTracker(self.levels_, bool(self.collapse_repeats), layer)
         # the chunks are checked as they are read: the tracker's kernel takes them
-        if layer is None:
-            return [tracker._update(chunk)[0][chosen] for chunk in chunks]
-        out = []
         for chunk in chunks:
             units, contexts = tracker._update(chunk)
-            assert contexts is not None
-            out.append(np.concatenate([units, contexts[None]])[chosen])
-        return out
+            if contexts is None:
+                yield units[chosen]
+            else:
+                yield np.concatenate([units, contexts[None]])[chosen]
 
 
     # ------------------------------------------------------------ contexts

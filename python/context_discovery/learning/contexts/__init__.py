@@ -61,7 +61,7 @@ from .em import (
     ContextCandidate,
     fit_context_layer,
 )
-from .layer import ContextLayer, UnitEvents, unit_events
+from .layer import ContextLayer, UnitEvents, count_unit_events, unit_events
 from .selection import (
     EVENTS_PER_CELL,
     ContextSelection,
@@ -77,6 +77,7 @@ __all__ = [
     "fit_context_layer",
     "select_contexts",
     "supported_contexts",
+    "count_unit_events",
     "unit_events",
     "EVENTS_PER_CELL",
     "MAX_EM_EVENTS",

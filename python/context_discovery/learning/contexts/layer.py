@@ -5,7 +5,7 @@ for a model file."""
 
 from __future__ import annotations
 
-from collections.abc import Collection, Mapping, Sequence
+from collections.abc import Collection, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -15,7 +15,8 @@ from ... import _native
 from ...errors import FileFormatError
 from ...files import npz_array, npz_int
 
-__all__ = ["ContextLayer", "UnitEvents", "unit_events", "POSTERIOR_BYTES_PER_STEP_AND_CONTEXT"]
+__all__ = ["ContextLayer", "UnitEvents", "unit_events", "count_unit_events",
+           "POSTERIOR_BYTES_PER_STEP_AND_CONTEXT"]
 
 #: Bytes per step and context of :meth:`ContextLayer.posteriors`: the
 #: float64 result and, at most one an event, the events' posteriors.
@@ -50,8 +51,13 @@ class UnitEvents:
     step_starts: np.ndarray | None
 
 
+#: Steps per block when events are counted or found block by block (a bool
+#: mask of this many steps at a time, not of the walk).
+_EVENT_BLOCK = 1 << 22
+
+
 def unit_events(units: np.ndarray, starts: np.ndarray | None, n_units: int,
-                before: int = -1) -> UnitEvents:
+                before: int = -1, max_events: int | None = None) -> UnitEvents:
     """The :class:`UnitEvents` of one level's row of ``transform``.
 
     Parameters
@@ -66,26 +72,74 @@ def unit_events(units: np.ndarray, starts: np.ndarray | None, n_units: int,
     before : int, default -1
         The unit active just before ``units`` in the same episode (a
         tracker's next chunk), -1 when the episode starts with ``units``.
+    max_events : int, optional
+        Keep only the first ``max_events`` events (the walk's ``n_steps`` and
+        ``step_starts`` stay the whole walk's): what EM reads of a long walk,
+        without arrays for the events past it. None: all of them.
     """
     u = np.asarray(units)  # read in its own dtype: no full-length copy
     n = u.shape[0]
-    changed = np.empty(n, dtype=bool)
-    np.not_equal(u[1:], u[:-1], out=changed[1:])
-    if starts is not None:
-        changed |= np.asarray(starts, dtype=bool)
-    if n:
-        changed[0] = u[0] != before
-    changed &= u >= 0
-    steps = np.flatnonzero(changed)
+    end = n if max_events is None else _end_of_first_events(u, starts, before, max_events)
+    u = u[:end]
+    head_starts = None if starts is None else np.asarray(starts, dtype=bool)[:end]
+    steps = np.flatnonzero(_changes(u, head_starts, before))
     # the episode of each event (only their changes matter)
-    episode = (np.zeros(steps.size, dtype=np.int64) if starts is None
-               else np.searchsorted(np.flatnonzero(starts), steps, side="right"))
+    episode = (np.zeros(steps.size, dtype=np.int64) if head_starts is None
+               else np.searchsorted(np.flatnonzero(head_starts), steps, side="right"))
     first = np.r_[before < 0, episode[1:] != episode[:-1]] if steps.size else \
         np.zeros(0, dtype=bool)
     values = u[steps].astype(np.int64)
     previous = np.where(first, n_units, np.r_[before if before >= 0 else n_units,
                                               values[:-1]])
     return UnitEvents(values, previous.astype(np.int64), first, steps, n, starts)
+
+
+def count_unit_events(units: np.ndarray, starts: np.ndarray | None) -> int:
+    """How many events :func:`unit_events` finds in ``units`` (the same
+    arguments), counted block by block without arrays as long as the walk."""
+    u = np.asarray(units)
+    return sum(int(np.count_nonzero(mask)) for _, mask in _blocks_of_changes(u, starts, -1))
+
+
+def _changes(u: np.ndarray, starts: np.ndarray | None, before: int,
+             walk_start: bool = True) -> np.ndarray:
+    """Where a known unit starts (bool, shape of ``u``): it differs from the
+    unit before (``before`` for element 0) or starts an episode (element 0's
+    start flag read only within the walk, not at its ``walk_start``)."""
+    changed = np.empty(u.shape[0], dtype=bool)
+    np.not_equal(u[1:], u[:-1], out=changed[1:])
+    if u.shape[0]:
+        changed[0] = u[0] != before
+    if starts is not None:
+        flags = np.asarray(starts, dtype=bool)
+        changed[int(walk_start):] |= flags[int(walk_start):]
+    changed &= u >= 0
+    return changed
+
+
+def _blocks_of_changes(u: np.ndarray, starts: np.ndarray | None, before: int
+                       ) -> Iterator[tuple[int, np.ndarray]]:
+    """:func:`_changes` of the whole row, one block of steps at a time:
+    ``(first step of the block, its mask)``."""
+    for lo in range(0, u.shape[0], _EVENT_BLOCK):
+        hi = min(lo + _EVENT_BLOCK, u.shape[0])
+        yield lo, _changes(u[lo:hi], None if starts is None else starts[lo:hi],
+                           int(u[lo - 1]) if lo else before, walk_start=lo == 0)
+
+
+def _end_of_first_events(u: np.ndarray, starts: np.ndarray | None, before: int,
+                         n_events: int) -> int:
+    """The step after the ``n_events``-th event of ``u`` (its length when
+    there are no more; 0 for none)."""
+    if n_events <= 0:
+        return 0
+    seen = 0
+    for lo, mask in _blocks_of_changes(u, starts, before):
+        count = int(np.count_nonzero(mask))
+        if seen + count >= n_events:
+            return lo + int(np.flatnonzero(mask)[n_events - seen - 1]) + 1
+        seen += count
+    return u.shape[0]
 
 
 @dataclass(frozen=True, eq=False)

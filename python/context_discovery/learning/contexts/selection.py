@@ -24,7 +24,7 @@ from .em import (
     held_out_log_likelihood,
     split_events,
 )
-from .layer import ContextLayer, UnitEvents, unit_events
+from .layer import ContextLayer, UnitEvents, count_unit_events, unit_events
 
 __all__ = ["ContextSelection", "ContextSettings", "EVENTS_PER_CELL", "DEFAULT_CONTEXT_LEVEL",
            "AUTO_CONTEXT_LEVELS", "HELD_OUT_SHARE", "MIN_SHARE", "MIN_STAY_RATIO",
@@ -309,7 +309,14 @@ def fit_contexts(settings: ContextSettings, levels: Sequence[Level],
     recluster = functools.cache(top_level)
 
     n_units = [levels[level].n_units for level in tried_levels]
-    events = [unit_events(rows[j], starts, n_units[j]) for j in range(len(tried_levels))]
+    # a level below the reference has an event every step or two: EM
+    # reads fewer of them
+    caps = [MAX_EM_EVENTS_LOW if level < reference else MAX_EM_EVENTS for level in tried_levels]
+    # EM reads a level's first cap events, held-out ones among them, and the
+    # one after them marks where they end: the events past it are not made
+    events = [unit_events(rows[j], starts, n_units[j], max_events=caps[j] + 1)
+              for j in range(len(tried_levels))]
+    n_events = [count_unit_events(rows[j], starts) for j in range(len(tried_levels))]
 
     @functools.cache
     def top_inits(k: int) -> list[np.ndarray]:
@@ -319,14 +326,10 @@ def fit_contexts(settings: ContextSettings, levels: Sequence[Level],
         row = (rows[len(tried_levels)] if k == top.n_units else
                rows_of([*lower, recluster(k)], [-1])[0])
         return [row[e.steps].astype(np.int64) for e in events]
-    supported = [supported_contexts(e.units.shape[0], v)
-                 for e, v in zip(events, n_units, strict=True)]
+    supported = [supported_contexts(e, v) for e, v in zip(n_events, n_units, strict=True)]
 
     def fit_at(j: int) -> tuple[ContextLayer, ContextSelection]:
-        level, ev, v = tried_levels[j], events[j], n_units[j]
-        # a level below the reference has an event every step or two: EM
-        # reads fewer of them
-        cap = MAX_EM_EVENTS_LOW if level < reference else MAX_EM_EVENTS
+        level, ev, v, cap = tried_levels[j], events[j], n_units[j], caps[j]
 
         def fit_k(k: int) -> tuple[ContextLayer, ContextCandidate]:
             layer, candidate = best_start(ev, k, v, cap, lambda: top_inits(k)[j])
@@ -354,7 +357,7 @@ def fit_contexts(settings: ContextSettings, levels: Sequence[Level],
     if len(tried_levels) > 1:
         tried = ", ".join(
             f"level {lv}: {fits[j][1].n_contexts} context(s)" if j in fits else
-            f"level {lv}: not tried ({events[j].units.shape[0]:,} events support "
+            f"level {lv}: not tried ({n_events[j]:,} events support "
             f"{supported[j]} of {needed} contexts)"
             for j, lv in enumerate(tried_levels))
         selection = replace(selection, reason=(
