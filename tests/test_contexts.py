@@ -139,17 +139,26 @@ def test_unit_events_mark_changes_and_episode_starts() -> None:
     np.testing.assert_array_equal(ev.starts, [True, False, True, False])
 
 
+def _random_row(seed: int, low: int, high: int, n_units: int, start_rate: float
+                ) -> tuple[np.random.Generator, int, np.ndarray, np.ndarray | None, int]:
+    """A level's row of ``n_units`` units and -1s, ``low <= n < high`` steps,
+    with episode starts (none for every third seed) and a unit before it
+    (none for odd seeds); the generator goes on for the test's own draws."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(low, high))
+    units = rng.integers(-1, n_units, n).astype(np.int8)
+    starts = None if seed % 3 == 0 else rng.random(n) < start_rate
+    before = -1 if seed % 2 else int(rng.integers(0, n_units))
+    return rng, n, units, starts, before
+
+
 @pytest.mark.parametrize("seed", range(30))
 def test_the_first_unit_events_and_their_count_are_found_block_by_block(
         seed: int, monkeypatch) -> None:
     # blocks of 7 steps: events, episode starts and -1s fall across their edges
     from context_discovery.learning.contexts import layer
     monkeypatch.setattr(layer, "_EVENT_BLOCK", 7)
-    rng = np.random.default_rng(seed)
-    n = int(rng.integers(0, 90))
-    units = rng.integers(-1, 3, n).astype(np.int8)
-    starts = None if seed % 3 == 0 else rng.random(n) < 0.1
-    before = -1 if seed % 2 else int(rng.integers(0, 3))
+    _, n, units, starts, before = _random_row(seed, 0, 90, 3, 0.1)
     every = unit_events(units, starts, 3, before=before)
     assert count_unit_events(units, starts) == unit_events(units, starts, 3).units.shape[0]
     for m in (0, 1, 5, every.units.shape[0], every.units.shape[0] + 3):
@@ -173,11 +182,7 @@ def _held_labels(at_events, steps, step_starts, n, carry):
 
 @pytest.mark.parametrize("seed", range(40))
 def test_fill_steps_holds_each_event_within_its_episode(seed: int) -> None:
-    rng = np.random.default_rng(seed)
-    n = int(rng.integers(1, 80))
-    units = rng.integers(-1, 4, n).astype(np.int8)
-    starts = None if seed % 3 == 0 else rng.random(n) < 0.15
-    before = -1 if seed % 2 else int(rng.integers(0, 4))
+    rng, n, units, starts, before = _random_row(seed, 1, 80, 4, 0.15)
     events = unit_events(units, starts, 4, before=before)
     if events.steps.size == 0:
         return
