@@ -179,3 +179,12 @@ def test_prediction_counts_fed_piece_by_piece(walk: np.ndarray) -> None:
         assert got.keys() == want.keys()
         for key in want:
             np.testing.assert_array_equal(got[key], want[key], err_msg=key)
+
+
+def test_rows_filled_from_pieces_are_the_joined_rows() -> None:
+    rng = np.random.default_rng(0)
+    parts = [rng.integers(-1, 30, (3, n)).astype(np.int8) for n in (5, 0, 1, 40)]
+    got = chunks_module.filled_rows(iter(parts), (3, 46), np.int8)
+    np.testing.assert_array_equal(got, np.concatenate(parts, axis=1))
+    with pytest.raises(cd.errors.SequenceError, match="46 steps, not 47"):
+        chunks_module.filled_rows(iter(parts), (3, 47), np.int8)

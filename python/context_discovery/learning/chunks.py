@@ -24,6 +24,7 @@ from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
+import numpy.typing as npt
 import scipy.sparse as sp
 
 from .. import _native
@@ -32,7 +33,7 @@ from ..validation import as_int_array
 
 __all__ = ["Chunks", "SameEveryPass", "RowCounter", "TransitionTables", "PieceCounts", "with_tail",
            "transition_tables", "next_level_of_chunks", "piece_counts", "symbol_pair_keys",
-           "concatenated"]
+           "concatenated", "filled_rows"]
 
 ChunkSource = Sequence[object] | Callable[[], Iterable[object]]
 
@@ -353,6 +354,21 @@ def next_level_of_chunks(chunks: Iterable[np.ndarray], pairs: np.ndarray, units:
         joined.append(np.concatenate(columns.pop(0)))
     symbols, starts, durations = joined
     return symbols, starts, durations
+
+
+def filled_rows(pieces: Iterable[np.ndarray], shape: tuple[int, int],
+                dtype: npt.DTypeLike) -> np.ndarray:
+    """Pieces of rows (each of shape ``(shape[0], n_i)``, in order, their
+    ``n_i`` adding up to ``shape[1]``) as one array of ``shape``, filled in
+    place: joining them would hold the pieces and a copy, twice the rows."""
+    out = np.empty(shape, dtype=dtype)
+    at = 0
+    for piece in pieces:
+        out[:, at:at + piece.shape[1]] = piece
+        at += piece.shape[1]
+    if at != shape[1]:
+        raise SequenceError(f"the pieces hold {at:,} steps, not {shape[1]:,}")
+    return out
 
 
 def concatenated(chunks: Iterable[np.ndarray]) -> np.ndarray:

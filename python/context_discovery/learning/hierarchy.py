@@ -39,7 +39,7 @@ from threadpoolctl import threadpool_limits
 from ..errors import FitError
 from ..validation import is_integer
 from . import model_file, parameters
-from .chunks import Chunks, SameEveryPass
+from .chunks import Chunks, SameEveryPass, filled_rows
 from .contexts import ContextLayer, ContextSelection
 from .contexts.selection import (
     AUTO_CONTEXT_LEVELS,
@@ -350,9 +350,7 @@ class HierarchicalTransitionModel(OutputsMixin, BaseEstimator):
         # nodes): BLAS/OpenMP threads only add overhead and contention
         with threadpool_limits(limits=1):
             stack = fit_stack(data0, lift0, settings, seeds, progress)
-            # level 0's tables and node stream are done with (several hundred
-            # MB at 10M steps): not held through the context layer and counts
-            del data0, lift0
+            del data0, lift0  # level 0's tables and stream: hundreds of MB at 10M steps
             self._set_fitted(stack.levels, stack.scores)
             self._check_context_level()
             # every level's units over the training walk, in one pass: the
@@ -433,19 +431,13 @@ class HierarchicalTransitionModel(OutputsMixin, BaseEstimator):
     def _rows_of(self, observations: object, seq0: Episodes | None,
                  levels: list[Level], chosen: list[int]) -> np.ndarray:
         """Rows ``chosen`` of the units of ``levels`` over the training walk
-        (chunks joined row by row: a byte per step and row)."""
+        (chunks: a byte per step and row, filled chunk by chunk)."""
         if seq0 is not None:
             return self._units(seq0, chosen, levels)
         tracker = ContextTracker(levels, bool(self.collapse_repeats))
         walk = cast(SameEveryPass, observations)
-        # filled in place: the chunks' pieces and a joined copy would be twice the rows
-        out = np.empty((len(chosen), walk.n_steps), dtype=tracker.dtype)
-        at = 0
-        for chunk in walk:
-            piece = tracker._update(chunk)[0][chosen]
-            out[:, at:at + piece.shape[1]] = piece
-            at += piece.shape[1]
-        return out
+        return filled_rows((tracker._update(chunk)[0][chosen] for chunk in walk),
+                           (len(chosen), walk.n_steps), tracker.dtype)
 
     def _set_prediction(self, model: NextObservationModel) -> None:
         self.next_observation_model_ = model
