@@ -316,7 +316,9 @@ def fit_contexts(settings: ContextSettings, levels: Sequence[Level],
     # one after them marks where they end: the events past it are not made
     events = [unit_events(rows[j], starts, n_units[j], max_events=caps[j] + 1)
               for j in range(len(tried_levels))]
-    n_events = [count_unit_events(rows[j], starts) for j in range(len(tried_levels))]
+    # every event was kept unless the cap was reached: only then count the rest
+    n_events = [e.units.shape[0] if e.units.shape[0] <= cap else count_unit_events(row, starts)
+                for e, cap, row in zip(events, caps, rows[:len(tried_levels)], strict=True)]
 
     @functools.cache
     def top_inits(k: int) -> list[np.ndarray]:
