@@ -355,9 +355,9 @@ def test_em_reads_fewer_events_of_a_level_below_the_reference(monkeypatch) -> No
     calls: list[tuple[int, int]] = []
     real = selection.best_start
 
-    def spy(events, n_contexts, n_units, max_events, top):  # type: ignore[no-untyped-def]
+    def spy(events, n_contexts, n_units, max_events, top, *args):  # type: ignore[no-untyped-def]
         calls.append((max_events, events.units.shape[0]))
-        return real(events, n_contexts, n_units, max_events, top)
+        return real(events, n_contexts, n_units, max_events, top, *args)
 
     monkeypatch.setattr(selection, "best_start", spy)
     monkeypatch.setattr(selection, "MAX_EM_EVENTS_LOW", 20_000)

@@ -260,7 +260,7 @@ def test_transform_chosen_levels(walk: np.ndarray) -> None:
         m.transform(walk, levels=[3])
 
 
-def test_restarts_on_threads_equal_serial_restarts(walk: np.ndarray) -> None:
+def test_restarts_and_em_starts_on_threads_equal_serial_ones(walk: np.ndarray) -> None:
     params = dict(n_clusters=(12, 6, 2), n_restarts=3, n_contexts=2)
     serial = HierarchicalTransitionModel(**params).fit(walk)
     calls: list[tuple[int, int]] = []
@@ -272,5 +272,11 @@ def test_restarts_on_threads_equal_serial_restarts(walk: np.ndarray) -> None:
         np.testing.assert_array_equal(a.units, b.units)
         np.testing.assert_array_equal(a.pairs, b.pairs)
     np.testing.assert_array_equal(threaded.transform(walk), serial.transform(walk))
+    # the context layer's EM starts ran on the threads too: the same layer
+    assert threaded.context_layer_ is not None and serial.context_layer_ is not None
+    for name in ("emission", "transmat", "start"):
+        np.testing.assert_array_equal(getattr(threaded.context_layer_, name),
+                                      getattr(serial.context_layer_, name))
+    np.testing.assert_array_equal(threaded.predict(walk), serial.predict(walk))
     # progress: 0, then once per finished restart, up to the total
     assert calls == [(0, 9), (3, 9), (6, 9), (9, 9)]

@@ -14,6 +14,7 @@ for a value out of range. ``name`` is what the message calls the value.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterable, Sequence
 
 import numpy as np
@@ -25,6 +26,7 @@ __all__ = [
     "is_integer",
     "check_int",
     "check_n_jobs",
+    "thread_count",
     "MAX_N_JOBS",
     "check_seed",
     "check_bool",
@@ -97,6 +99,12 @@ def check_n_jobs(n_jobs: object) -> int:
         raise InvalidParameterError(f"n_jobs must be at most {MAX_N_JOBS} (and at least "
                                     f"-{MAX_N_JOBS}; -1: all cores), got {number}")
     return number
+
+
+def thread_count(n_jobs: int) -> int:
+    """Threads for a checked ``n_jobs`` (:func:`check_n_jobs`): itself when
+    positive, else counted from the cores (-1: all of them), at least one."""
+    return n_jobs if n_jobs > 0 else max((os.cpu_count() or 1) + 1 + n_jobs, 1)
 
 
 def check_bool(name: str, value: object) -> bool:

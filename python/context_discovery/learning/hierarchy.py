@@ -153,9 +153,10 @@ class HierarchicalTransitionModel(OutputsMixin, BaseEstimator):
         level (the schedule's last entry). None: always the whole schedule
         (the paper's model, :meth:`paper`).
     n_jobs : int or None, default None
-        Threads for the restarts (None or 1: one after the other; -1: as many
-        as cores); the fitted model is the same whatever ``n_jobs`` (on 2
-        cores 2 threads are slower: ``docs/benchmarks.md``). With
+        Threads for the restarts and for the context layer's EM starts (None
+        or 1: one after the other; -1: as many as cores); the fitted model is
+        the same whatever ``n_jobs`` (on 2 cores 2 threads fit in about 0.9x
+        the time: ``docs/benchmarks.md``). With
         :class:`~context_discovery.learning.chunks.Chunks` the restarts read
         the chunks from ``n_jobs`` threads at once: a callable source must be
         safe to call from several threads.
@@ -412,7 +413,7 @@ class HierarchicalTransitionModel(OutputsMixin, BaseEstimator):
         chunks: the rows needed are made here)."""
         fixed, levels = self._context_params(self.n_levels_)
         context_settings = ContextSettings(fixed, int(self.max_contexts), levels,
-                                           float(self.min_dwell))
+                                           float(self.min_dwell), settings.n_jobs)
 
         def rows_of(levels: Sequence[Level], chosen: list[int]) -> np.ndarray:
             if level_rows is not None and levels is self.levels_:

@@ -49,7 +49,6 @@ hands its checked parameters over as one :class:`StackSettings`
 
 from __future__ import annotations
 
-import os
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -59,6 +58,7 @@ import numpy as np
 from .. import _native
 from ..errors import FitError
 from ..memory import check_memory
+from ..validation import thread_count
 from . import spectral
 from .counting import Episodes
 from .levels import (
@@ -213,9 +213,7 @@ def _restarts(data0: LevelData, lift0: Callable[[np.ndarray], LevelSequence],
     its own seeds; progress counts finished restarts)."""
     n_levels, n_restarts = len(settings.schedule), settings.n_restarts
     total = n_restarts * n_levels
-    n_jobs = settings.n_jobs
-    if n_jobs < 0:
-        n_jobs = max((os.cpu_count() or 1) + 1 + n_jobs, 1)
+    n_jobs = thread_count(settings.n_jobs)
     if n_jobs == 1 or n_restarts == 1:
         for r in range(n_restarts):
             def tick(done: int, r: int = r) -> None:

@@ -7,12 +7,13 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
 
 import numpy as np
 
 from ...errors import InvalidParameterError
-from ...validation import check_choice, check_int
+from ...validation import check_choice, check_int, thread_count
 from ..levels import Level
 from .em import (
     MAX_EM_EVENTS,
@@ -216,12 +217,17 @@ class ContextSettings:
     min_dwell : float
         Events of its level a context must last on average (the persistence
         rule, :func:`select_contexts`).
+    n_jobs : int, default 1
+        Threads for the EM starts of one number of contexts (the estimator's
+        ``n_jobs``, as :func:`~context_discovery.validation.check_n_jobs`
+        takes it); the layers are the same whatever it is.
     """
 
     n_contexts: int | None
     max_contexts: int
     levels: tuple[int, ...]
     min_dwell: float
+    n_jobs: int = 1
 
     def __post_init__(self) -> None:
         if not self.levels:
@@ -242,7 +248,8 @@ def random_blocks(n_events: int, n_contexts: int, block: int) -> np.ndarray:
 
 
 def best_start(events: UnitEvents, n_contexts: int, n_units: int, max_events: int | None,
-               top_start: Callable[[], np.ndarray]) -> tuple[ContextLayer, ContextCandidate]:
+               top_start: Callable[[], np.ndarray], n_jobs: int = 1
+               ) -> tuple[ContextLayer, ContextCandidate]:
     """EM for ``n_contexts`` contexts from every start (``top_start()``, the
     top level's units at the events, and :func:`random_blocks` of each of
     :data:`RANDOM_START_BLOCKS`): each start runs ``MIN_ITER`` iterations of
@@ -254,7 +261,8 @@ def best_start(events: UnitEvents, n_contexts: int, n_units: int, max_events: in
     ``1 - HELD_OUT_SHARE`` and the rest are held out: the candidate records
     their log-likelihood, on which :func:`select_contexts` compares ``K``
     with ``K - 1`` (a split that only fits EM's own events does not
-    generalise)."""
+    generalise). The starts run on ``n_jobs`` threads (the E-steps release
+    the interpreter; the same layer whatever ``n_jobs``)."""
     n = events.units.shape[0] if max_events is None else min(events.units.shape[0],
                                                              max_events)
     n_fit = max(1, n - int(n * HELD_OUT_SHARE))
@@ -268,8 +276,16 @@ def best_start(events: UnitEvents, n_contexts: int, n_units: int, max_events: in
         # convergence (the starts part early or meet in the same optimum)
         starts = [top_start()[:n_fit],
                   *(random_blocks(n_fit, n_contexts, b) for b in RANDOM_START_BLOCKS)]
-        fits = [fit_context_layer(head, init, n_contexts, n_units, max_events=None,
-                                  max_iter=MIN_ITER) for init in starts]
+        def fit_start(init: np.ndarray) -> tuple[ContextLayer, ContextCandidate]:
+            return fit_context_layer(head, init, n_contexts, n_units, max_events=None,
+                                     max_iter=MIN_ITER)
+
+        threads = min(thread_count(n_jobs), len(starts))
+        if threads == 1:
+            fits = [fit_start(init) for init in starts]
+        else:
+            with ThreadPoolExecutor(max_workers=threads) as pool:
+                fits = list(pool.map(fit_start, starts))  # in start order: ties keep the first
         first, _ = max(fits, key=lambda fit: fit[1].log_likelihood)
         layer, candidate = fit_context_layer(head, None, n_contexts, n_units, max_events=None,
                                              min_iter=1, max_iter=MAX_ITER - MIN_ITER,
@@ -334,7 +350,8 @@ def fit_contexts(settings: ContextSettings, levels: Sequence[Level],
         level, ev, v, cap = tried_levels[j], events[j], n_units[j], caps[j]
 
         def fit_k(k: int) -> tuple[ContextLayer, ContextCandidate]:
-            layer, candidate = best_start(ev, k, v, cap, lambda: top_inits(k)[j])
+            layer, candidate = best_start(ev, k, v, cap, lambda: top_inits(k)[j],
+                                          settings.n_jobs)
             return replace(layer, level=level), candidate
 
         if fixed is None:
