@@ -46,6 +46,20 @@ def test_range_table_matches_walking_each_ray_in_a_furnished_room() -> None:
         np.testing.assert_array_equal(table[r, c], expected)
 
 
+@pytest.mark.parametrize("max_range", [1, 2, 3, 7, 1000])
+def test_a_capped_range_table_is_the_uncapped_one_capped(max_range: int) -> None:
+    layout = cd.RoomsWorld().sample_room("s", seed=2).layout
+    capped = range_table(layout, max_range)
+    assert capped.dtype == np.float32
+    np.testing.assert_array_equal(capped, np.minimum(range_table(layout), max_range))
+
+
+@pytest.mark.parametrize("max_range", [0, -1, 2.5])
+def test_a_range_table_needs_a_positive_integer_reach(max_range: object) -> None:
+    with pytest.raises((ValueError, TypeError), match="max_range"):
+        range_table(BOX.layout, max_range)  # type: ignore[arg-type]
+
+
 def noise_free_readings(world: RangeSensorWorld, eps: SensorEpisodes, i: int) -> np.ndarray:
     room = world.rooms.sample_room(int(eps.contexts[i]), seed=int(eps.room_seeds[i]))
     rows, cols = eps.positions[i][:, 0], eps.positions[i][:, 1]

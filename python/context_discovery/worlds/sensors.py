@@ -36,13 +36,18 @@ MEAN_VISIT_STEPS = 16_000
 BYTES_PER_STEP = 8 * 4 + 2 * 2
 
 
-def range_table(layout: np.ndarray) -> np.ndarray:
+def range_table(layout: np.ndarray, max_range: int | None = None) -> np.ndarray:
     """The noise-free range readings of every cell of a map.
 
     Parameters
     ----------
     layout : ndarray of bool, shape (H, W)
         True where a cell is occupied; outside the map counts as occupied.
+    max_range : int or None, default None
+        The sensor's reach, at least 1: readings are capped at it, exactly
+        ``np.minimum(range_table(layout), max_range)``, and the rays are
+        followed no further (what :meth:`RangeSensorWorld.episodes` needs,
+        at a fraction of the cost). None: uncapped.
 
     Returns
     -------
@@ -50,18 +55,19 @@ def range_table(layout: np.ndarray) -> np.ndarray:
         ``[r, c, k]``: the free cells between ``(r, c)`` and the nearest
         occupied cell along ray ``k`` of :data:`RAY_DIRECTIONS` (0 when the
         next cell is occupied; 0 on occupied cells too, which the robot never
-        visits).
+        visits), at most ``max_range``.
     """
     layout = np.asarray(layout, dtype=bool)
     h, w = layout.shape
     reach = max(h, w)
+    steps = reach if max_range is None else min(check_int("max_range", max_range, 1), reach)
     occupied = np.pad(layout, reach, constant_values=True)
     free_here = ~layout
     table = np.zeros((h, w, len(RAY_DIRECTIONS)), dtype=np.float32)
     for k, (dr, dc) in enumerate(RAY_DIRECTIONS):
         # a ray counts the cells at distance 1, 2, ... while every one so far is free
         open_ray = free_here.copy()
-        for step in range(1, reach + 1):
+        for step in range(1, steps + 1):
             r0, c0 = reach + step * dr, reach + step * dc
             open_ray &= ~occupied[r0 : r0 + h, c0 : c0 + w]
             if not open_ray.any():
@@ -199,7 +205,7 @@ class RangeSensorWorld:
             walk = simulate(room, length, seed=walk_seed)
             rows, cols = walk.positions[:, 0], walk.positions[:, 1]
             noise = rng.normal(0.0, self.noise_std, size=(length, len(RAY_DIRECTIONS)))
-            ranges = np.minimum(range_table(room.layout)[rows, cols], self.max_range)
+            ranges = range_table(room.layout, self.max_range)[rows, cols]
             observations.append(ranges + noise.astype(np.float32))
             positions.append(walk.positions)
             contexts.append(room_type)
