@@ -13,6 +13,9 @@ Prints, for the rooms world (the paper's experiment, default parameters):
 * ms for ``counting.transitions`` + ``counting.transition_counts`` on the
   observations of a ``--count-symbols`` (default 10M) step walk, and the
   reference's ns per symbol on a shorter prefix;
+* ns per step of the same walk filled into arrays whose pages were
+  already written (``--rust-steps``, alternately with fresh arrays, as
+  ``simulate`` makes them): what the first write to each page costs;
 * the peak resident memory (``resource.getrusage``) of a fresh interpreter
   that runs one ``--rust-steps`` simulate, and the number of unique
   observations and transitions of that walk (the paper reports 46 and 376).
@@ -24,6 +27,7 @@ import argparse
 import json
 import subprocess
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -46,6 +50,35 @@ def simulate_ns(world: cd.RoomsWorld, rust_steps: int, ref_steps: int, seed: int
     ref_s = median_time(lambda: reference.simulate(world, ref_steps, seed=seed), ref_repeats,
                         warmup=True)
     return rust_s / rust_steps * 1e9, ref_s / ref_steps * 1e9
+
+
+def fresh_and_touched_ns(world: cd.RoomsWorld, steps: int, seed: int,
+                         repeats: int) -> tuple[float, float]:
+    """ns per step of the walk filling fresh arrays (``np.empty``, as
+    ``simulate`` does) and arrays whose pages were written before, run
+    alternately, medians: the difference is the cost of first-touch page
+    faults."""
+    from context_discovery.worlds.simulation import CHUNK_STEPS, _empty_trajectory, _walker
+
+    def fill(touched: bool) -> float:
+        walker = _walker(world, "neighborhood", None, seed)
+        traj = _empty_trajectory(world, steps, seed, "neighborhood")
+        arrays = (traj.observations, traj.positions, traj.context, traj.room_ids)
+        if touched:
+            for a in arrays:
+                a.fill(0)
+        start = time.perf_counter()
+        for a in range(0, steps, CHUNK_STEPS):
+            walker.fill(*(x[a:a + CHUNK_STEPS] for x in arrays))
+        return time.perf_counter() - start
+
+    fill(False)
+    times: dict[bool, list[float]] = {False: [], True: []}
+    for _ in range(repeats):
+        for touched in (False, True):
+            times[touched].append(fill(touched))
+    return (float(np.median(times[False])) / steps * 1e9,
+            float(np.median(times[True])) / steps * 1e9)
 
 
 def counting_ns(seq: np.ndarray, short: np.ndarray, repeats: int,
@@ -142,7 +175,10 @@ def main(argv: list[str] | None = None) -> None:
           f"  {rust_ns:10.2f} ns/step")
     print(f"  reference  {args.ref_steps:>12,} steps  {ref_ns * args.ref_steps / 1e6:10.1f} ms  "
           f"{ref_ns:10.2f} ns/step")
-    print(f"  ratio reference / rust: {ref_ns / rust_ns:,.0f}x\n")
+    print(f"  ratio reference / rust: {ref_ns / rust_ns:,.0f}x")
+    fresh_ns, touched_ns = fresh_and_touched_ns(world, args.rust_steps, args.seed, args.repeats)
+    print(f"  the walk into fresh arrays {fresh_ns:.2f} ns/step, into arrays already written "
+          f"{touched_ns:.2f} ns/step (first-touch page faults: {fresh_ns - touched_ns:.2f})\n")
 
     # --- counting ---------------------------------------------------------------------
     seq = cd.simulate(world, args.count_symbols, seed=args.seed + 1).observations

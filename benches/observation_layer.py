@@ -1,0 +1,159 @@
+"""A context layer on the observations themselves, measured beside the
+defaults on development worlds (held-out worlds are refused): what issue
+23's design pointer "a candidate on the raw observations" would change.
+
+    python benches/observation_layer.py [--worlds paper,family-0019] [--jobs 2] [--json FILE]
+
+Per world (training seed 0, 10M steps; scored on a 1M-step walk of the
+world's first validation seed, informed steps), the defaults are fitted as
+they are; then a layer is fitted on the events of the observations (each
+step's observation, numbered as the training walk's distinct values), with
+the defaults' own machinery: the same starts (the top level clustered into
+``K`` units, random blocks of 200 events), the same number of events EM
+reads as below the reference level (250k), the same persistence rule
+(``min_dwell`` 30, the held-out gain, the least share, the stay ratio).
+It prints the defaults' contexts and accuracy, the observation layer's,
+the observation layer from the true contexts at the true ``K``, and which
+of the two the defaults' policy across layers would keep (the most
+contexts; on a tie the one whose least lasting context lasts the most
+steps). Not a method of the package: a diagnosis.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from typing import Any
+
+import numpy as np
+
+from context_discovery import HierarchicalTransitionModel
+from context_discovery.errors import InvalidParameterError
+from context_discovery.learning import hierarchy
+from context_discovery.learning.contexts import fit_context_layer, unit_events
+from context_discovery.learning.contexts.em import split_events
+from context_discovery.learning.contexts.selection import (
+    MAX_EM_EVENTS_LOW,
+    MIN_SHARE,
+    best_start,
+    select_contexts,
+)
+from context_discovery.learning.metrics import context_accuracy
+from context_discovery.reproduction.sweep import sweep
+from context_discovery.worlds.suite import SUITE, suite_worlds
+
+
+def _numbered(train: np.ndarray, test: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+    """Both walks' observations as indices of the training walk's distinct
+    values (an observation the training walk never saw: -1, no event)."""
+    values, train_ids = np.unique(train, return_inverse=True)
+    at = np.clip(np.searchsorted(values, test), 0, len(values) - 1)
+    test_ids = np.where(values[at] == test, at, -1)
+    return train_ids.astype(np.int64), test_ids.astype(np.int64), len(values)
+
+
+def _starts(episodes: list[np.ndarray]) -> np.ndarray:
+    """True at each episode's first step of the joined walk."""
+    starts = np.zeros(sum(len(e) for e in episodes), dtype=bool)
+    starts[np.cumsum([0, *(len(e) for e in episodes[:-1])])] = True
+    return starts
+
+
+def measure(name: str, steps: int) -> dict[str, Any]:
+    """The defaults and the observation layer on one development world."""
+    world = SUITE[name]
+    captured: dict[str, Any] = {}
+    real = hierarchy.fit_contexts
+
+    def spy(settings, levels, starts, rows_of, top_level):  # type: ignore[no-untyped-def]
+        captured.update(levels=levels, starts=starts, rows_of=rows_of, top_level=top_level)
+        return real(settings, levels, starts, rows_of, top_level)
+
+    hierarchy.fit_contexts = spy  # the defaults' own inputs of the contexts stage
+    try:
+        train = world.walk(steps, world.train_seeds[0])
+        test = world.walk(1_000_000, world.validation_seeds[0])
+        model = HierarchicalTransitionModel().fit(train.episodes)
+    finally:
+        hierarchy.fit_contexts = real
+    several = world.n_contexts > 1
+
+    def accuracy(labels: np.ndarray) -> float:
+        return (context_accuracy(labels, test.context, test.informed) if several
+                else float("nan"))
+
+    ids, test_ids, v = _numbered(np.concatenate(train.episodes), np.concatenate(test.episodes))
+    test_starts = _starts(test.episodes)
+    events = unit_events(ids, captured["starts"], v)
+    levels, rows_of, top_level = captured["levels"], captured["rows_of"], captured["top_level"]
+    tops: dict[int, np.ndarray] = {}
+
+    def top_start(k: int) -> np.ndarray:
+        if k not in tops:
+            tops[k] = rows_of([*levels[:-1], top_level(k)], [-1])[0]
+        return tops[k][events.steps].astype(np.int64)
+
+    t = time.perf_counter()
+    layer, selection = select_contexts(
+        lambda k: best_start(events, k, v, MAX_EM_EVENTS_LOW, lambda: top_start(k)),
+        int(model.max_contexts), float(model.min_dwell), MIN_SHARE)
+    seconds = time.perf_counter() - t
+    kept = model.context_selection_.chosen
+    obs = selection.chosen
+    obs_wins = (obs.n_contexts, min(obs.dwell_steps)) > (kept.n_contexts, min(kept.dwell_steps))
+    out: dict[str, Any] = {
+        "world": name, "true_k": world.n_contexts, "n_observations": v,
+        "defaults": {"k": model.n_contexts_, "accuracy": accuracy(model.predict(test.episodes)),
+                     "least_stay_steps": min(kept.dwell_steps)},
+        "observations": {"k": selection.n_contexts,
+                         "accuracy": accuracy(layer.labels(test_ids, test_starts)),
+                         "least_stay_steps": min(obs.dwell_steps), "reason": selection.reason,
+                         "seconds": seconds},
+        "kept": "observations" if obs_wins else "defaults",
+    }
+    if several:
+        n = min(events.units.shape[0], MAX_EM_EVENTS_LOW)
+        truth = np.asarray(train.context)[events.steps[:n]].astype(np.int64)
+        head, _ = split_events(events, n)
+        from_truth, _ = fit_context_layer(head, np.where(truth < world.n_contexts, truth, -1),
+                                          world.n_contexts, v, max_events=None)
+        out["observations_from_truth"] = accuracy(from_truth.labels(test_ids, test_starts))
+    return out
+
+
+def _line(r: dict[str, Any]) -> str:
+    d, o = r["defaults"], r["observations"]
+    truth = r.get("observations_from_truth", float("nan"))
+    return (f"{r['world']:12s} true {r['true_k']}  defaults {d['k']} {d['accuracy']:.3f}  "
+            f"observations {o['k']} {o['accuracy']:.3f} (from the truth {truth:.3f}, "
+            f"{r['n_observations']} observations, {o['seconds']:.1f} s)  kept: {r['kept']}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--worlds", default="development",
+                        help="comma-separated development worlds (default: all of them)")
+    parser.add_argument("--steps", type=int, default=10_000_000, help="training steps")
+    parser.add_argument("--jobs", type=int, default=1, help="worker processes")
+    parser.add_argument("--json", help="write every world's result to this file")
+    args = parser.parse_args()
+    try:
+        names = ([w.name for w in suite_worlds("development")] if args.worlds == "development"
+                 else args.worlds.split(","))
+        held_out = [n for n in names if SUITE.split_of(n) != "development"]
+        if held_out:
+            raise InvalidParameterError(f"held-out worlds are not diagnosed here: {held_out}")
+        results = []
+        for result in sweep(measure, [(n, args.steps) for n in names], args.jobs):
+            print(_line(result), flush=True)
+            results.append(result)
+    except (InvalidParameterError, KeyError, TypeError) as error:
+        parser.error(str(error))
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(results, f, indent=1, default=float)
+
+
+if __name__ == "__main__":
+    main()
