@@ -3,6 +3,7 @@ defaults on development worlds (held-out worlds are refused): what issue
 23's design pointer "a candidate on the raw observations" would change.
 
     python benches/observation_layer.py [--worlds paper,family-0019] [--jobs 2] [--json FILE]
+    python benches/observation_layer.py --worlds map-four,family-0000 --from-levels
 
 Per world (training seed 0, 10M steps; scored on a 1M-step walk of the
 world's first validation seed, informed steps), the defaults are fitted as
@@ -16,7 +17,11 @@ It prints the defaults' contexts and accuracy, the observation layer's,
 the observation layer from the true contexts at the true ``K``, and which
 of the two the defaults' policy across layers would keep (the most
 contexts; on a tie the one whose least lasting context lasts the most
-steps). Not a method of the package: a diagnosis.
+steps). ``--from-levels`` also starts the observation layer, for K = 2
+.. 6, from the layer of level 0 and of level 3 fitted with that K (its
+contexts at the observations' events) and prints its accuracy, stays,
+least share and held-out log-likelihood. Not a method of the package: a
+diagnosis.
 """
 
 from __future__ import annotations
@@ -32,11 +37,14 @@ from context_discovery import HierarchicalTransitionModel
 from context_discovery.errors import InvalidParameterError
 from context_discovery.learning import hierarchy
 from context_discovery.learning.contexts import fit_context_layer, unit_events
-from context_discovery.learning.contexts.em import split_events
+from context_discovery.learning.contexts.em import held_out_log_likelihood, split_events
 from context_discovery.learning.contexts.selection import (
+    HELD_OUT_SHARE,
+    MAX_EM_EVENTS,
     MAX_EM_EVENTS_LOW,
     MIN_SHARE,
     best_start,
+    reference_level,
     select_contexts,
 )
 from context_discovery.learning.metrics import context_accuracy
@@ -60,7 +68,40 @@ def _starts(episodes: list[np.ndarray]) -> np.ndarray:
     return starts
 
 
-def measure(name: str, steps: int) -> dict[str, Any]:
+def _from_levels(events: Any, v: int, captured: dict[str, Any], model: Any, test: Any,
+                 test_ids: np.ndarray, test_starts: np.ndarray,
+                 accuracy: Any) -> list[dict[str, Any]]:
+    """The observation layer for K = 2 .. 6 started from the layer of levels
+    0 and 3 fitted with that K (the defaults' starts), EM on the first 80%
+    of the events it reads, the rest held out."""
+    levels, rows_of, top_level = captured["levels"], captured["rows_of"], captured["top_level"]
+    starts, reference = captured["starts"], reference_level(len(captured["levels"]))
+    n = min(events.units.shape[0], MAX_EM_EVENTS_LOW)
+    n_fit = n - int(n * HELD_OUT_SHARE)
+    head, tail = split_events(events, n_fit)
+    tail = split_events(tail, n - n_fit)[0]
+    test_rows = model.transform(test.episodes)
+    out = []
+    for level in (lv for lv in (0, 3) if lv < len(levels) - 1):
+        row = rows_of(levels, [level])[0]
+        level_events = unit_events(row, starts, levels[level].n_units)
+        cap = MAX_EM_EVENTS_LOW if level < reference else MAX_EM_EVENTS
+        for k in range(2, 7):
+            top = rows_of([*levels[:-1], top_level(k)], [-1])[0][level_events.steps]
+            layer, cand = best_start(level_events, k, levels[level].n_units, cap,
+                                     lambda top=top: top.astype(np.int64))
+            init = layer.labels(row, starts)[events.steps[:n_fit]].astype(np.int64)
+            obs, obs_cand = fit_context_layer(head, init, k, v, max_events=None)
+            out.append({"level": level, "k": k,
+                        "level_accuracy": accuracy(layer.labels(test_rows[level], test_starts)),
+                        "level_least_dwell": min(cand.dwell),
+                        "accuracy": accuracy(obs.labels(test_ids, test_starts)),
+                        "least_dwell": min(obs_cand.dwell), "least_share": min(obs_cand.share),
+                        "held_out_log_likelihood": held_out_log_likelihood(obs, tail)})
+    return out
+
+
+def measure(name: str, steps: int, from_levels: bool = False) -> dict[str, Any]:
     """The defaults and the observation layer on one development world."""
     world = SUITE[name]
     captured: dict[str, Any] = {}
@@ -119,6 +160,9 @@ def measure(name: str, steps: int) -> dict[str, Any]:
         from_truth, _ = fit_context_layer(head, np.where(truth < world.n_contexts, truth, -1),
                                           world.n_contexts, v, max_events=None)
         out["observations_from_truth"] = accuracy(from_truth.labels(test_ids, test_starts))
+    if from_levels:
+        out["from_levels"] = _from_levels(events, v, captured, model, test, test_ids,
+                                          test_starts, accuracy)
     return out
 
 
@@ -130,12 +174,22 @@ def _line(r: dict[str, Any]) -> str:
             f"{r['n_observations']} observations, {o['seconds']:.1f} s)  kept: {r['kept']}")
 
 
+def _from_level_lines(r: dict[str, Any]) -> list[str]:
+    return [f"  from level {f['level']}'s layer of K={f['k']} ({f['level_accuracy']:.3f}, "
+            f"least stay {f['level_least_dwell']:.0f} events): {f['accuracy']:.3f}, least "
+            f"stay {f['least_dwell']:.0f} events, least share {f['least_share']:.3f}, "
+            f"held-out {f['held_out_log_likelihood']:.5f} per event"
+            for f in r.get("from_levels", [])]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--worlds", default="development",
                         help="comma-separated development worlds (default: all of them)")
     parser.add_argument("--steps", type=int, default=10_000_000, help="training steps")
     parser.add_argument("--jobs", type=int, default=1, help="worker processes")
+    parser.add_argument("--from-levels", action="store_true",
+                        help="also start the observation layer from levels 0 and 3's layers")
     parser.add_argument("--json", help="write every world's result to this file")
     args = parser.parse_args()
     try:
@@ -145,8 +199,9 @@ def main() -> None:
         if held_out:
             raise InvalidParameterError(f"held-out worlds are not diagnosed here: {held_out}")
         results = []
-        for result in sweep(measure, [(n, args.steps) for n in names], args.jobs):
-            print(_line(result), flush=True)
+        for result in sweep(measure, [(n, args.steps, args.from_levels) for n in names],
+                            args.jobs):
+            print("\n".join([_line(result), *_from_level_lines(result)]), flush=True)
             results.append(result)
     except (InvalidParameterError, KeyError, TypeError) as error:
         parser.error(str(error))
