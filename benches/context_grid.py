@@ -39,6 +39,29 @@ from context_discovery.learning.metrics import context_accuracy
 from context_discovery.worlds.suite import SUITE
 
 
+def fit_capturing_contexts(world: Any, steps: int, seed: int
+                           ) -> tuple[HierarchicalTransitionModel, Any, Any, dict[str, Any]]:
+    """The defaults fitted on ``steps`` steps of the world's training seed
+    ``seed`` (an index), a 1M-step walk of its first validation seed, and
+    the inputs of the fit's contexts stage (``levels``, ``starts``,
+    ``rows_of``, ``top_level``)."""
+    captured: dict[str, Any] = {}
+    real = hierarchy.fit_contexts
+
+    def spy(settings, levels, starts, rows_of, top_level):  # type: ignore[no-untyped-def]
+        captured.update(levels=levels, starts=starts, rows_of=rows_of, top_level=top_level)
+        return real(settings, levels, starts, rows_of, top_level)
+
+    hierarchy.fit_contexts = spy  # the defaults' own inputs of the contexts stage
+    try:
+        train = world.walk(steps, world.train_seeds[seed])
+        test = world.walk(1_000_000, world.validation_seeds[0])
+        model = HierarchicalTransitionModel().fit(train.episodes)
+    finally:
+        hierarchy.fit_contexts = real
+    return model, train, test, captured
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("world", help="a development world of the suite")
@@ -49,17 +72,7 @@ def main() -> None:
     world = SUITE[args.world]
     if SUITE.split_of(args.world) != "development":
         raise InvalidParameterError(f"{args.world} is a held-out world: not diagnosed here")
-    captured: dict[str, Any] = {}
-    real = hierarchy.fit_contexts
-
-    def spy(settings, levels, starts, rows_of, top_level):  # type: ignore[no-untyped-def]
-        captured.update(levels=levels, starts=starts, rows_of=rows_of, top_level=top_level)
-        return real(settings, levels, starts, rows_of, top_level)
-
-    hierarchy.fit_contexts = spy  # the defaults' own inputs of the contexts stage
-    train = world.walk(args.steps, world.train_seeds[args.seed])
-    test = world.walk(1_000_000, world.validation_seeds[0])
-    model = HierarchicalTransitionModel().fit(train.episodes)
+    model, train, test, captured = fit_capturing_contexts(world, args.steps, args.seed)
     levels = captured["levels"]
     rows = captured["rows_of"](levels, list(range(len(levels))))
     test_rows = model.transform(test.episodes)

@@ -32,10 +32,9 @@ import time
 from typing import Any
 
 import numpy as np
+from context_grid import fit_capturing_contexts
 
-from context_discovery import HierarchicalTransitionModel
 from context_discovery.errors import InvalidParameterError
-from context_discovery.learning import hierarchy
 from context_discovery.learning.contexts import fit_context_layer, unit_events
 from context_discovery.learning.contexts.em import held_out_log_likelihood, split_events
 from context_discovery.learning.contexts.selection import (
@@ -104,20 +103,7 @@ def _from_levels(events: Any, v: int, captured: dict[str, Any], model: Any, test
 def measure(name: str, steps: int, from_levels: bool = False) -> dict[str, Any]:
     """The defaults and the observation layer on one development world."""
     world = SUITE[name]
-    captured: dict[str, Any] = {}
-    real = hierarchy.fit_contexts
-
-    def spy(settings, levels, starts, rows_of, top_level):  # type: ignore[no-untyped-def]
-        captured.update(levels=levels, starts=starts, rows_of=rows_of, top_level=top_level)
-        return real(settings, levels, starts, rows_of, top_level)
-
-    hierarchy.fit_contexts = spy  # the defaults' own inputs of the contexts stage
-    try:
-        train = world.walk(steps, world.train_seeds[0])
-        test = world.walk(1_000_000, world.validation_seeds[0])
-        model = HierarchicalTransitionModel().fit(train.episodes)
-    finally:
-        hierarchy.fit_contexts = real
+    model, train, test, captured = fit_capturing_contexts(world, steps, 0)
     several = world.n_contexts > 1
 
     def accuracy(labels: np.ndarray) -> float:
