@@ -46,25 +46,11 @@ from context_discovery.learning.contexts.selection import (
     reference_level,
     select_contexts,
 )
+from context_discovery.learning.counting import as_episodes
 from context_discovery.learning.metrics import context_accuracy
+from context_discovery.learning.prediction import _index
 from context_discovery.reproduction.sweep import sweep
 from context_discovery.worlds.suite import SUITE, suite_worlds
-
-
-def _numbered(train: np.ndarray, test: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
-    """Both walks' observations as indices of the training walk's distinct
-    values (an observation the training walk never saw: -1, no event)."""
-    values, train_ids = np.unique(train, return_inverse=True)
-    at = np.clip(np.searchsorted(values, test), 0, len(values) - 1)
-    test_ids = np.where(values[at] == test, at, -1)
-    return train_ids.astype(np.int64), test_ids.astype(np.int64), len(values)
-
-
-def _starts(episodes: list[np.ndarray]) -> np.ndarray:
-    """True at each episode's first step of the joined walk."""
-    starts = np.zeros(sum(len(e) for e in episodes), dtype=bool)
-    starts[np.cumsum([0, *(len(e) for e in episodes[:-1])])] = True
-    return starts
 
 
 def _from_levels(events: Any, v: int, captured: dict[str, Any], model: Any, test: Any,
@@ -110,8 +96,12 @@ def measure(name: str, steps: int, from_levels: bool = False) -> dict[str, Any]:
         return (context_accuracy(labels, test.context, test.informed) if several
                 else float("nan"))
 
-    ids, test_ids, v = _numbered(np.concatenate(train.episodes), np.concatenate(test.episodes))
-    test_starts = _starts(test.episodes)
+    # the observations numbered as the model numbers them (its vocabulary of
+    # the training walk's distinct values; one it never saw: -1, no event)
+    vocabulary = model.vocabulary_
+    train_walk, test_walk = as_episodes(train.episodes), as_episodes(test.episodes)
+    ids, test_ids = _index(vocabulary, train_walk.symbols), _index(vocabulary, test_walk.symbols)
+    v, test_starts = len(vocabulary), test_walk.starts
     events = unit_events(ids, captured["starts"], v)
     levels, rows_of, top_level = captured["levels"], captured["rows_of"], captured["top_level"]
     tops: dict[int, np.ndarray] = {}
